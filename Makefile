@@ -1,0 +1,81 @@
+# gaitsim: library, tools, tests and benchmarks.
+#   make          library build/libgaitsim.a and the tools in build/
+#   make test     every test program, then one line "N passed, N failed"
+#   make run      the main job on the shipped defaults
+#   make bench    benchmarks (figures, not pass/fail)
+#   make deps     install the Debian packages gaitsim needs (apt-get when root)
+# Each public target first runs `make deps`, then builds in a sub-make so that
+# pkg-config is asked only once the packages are there.
+
+BUILD   := build
+CC      ?= cc
+WERROR  ?=
+PKGS    := ode lcm libxml-2.0 glib-2.0
+SUNDIALS_LIBS := -lsundials_cvode -lsundials_nvecserial -lsundials_sunmatrixband \
+                 -lsundials_sunlinsolband -lsundials_sunmatrixdense -lsundials_sunlinsoldense
+
+WARN    := -Wall -Wextra -Wshadow -Wno-unused-parameter $(if $(WERROR),-Werror)
+CFLAGS  ?= -O2 -g
+CFLAGS  += -std=c11 -D_GNU_SOURCE -march=native -fno-math-errno -pthread -MMD -MP $(WARN) \
+           -Iinclude -I$(BUILD)/gen $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) $(SUNDIALS_LIBS) -lm -lpthread
+
+LIB_SRC   := $(wildcard src/*.c)
+LIB_OBJ   := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
+TOOL_SRC  := $(wildcard tools/*.c)
+TOOLS     := $(TOOL_SRC:tools/%.c=$(BUILD)/%)
+TEST_SRC  := $(wildcard tests/test_*.c)
+TESTS     := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+BENCH_SRC := $(wildcard bench/bench_*.c)
+BENCHES   := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
+LIB       := $(BUILD)/libgaitsim.a
+
+.PHONY: all deps test run bench clean build-all build-tests build-bench
+.DEFAULT_GOAL := all
+
+all: deps
+	@$(MAKE) --no-print-directory build-all
+
+deps:
+	@sh scripts/deps.sh
+
+test: deps
+	@$(MAKE) --no-print-directory build-all build-tests
+	@sh scripts/run_tests.sh $(TESTS)
+
+run: deps
+	@$(MAKE) --no-print-directory build-all
+	@sh scripts/run.sh
+
+bench: deps
+	@$(MAKE) --no-print-directory build-all build-bench
+	@for b in $(BENCHES); do echo "== $$b"; $$b || exit 1; done
+
+build-all: $(LIB) $(TOOLS)
+build-tests: $(TESTS)
+build-bench: $(BENCHES)
+
+$(LIB): $(LIB_OBJ)
+	@mkdir -p $(@D)
+	$(AR) rcs $@ $^
+
+$(BUILD)/obj/%.o: src/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -c $< -o $@
+
+$(BUILD)/%: tools/%.c $(LIB)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $< -o $@ $(LIB) $(LDLIBS)
+
+$(BUILD)/tests/%: tests/%.c tests/gs_test.h $(LIB)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $< -o $@ $(LIB) $(LDLIBS)
+
+$(BUILD)/bench/%: bench/%.c $(LIB)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $< -o $@ $(LIB) $(LDLIBS) $(BENCH_LDLIBS)
+
+clean:
+	rm -rf $(BUILD)
+
+-include $(wildcard $(BUILD)/obj/*.d $(BUILD)/*.d $(BUILD)/tests/*.d $(BUILD)/bench/*.d)
