@@ -30,6 +30,14 @@ BENCH_SRC := $(wildcard bench/bench_*.c)
 BENCHES   := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIB       := $(BUILD)/libgaitsim.a
 
+# LCM message types: lcm/<name>.lcm holds `package gaitsim;` and one `struct <name>`;
+# lcm-gen writes build/gen/gaitsim_<name>.{c,h}, compiled into the library.
+LCM_DEFS  := $(wildcard lcm/*.lcm)
+LCM_C     := $(LCM_DEFS:lcm/%.lcm=$(BUILD)/gen/gaitsim_%.c)
+LCM_H     := $(LCM_C:.c=.h)
+LIB_OBJ   += $(LCM_C:$(BUILD)/gen/%.c=$(BUILD)/obj/gen_%.o)
+BENCH_LDLIBS := -lopenblas
+
 .PHONY: all deps test run bench clean build-all build-tests build-bench
 .DEFAULT_GOAL := all
 
@@ -48,6 +56,7 @@ run: deps
 	@sh scripts/run.sh
 
 bench: deps
+	@sh scripts/deps.sh libopenblas-dev
 	@$(MAKE) --no-print-directory build-all build-bench
 	@for b in $(BENCHES); do echo "== $$b"; $$b || exit 1; done
 
@@ -59,9 +68,17 @@ $(LIB): $(LIB_OBJ)
 	@mkdir -p $(@D)
 	$(AR) rcs $@ $^
 
-$(BUILD)/obj/%.o: src/%.c
+$(BUILD)/obj/%.o: src/%.c | $(LCM_H)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -c $< -o $@
+
+$(BUILD)/gen/gaitsim_%.c $(BUILD)/gen/gaitsim_%.h: lcm/%.lcm
+	@mkdir -p $(@D)
+	lcm-gen -c --c-cpath $(BUILD)/gen --c-hpath $(BUILD)/gen $<
+
+$(BUILD)/obj/gen_%.o: $(BUILD)/gen/%.c | $(LCM_H)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -Wno-unused-parameter -c $< -o $@
 
 $(BUILD)/%: tools/%.c $(LIB)
 	@mkdir -p $(@D)
