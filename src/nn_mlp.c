@@ -1,0 +1,203 @@
+/* nn_mlp.c: activations, linear layers and the multilayer perceptron (forward/backward). */
+#include "gaitsim/nn.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char *const act_names[] = {"tanh", "relu", "elu", "identity"};
+
+const char *gs_activation_name(gs_activation a)
+{
+    return (unsigned)a < sizeof act_names / sizeof act_names[0] ? act_names[a] : "?";
+}
+
+int gs_activation_parse(const char *name, gs_activation *out)
+{
+    for (unsigned i = 0; i < sizeof act_names / sizeof act_names[0]; i++)
+        if (!strcmp(name, act_names[i])) {
+            *out = (gs_activation)i;
+            return 0;
+        }
+    return -1;
+}
+
+/* ELU with alpha = 1 (Clevert, Unterthiner & Hochreiter, ICLR 2016):
+ * f(x) = x for x > 0, exp(x) - 1 otherwise; f'(x) = 1 or f(x) + 1. */
+void gs_activation_forward(gs_activation a, float *y, const float *x, size_t n)
+{
+    switch (a) {
+    case GS_ACT_TANH:
+        for (size_t i = 0; i < n; i++) y[i] = tanhf(x[i]);
+        break;
+    case GS_ACT_RELU:
+        for (size_t i = 0; i < n; i++) y[i] = x[i] > 0.0f ? x[i] : 0.0f;
+        break;
+    case GS_ACT_ELU:
+        for (size_t i = 0; i < n; i++) y[i] = x[i] > 0.0f ? x[i] : expm1f(x[i]);
+        break;
+    case GS_ACT_IDENTITY:
+        if (y != x) memmove(y, x, n * sizeof *y);
+        break;
+    }
+}
+
+void gs_activation_backward(gs_activation a, float *dx, const float *dy, const float *y,
+                            size_t n)
+{
+    switch (a) {
+    case GS_ACT_TANH: /* d tanh = 1 - tanh^2 */
+        for (size_t i = 0; i < n; i++) dx[i] = dy[i] * (1.0f - y[i] * y[i]);
+        break;
+    case GS_ACT_RELU:
+        for (size_t i = 0; i < n; i++) dx[i] = y[i] > 0.0f ? dy[i] : 0.0f;
+        break;
+    case GS_ACT_ELU:
+        for (size_t i = 0; i < n; i++) dx[i] = y[i] > 0.0f ? dy[i] : dy[i] * (y[i] + 1.0f);
+        break;
+    case GS_ACT_IDENTITY:
+        if (dx != dy) memmove(dx, dy, n * sizeof *dx);
+        break;
+    }
+}
+
+void gs_linear_forward(float *out, const float *inp, const float *w, const float *b, int B,
+                       int nin, int nout)
+{
+    for (int r = 0; r < B; r++) memcpy(out + (size_t)r * nout, b, (size_t)nout * sizeof *out);
+    /* out (B x nout) += inp (B x nin) W^T: W^T(k, j) = w[j * nin + k]. */
+    gs_gemm(B, nout, nin, inp, nin, 1, w, 1, nin, out, nout);
+}
+
+void gs_linear_backward(float *dinp, float *dw, float *db, const float *dout, const float *inp,
+                        const float *w, int B, int nin, int nout)
+{
+    /* dW (nout x nin) += dout^T (nout x B) inp (B x nin). */
+    gs_gemm(nout, nin, B, dout, 1, nout, inp, nin, 1, dw, nin);
+    for (int r = 0; r < B; r++) {
+        const float *row = dout + (size_t)r * nout;
+        for (int j = 0; j < nout; j++) db[j] += row[j];
+    }
+    /* dinp (B x nin) += dout (B x nout) W (nout x nin). */
+    if (dinp) gs_gemm(B, nin, nout, dout, nout, 1, w, nin, 1, dinp, nin);
+}
+
+int gs_mlp_arch_check(const gs_mlp_arch *a, char *err, size_t errsz)
+{
+    if (a->n_layers < 1 || a->n_layers > GS_MLP_MAX_LAYERS) {
+        snprintf(err, errsz, "network has %d layers, expected 1 to %d", a->n_layers,
+                 GS_MLP_MAX_LAYERS);
+        return -1;
+    }
+    for (int l = 0; l <= a->n_layers; l++)
+        if (a->sizes[l] < 1 || a->sizes[l] > 65536) {
+            snprintf(err, errsz, "layer width %d is %d, expected 1 to 65536", l, a->sizes[l]);
+            return -1;
+        }
+    if ((unsigned)a->hidden > GS_ACT_IDENTITY) {
+        snprintf(err, errsz, "unknown activation %d", (int)a->hidden);
+        return -1;
+    }
+    return 0;
+}
+
+size_t gs_mlp_param_count(const gs_mlp_arch *a)
+{
+    size_t n = 0;
+    for (int l = 0; l < a->n_layers; l++)
+        n += (size_t)a->sizes[l + 1] * a->sizes[l] + (size_t)a->sizes[l + 1];
+    return n;
+}
+
+void gs_mlp_bind(gs_mlp *m, const gs_mlp_arch *a, float *params, float *grads)
+{
+    memset(m, 0, sizeof *m);
+    m->arch = *a;
+    size_t off = 0;
+    for (int l = 0; l < a->n_layers; l++) {
+        size_t nw = (size_t)a->sizes[l + 1] * a->sizes[l];
+        m->w[l] = params + off;
+        m->b[l] = params + off + nw;
+        if (grads) {
+            m->dw[l] = grads + off;
+            m->db[l] = grads + off + nw;
+        }
+        off += nw + (size_t)a->sizes[l + 1];
+    }
+}
+
+void gs_mlp_init(gs_mlp *m, gs_rng *rng, float out_gain)
+{
+    const gs_mlp_arch *a = &m->arch;
+    double hidden_gain = a->hidden == GS_ACT_RELU || a->hidden == GS_ACT_ELU ? sqrt(2.0) : 1.0;
+    for (int l = 0; l < a->n_layers; l++) {
+        int nin = a->sizes[l], nout = a->sizes[l + 1];
+        double g = l == a->n_layers - 1 ? out_gain : hidden_gain;
+        double sd = g / sqrt((double)nin);
+        for (size_t i = 0; i < (size_t)nin * nout; i++) m->w[l][i] = (float)(sd * gs_rng_normal(rng));
+        memset(m->b[l], 0, (size_t)nout * sizeof(float));
+    }
+}
+
+int gs_mlp_cache_alloc(gs_mlp_cache *c, const gs_mlp_arch *a, int max_batch)
+{
+    memset(c, 0, sizeof *c);
+    c->max_batch = max_batch;
+    for (int l = 0; l < a->n_layers; l++) {
+        size_t n = (size_t)max_batch * a->sizes[l + 1];
+        c->out[l] = aligned_alloc(64, ((n * sizeof(float)) + 63) / 64 * 64);
+        c->dout[l] = aligned_alloc(64, ((n * sizeof(float)) + 63) / 64 * 64);
+        if (!c->out[l] || !c->dout[l]) {
+            gs_mlp_cache_free(c);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+void gs_mlp_cache_free(gs_mlp_cache *c)
+{
+    for (int l = 0; l < GS_MLP_MAX_LAYERS; l++) {
+        free(c->out[l]);
+        free(c->dout[l]);
+    }
+    memset(c, 0, sizeof *c);
+}
+
+const float *gs_mlp_forward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B)
+{
+    const gs_mlp_arch *a = &m->arch;
+    const float *in = x;
+    for (int l = 0; l < a->n_layers; l++) {
+        int nout = a->sizes[l + 1];
+        gs_linear_forward(c->out[l], in, m->w[l], m->b[l], B, a->sizes[l], nout);
+        if (l < a->n_layers - 1)
+            gs_activation_forward(a->hidden, c->out[l], c->out[l], (size_t)B * nout);
+        in = c->out[l];
+    }
+    return in;
+}
+
+void gs_mlp_backward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B, const float *dy,
+                     float *dx)
+{
+    const gs_mlp_arch *a = &m->arch;
+    const float *d = dy; /* gradient wrt the pre-activation of layer l */
+    for (int l = a->n_layers - 1; l >= 0; l--) {
+        int nin = a->sizes[l], nout = a->sizes[l + 1];
+        const float *in = l ? c->out[l - 1] : x;
+        float *din = NULL;
+        if (l) {
+            din = c->dout[l - 1];
+            memset(din, 0, (size_t)B * nin * sizeof *din);
+        } else {
+            din = dx;
+        }
+        gs_linear_backward(din, m->dw[l], m->db[l], d, in, m->w[l], B, nin, nout);
+        if (l) {
+            gs_activation_backward(a->hidden, din, din, c->out[l - 1], (size_t)B * nin);
+            d = din;
+        }
+    }
+}
