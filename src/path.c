@@ -1,0 +1,157 @@
+/* path.c: muscle path geometry at a pose: active path points, muscle-tendon lengths,
+ * moment arms r = -dL/dq (OpenSim's sign) and their derivatives.
+ *
+ * The length L = sum |p_i+1 - p_i| over the active points. Its gradient is a sum over
+ * points of g_i . dp_i/dq with g_i = u_in - u_out (u the unit vectors of the segments
+ * arriving at and leaving point i). For a point on a body that coordinate c moves,
+ * dp/dq_c = w_c x p + v0_c (gs_kin_partials), so per body the points reduce to a
+ * "force" F_b = sum g_i and a "moment" T_b = sum p_i x g_i, and dL/dq_c = sum_b
+ * (w_c . T_b + v0_c . F_b), plus the motion of moving points in their body. */
+#include "gaitsim/kinematics.h"
+#include "mat3.h"
+
+#include <math.h>
+#include <string.h>
+
+#define PATH_MAX_BODIES 16
+
+static int point_is_active(const gs_path_point *p, const double *q)
+{
+    if (p->type != GS_POINT_CONDITIONAL) return 1;
+    double v = q[p->coord];
+    return v >= p->range[0] && v <= p->range[1];
+}
+
+static void point_local(const gs_path_point *p, const double *q, double loc[3])
+{
+    if (p->type != GS_POINT_MOVING) {
+        memcpy(loc, p->location, 3 * sizeof(double));
+        return;
+    }
+    for (int i = 0; i < 3; i++)
+        loc[i] = gs_function_value(&p->loc_fn[i], p->loc_coord[i] >= 0 ? q[p->loc_coord[i]] : 0.0);
+}
+
+static double muscle_length(const gs_model *m, gs_kin *k, int mus)
+{
+    const gs_muscle *mu = &m->muscles[mus];
+    double L = 0.0;
+    const double *prev = NULL;
+    for (int i = mu->point_begin; i < mu->point_begin + mu->npoint; i++) {
+        const gs_path_point *p = &m->points[i];
+        k->point_active[i] = (unsigned char)point_is_active(p, k->q);
+        if (!k->point_active[i]) continue;
+        double loc[3], *pos = &k->point_pos[3 * i];
+        point_local(p, k->q, loc);
+        gs_kin_point(k, p->body, loc, pos);
+        if (prev) {
+            double d0 = pos[0] - prev[0], d1 = pos[1] - prev[1], d2 = pos[2] - prev[2];
+            L += sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+        }
+        prev = pos;
+    }
+    return L;
+}
+
+void gs_path_lengths(const gs_model *m, gs_kin *k)
+{
+    for (int mus = 0; mus < m->nmuscle; mus++) k->mtu_length[mus] = muscle_length(m, k, mus);
+}
+
+/* dL/dq of one muscle into grad (ncoord), from the point positions of gs_path_lengths. */
+static void muscle_length_gradient(const gs_model *m, const gs_kin *k, int mus, double *grad)
+{
+    const gs_muscle *mu = &m->muscles[mus];
+    int bodies[PATH_MAX_BODIES], nb = 0;
+    double F[PATH_MAX_BODIES][3], T[PATH_MAX_BODIES][3];
+    memset(grad, 0, (size_t)m->ncoord * sizeof *grad);
+    int idx[256], n = 0;
+    for (int i = mu->point_begin; i < mu->point_begin + mu->npoint && n < 256; i++)
+        if (k->point_active[i]) idx[n++] = i;
+    for (int a = 0; a < n; a++) {
+        const gs_path_point *p = &m->points[idx[a]];
+        const double *pos = &k->point_pos[3 * idx[a]];
+        double g[3] = {0, 0, 0};
+        for (int side = -1; side <= 1; side += 2) {
+            int b = a + side;
+            if (b < 0 || b >= n) continue;
+            const double *o = &k->point_pos[3 * idx[b]];
+            double d[3] = {pos[0] - o[0], pos[1] - o[1], pos[2] - o[2]};
+            double len = sqrt(gs_v3_dot(d, d));
+            if (len > 0)
+                for (int i = 0; i < 3; i++) g[i] += d[i] / len; /* d|p - o|/dp */
+        }
+        int slot = 0;
+        while (slot < nb && bodies[slot] != p->body) slot++;
+        if (slot == nb) {
+            if (nb == PATH_MAX_BODIES) continue; /* paths cross far fewer bodies */
+            bodies[nb++] = p->body;
+            memset(F[slot], 0, sizeof F[slot]);
+            memset(T[slot], 0, sizeof T[slot]);
+        }
+        double t[3];
+        gs_v3_cross(pos, g, t);
+        for (int i = 0; i < 3; i++) { F[slot][i] += g[i]; T[slot][i] += t[i]; }
+        if (p->type == GS_POINT_MOVING) {
+            const double *R = k->body[p->body].R;
+            for (int i = 0; i < 3; i++) {
+                int c = p->loc_coord[i];
+                if (c < 0) continue;
+                double dl = gs_function_deriv(&p->loc_fn[i], k->q[c]);
+                grad[c] += dl * (R[0 + i] * g[0] + R[3 + i] * g[1] + R[6 + i] * g[2]);
+            }
+        }
+    }
+    for (int c = 0; c < m->ncoord; c++) {
+        const double *w = &k->coord_w[3 * c], *v0 = &k->coord_v0[3 * c];
+        const unsigned char *moves = &m->coord_moves_body[c * m->nbody];
+        double s = 0.0;
+        for (int s_ = 0; s_ < nb; s_++)
+            if (moves[bodies[s_]]) s += gs_v3_dot(w, T[s_]) + gs_v3_dot(v0, F[s_]);
+        grad[c] += s;
+    }
+}
+
+void gs_path_moment_arms(const gs_model *m, gs_kin *k)
+{
+    for (int mus = 0; mus < m->nmuscle; mus++) {
+        double *r = &k->moment_arm[(size_t)mus * m->ncoord];
+        muscle_length_gradient(m, k, mus, r);
+        for (int c = 0; c < m->ncoord; c++) r[c] = -r[c];
+    }
+}
+
+void gs_path_speeds(const gs_model *m, const gs_kin *k, const double *qdot, double *speed)
+{
+    for (int mus = 0; mus < m->nmuscle; mus++) {
+        const double *r = &k->moment_arm[(size_t)mus * m->ncoord];
+        double s = 0.0;
+        for (int c = 0; c < m->ncoord; c++) s -= r[c] * qdot[c];
+        speed[mus] = s;
+    }
+}
+
+/* Moment arm of muscle mus about coordinate c at coordinates q (k is scratch). */
+static double moment_arm_at(const gs_model *m, gs_kin *k, const double *q, int mus, int c, double *grad)
+{
+    gs_kin_forward(m, k, q);
+    gs_kin_partials(m, k);
+    k->mtu_length[mus] = muscle_length(m, k, mus);
+    muscle_length_gradient(m, k, mus, grad);
+    return -grad[c];
+}
+
+double gs_path_moment_arm_deriv(const gs_model *m, gs_kin *k, const double *q, int mus, int c, double h)
+{
+    double qq[512], grad[512];
+    if (m->ncoord > 512) return NAN;
+    memcpy(qq, q, (size_t)m->ncoord * sizeof *q);
+    qq[c] = q[c] + h;
+    double rp = moment_arm_at(m, k, qq, mus, c, grad);
+    qq[c] = q[c] - h;
+    double rm = moment_arm_at(m, k, qq, mus, c, grad);
+    gs_kin_forward(m, k, q);
+    gs_kin_partials(m, k);
+    gs_path_lengths(m, k);
+    return (rp - rm) / (2.0 * h);
+}

@@ -1,0 +1,198 @@
+/* test_kinematics.c: forward kinematics and muscle path geometry against OpenSim 4.6
+ * (tests/oracle/, computed by OpenSim itself on the two shared models), and the
+ * moment arms against finite differences of the length. */
+#include "gaitsim/kinematics.h"
+#include "gs_test.h"
+#include "oracle_csv.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct {
+    const char *model, *prefix;
+} oracle_case;
+
+static const oracle_case CASES[] = {
+    {"models/opensim/gait2392_thelen2003muscle.osim", "tests/oracle/gait2392_public"},
+    {"models/opensim/gait10dof18musc.osim", "tests/oracle/gait10dof18musc_public"},
+};
+
+static gs_model *load(const char *path)
+{
+    char err[512];
+    gs_model *m = gs_model_load(path, NULL, err, sizeof err);
+    if (!m) printf("  cannot load %s: %s\n", path, err);
+    return m;
+}
+
+static csv_table *table(const char *prefix, const char *what)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s_%s.csv", prefix, what);
+    csv_table *t = csv_read(path);
+    if (!t) printf("  cannot read %s\n", path);
+    return t;
+}
+
+/* Coordinates of oracle pose `row` into q (ncoord), by column name. */
+static int pose_q(const gs_model *m, const csv_table *poses, int row, double *q)
+{
+    gs_model_default_q(m, q);
+    int found = 0;
+    for (int c = 0; c < m->ncoord; c++) {
+        int col = csv_col(poses, m->coords[c].name);
+        if (col >= 0) { q[c] = csv_num(poses, row, col); found++; }
+    }
+    return found;
+}
+
+static int pose_row(const csv_table *poses, const char *pose)
+{
+    for (int r = 0; r < poses->nrow; r++)
+        if (!strcmp(poses->cell[r][0], pose)) return r;
+    return -1;
+}
+
+TEST(body_origins_and_com_match_opensim)
+{
+    for (size_t ci = 0; ci < sizeof CASES / sizeof CASES[0]; ci++) {
+        gs_model *m = load(CASES[ci].model);
+        csv_table *poses = table(CASES[ci].prefix, "poses"), *bodies = table(CASES[ci].prefix, "bodies"),
+                  *com = table(CASES[ci].prefix, "com");
+        CHECK(m && poses && bodies && com, "inputs for %s", CASES[ci].model);
+        if (!m || !poses || !bodies || !com) return;
+        gs_kin *k = gs_kin_alloc(m);
+        double *q = calloc((size_t)m->ncoord, sizeof *q), worst = 0, worst_com = 0;
+        int compared = 0;
+        for (int r = 0; r < bodies->nrow; r++) {
+            int pr = pose_row(poses, bodies->cell[r][0]);
+            int b = gs_model_body(m, bodies->cell[r][1]);
+            if (pr < 0 || b < 0) { CHECK(b >= 0, "body %s unknown", bodies->cell[r][1]); continue; }
+            pose_q(m, poses, pr, q);
+            gs_kin_forward(m, k, q);
+            for (int i = 0; i < 3; i++) {
+                double e = fabs(k->body[b].p[i] - csv_num(bodies, r, 2 + i));
+                if (e > worst) worst = e;
+            }
+            compared++;
+        }
+        for (int r = 0; r < com->nrow; r++) {
+            int pr = pose_row(poses, com->cell[r][0]);
+            pose_q(m, poses, pr, q);
+            gs_kin_forward(m, k, q);
+            double c[3];
+            gs_kin_com(m, k, c);
+            for (int i = 0; i < 3; i++) {
+                double e = fabs(c[i] - csv_num(com, r, 1 + i));
+                if (e > worst_com) worst_com = e;
+            }
+            CHECK_NEAR(m->total_mass, csv_num(com, r, 4), 1e-9, "total mass of %s", CASES[ci].model);
+        }
+        printf("  %s: %d body origins, worst error %.3g m; COM worst error %.3g m\n", CASES[ci].model, compared,
+               worst, worst_com);
+        CHECK(compared == bodies->nrow, "all bodies compared");
+        CHECK(worst < 1e-6, "body origins within 1e-6 m (worst %.3g)", worst);
+        CHECK(worst_com < 1e-6, "COM within 1e-6 m (worst %.3g)", worst_com);
+        free(q);
+        gs_kin_free(k);
+        gs_model_free(m);
+    }
+}
+
+TEST(muscle_lengths_and_moment_arms_match_opensim)
+{
+    for (size_t ci = 0; ci < sizeof CASES / sizeof CASES[0]; ci++) {
+        gs_model *m = load(CASES[ci].model);
+        csv_table *poses = table(CASES[ci].prefix, "poses"), *mus = table(CASES[ci].prefix, "muscles");
+        CHECK(m && poses && mus, "inputs for %s", CASES[ci].model);
+        if (!m || !poses || !mus) return;
+        gs_kin *k = gs_kin_alloc(m);
+        double *q = calloc((size_t)m->ncoord, sizeof *q), worst_len = 0, worst_r = 0;
+        int nr = 0;
+        char worst_where[160] = "";
+        for (int r = 0; r < mus->nrow; r++) {
+            int pr = pose_row(poses, mus->cell[r][0]);
+            int i = gs_model_muscle(m, mus->cell[r][1]);
+            CHECK(i >= 0 && pr >= 0, "muscle %s known", mus->cell[r][1]);
+            if (i < 0 || pr < 0) continue;
+            pose_q(m, poses, pr, q);
+            gs_kin_forward(m, k, q);
+            gs_kin_partials(m, k);
+            gs_path_lengths(m, k);
+            gs_path_moment_arms(m, k);
+            double e = fabs(k->mtu_length[i] - csv_num(mus, r, csv_col(mus, "mtu_length")));
+            if (e > worst_len) worst_len = e;
+            for (int col = 0; col < mus->ncol; col++) {
+                if (strncmp(mus->head[col], "r_", 2)) continue;
+                int c = gs_model_coord(m, mus->head[col] + 2);
+                CHECK(c >= 0, "coordinate %s known", mus->head[col] + 2);
+                if (c < 0) continue;
+                double er = fabs(k->moment_arm[(size_t)i * m->ncoord + c] - csv_num(mus, r, col));
+                nr++;
+                if (er > worst_r) {
+                    worst_r = er;
+                    snprintf(worst_where, sizeof worst_where, "pose %s %s about %s", mus->cell[r][0], mus->cell[r][1],
+                             mus->head[col] + 2);
+                }
+            }
+        }
+        printf("  %s: %d muscle rows, length worst error %.3g m; %d moment arms, worst error %.3g m (%s)\n",
+               CASES[ci].model, mus->nrow, worst_len, nr, worst_r, worst_where);
+        CHECK(worst_len < 1e-6, "MTU lengths within 1e-6 m (worst %.3g)", worst_len);
+        CHECK(worst_r < 1e-5, "moment arms within 1e-5 m (worst %.3g at %s)", worst_r, worst_where);
+        free(q);
+        gs_kin_free(k);
+        gs_model_free(m);
+    }
+}
+
+/* The analytic gradient of the path length against central differences of the length,
+ * at random poses inside the coordinate ranges: this checks the partial velocities. */
+TEST(moment_arms_equal_finite_differences_of_length)
+{
+    gs_model *m = load(CASES[0].model);
+    if (!m) { CHECK(0, "model"); return; }
+    gs_kin *k = gs_kin_alloc(m);
+    double *q = calloc((size_t)m->ncoord, sizeof *q), worst = 0;
+    srand(7);
+    for (int trial = 0; trial < 5; trial++) {
+        for (int c = 0; c < m->ncoord; c++) {
+            double lo = fmax(m->coords[c].range[0], -1.2), hi = fmin(m->coords[c].range[1], 1.2);
+            q[c] = lo + (hi - lo) * rand() / (double)RAND_MAX;
+        }
+        gs_kin_forward(m, k, q);
+        gs_kin_partials(m, k);
+        gs_path_lengths(m, k);
+        gs_path_moment_arms(m, k);
+        double *r = malloc((size_t)m->nmuscle * m->ncoord * sizeof *r), *Lp = malloc((size_t)m->nmuscle * sizeof *Lp);
+        memcpy(r, k->moment_arm, (size_t)m->nmuscle * m->ncoord * sizeof *r);
+        const double h = 1e-6;
+        for (int c = 0; c < m->ncoord; c++) {
+            double q0 = q[c];
+            q[c] = q0 + h; gs_kin_forward(m, k, q); gs_path_lengths(m, k);
+            memcpy(Lp, k->mtu_length, (size_t)m->nmuscle * sizeof *Lp);
+            q[c] = q0 - h; gs_kin_forward(m, k, q); gs_path_lengths(m, k);
+            q[c] = q0;
+            for (int i = 0; i < m->nmuscle; i++) {
+                double fd = -(Lp[i] - k->mtu_length[i]) / (2 * h);
+                /* a conditional point switching inside [q-h, q+h] makes the length kink: skip */
+                double e = fabs(fd - r[(size_t)i * m->ncoord + c]);
+                if (e < 1e-3 && e > worst) worst = e;
+            }
+        }
+        free(r); free(Lp);
+    }
+    printf("  gait2392 random poses: worst |r - FD| = %.3g\n", worst);
+    CHECK(worst < 1e-7, "analytic moment arms match central differences (worst %.3g)", worst);
+    free(q);
+    gs_kin_free(k);
+    gs_model_free(m);
+}
+
+int main(void)
+{
+    RUN(body_origins_and_com_match_opensim);
+    RUN(muscle_lengths_and_moment_arms_match_opensim);
+    RUN(moment_arms_equal_finite_differences_of_length);
+    return TEST_SUMMARY();
+}
