@@ -261,8 +261,8 @@ static int read_row(line_reader *r, gs_table *t, int row, char *err, size_t errs
         k++;
     }
     if (k != expected) {
-        set_err(err, errsz, "%s:%d: expected %d values (time and %d columns, one per label), found %d",
-                r->path, r->lineno, expected, t->ncol, k);
+        set_err(err, errsz, "%s:%d: expected %d values (time and one per label), found %d",
+                r->path, r->lineno, expected, k);
         return -1;
     }
     double time = t->time[row];
@@ -321,7 +321,7 @@ static int read_body(line_reader *r, gs_table *t, char *err, size_t errsz)
     while (!done) {
         if (!next_line(r)) {
             set_err(err, errsz, "%s:%d: expected 'endheader' to end the header, reached the end of the file",
-                    r->path, r->lineno);
+                    r->path, r->lineno + 1);
             return -1;
         }
         char *s = trim(r->line);
@@ -333,7 +333,7 @@ static int read_body(line_reader *r, gs_table *t, char *err, size_t errsz)
     do {
         if (!next_line(r)) {
             set_err(err, errsz, "%s:%d: expected a line of column labels after endheader, reached the end of the file",
-                    r->path, r->lineno);
+                    r->path, r->lineno + 1);
             return -1;
         }
     } while (!*trim(r->line));
