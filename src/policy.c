@@ -1,0 +1,89 @@
+/* policy.c: the Gaussian actor-critic (see gaitsim/policy.h). */
+#include "gaitsim/policy.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const double LOG_2PI = 1.8378770664093453;
+
+int gs_agent_init(gs_agent *a, int obs_size, int action_size, const int *hidden, int n_hidden,
+                  gs_activation act, float init_log_std, gs_rng *rng, char *err, size_t errsz)
+{
+    memset(a, 0, sizeof *a);
+    if (n_hidden < 0 || n_hidden > GS_MLP_MAX_LAYERS - 1) {
+        snprintf(err, errsz, "%d hidden layers, expected 0 to %d", n_hidden, GS_MLP_MAX_LAYERS - 1);
+        return -1;
+    }
+    gs_mlp_arch pa = {.n_layers = n_hidden + 1, .hidden = act};
+    pa.sizes[0] = obs_size;
+    for (int i = 0; i < n_hidden; i++) pa.sizes[i + 1] = hidden[i];
+    pa.sizes[n_hidden + 1] = action_size;
+    gs_mlp_arch va = pa;
+    va.sizes[n_hidden + 1] = 1;
+    if (gs_mlp_arch_check(&pa, err, errsz) || gs_mlp_arch_check(&va, err, errsz)) return -1;
+    a->pi_arch = pa;
+    a->v_arch = va;
+    size_t npi = gs_mlp_param_count(&pa), nv = gs_mlp_param_count(&va);
+    a->n_params = npi + (size_t)action_size + nv;
+    a->params = calloc(a->n_params, sizeof(float));
+    a->grads = calloc(a->n_params, sizeof(float));
+    a->adam_m = calloc(a->n_params, sizeof(float));
+    a->adam_v = calloc(a->n_params, sizeof(float));
+    if (!a->params || !a->grads || !a->adam_m || !a->adam_v) {
+        gs_agent_free(a);
+        snprintf(err, errsz, "out of memory for %zu parameters", a->n_params);
+        return -1;
+    }
+    gs_mlp_bind(&a->pi, &pa, a->params, a->grads);
+    a->log_std = a->params + npi;
+    a->dlog_std = a->grads + npi;
+    gs_mlp_bind(&a->v, &va, a->params + npi + action_size, a->grads + npi + action_size);
+    gs_mlp_init(&a->pi, rng, 0.01f);
+    gs_mlp_init(&a->v, rng, 1.0f);
+    for (int i = 0; i < action_size; i++) a->log_std[i] = init_log_std;
+    return 0;
+}
+
+void gs_agent_free(gs_agent *a)
+{
+    free(a->params);
+    free(a->grads);
+    free(a->adam_m);
+    free(a->adam_v);
+    memset(a, 0, sizeof *a);
+}
+
+float gs_gaussian_logp(const float *mean, const float *log_std, const float *act, int n)
+{
+    float s = 0.0f;
+    for (int i = 0; i < n; i++) {
+        float z = (act[i] - mean[i]) * expf(-log_std[i]);
+        s += -0.5f * z * z - log_std[i];
+    }
+    return s - 0.5f * (float)(n * LOG_2PI);
+}
+
+void gs_gaussian_logp_backward(const float *mean, const float *log_std, const float *act, int n,
+                               float dlogp, float *dmean, float *dlog_std)
+{
+    for (int i = 0; i < n; i++) {
+        float inv_var = expf(-2.0f * log_std[i]);
+        float d = act[i] - mean[i];
+        dmean[i] += dlogp * d * inv_var;
+        dlog_std[i] += dlogp * (d * d * inv_var - 1.0f);
+    }
+}
+
+float gs_gaussian_entropy(const float *log_std, int n)
+{
+    float s = 0.0f;
+    for (int i = 0; i < n; i++) s += log_std[i];
+    return s + 0.5f * (float)(n * (LOG_2PI + 1.0));
+}
+
+void gs_gaussian_entropy_backward(int n, float dh, float *dlog_std)
+{
+    for (int i = 0; i < n; i++) dlog_std[i] += dh;
+}

@@ -1,0 +1,108 @@
+/* ppo_rollout.c: collect n_steps x n_envs samples with the current policy.
+ *
+ * The calling thread runs the networks on all environments at once and samples actions
+ * (environment e from its own stream); the pool then steps the environments, each
+ * writing only its own rows. */
+#include "gaitsim/ppo.h"
+
+#include <math.h>
+#include <string.h>
+
+typedef struct {
+    gs_ppo *p;
+    int t; /* step being taken */
+} step_job;
+
+static void reset_env(gs_ppo *p, int e)
+{
+    float *obs = p->obs_raw + (size_t)e * p->obs_size;
+    p->envs[e]->reset(p->envs[e], gs_rng_u64(&p->env_rng[e]), obs);
+    p->ep_return[e] = 0.0;
+}
+
+static void start_env(void *ctx, int e)
+{
+    gs_ppo *p = ctx;
+    gs_normaliser_reset(&p->env_stats[e]);
+    p->ep_sum[e] = 0.0;
+    p->ep_count[e] = 0;
+    reset_env(p, e);
+}
+
+static void step_env(void *ctx, int e)
+{
+    step_job *j = ctx;
+    gs_ppo *p = j->p;
+    int D = p->obs_size, N = p->cfg.n_envs;
+    size_t i = (size_t)j->t * N + e;
+    float *obs = p->obs_raw + (size_t)e * D;
+    if (p->cfg.normalise_obs) gs_normaliser_add(&p->env_stats[e], obs);
+    gs_step_status s = p->envs[e]->step(p->envs[e], p->act + i * p->action_size, obs, &p->reward[i]);
+    p->status[i] = (uint8_t)s;
+    p->ep_return[e] += p->reward[i];
+    if (s == GS_STEP_CONTINUE) return;
+    p->ep_sum[e] += p->ep_return[e];
+    p->ep_count[e]++;
+    if (s == GS_STEP_TRUNCATED) memcpy(p->final_obs + (size_t)e * D, obs, (size_t)D * sizeof *obs);
+    reset_env(p, e);
+}
+
+/* V of n raw observations (rows of raw), normalised through scratch, into out (n). */
+static void values_of(gs_ppo *p, const float *raw, int n, float *out)
+{
+    gs_normaliser_apply(&p->norm, raw, p->mb_obs, n);
+    const float *v = gs_mlp_forward(&p->agent.v, &p->v_cache, p->mb_obs, n);
+    memcpy(out, v, (size_t)n * sizeof *out);
+}
+
+void gs_ppo_rollout(gs_ppo *p, gs_ppo_stats *st)
+{
+    int N = p->cfg.n_envs, T = p->cfg.n_steps, D = p->obs_size, A = p->action_size;
+    gs_agent *ag = &p->agent;
+    float std[A];
+    for (int k = 0; k < A; k++) std[k] = expf(ag->log_std[k]);
+    gs_pool_run(p->pool, N, start_env, p);
+    int trunc_idx[N];
+    for (int t = 0; t < T; t++) {
+        size_t row = (size_t)t * N;
+        float *obs = p->obs + row * D;
+        gs_normaliser_apply(&p->norm, p->obs_raw, obs, N);
+        const float *mean = gs_mlp_forward(&ag->pi, &p->pi_cache, obs, N);
+        const float *v = gs_mlp_forward(&ag->v, &p->v_cache, obs, N);
+        memcpy(p->value + row, v, (size_t)N * sizeof *v);
+        for (int e = 0; e < N; e++) {
+            float *a = p->act + (row + e) * A;
+            const float *mu = mean + (size_t)e * A;
+            for (int k = 0; k < A; k++) a[k] = mu[k] + std[k] * (float)gs_rng_normal(&p->env_rng[e]);
+            p->logp[row + e] = gs_gaussian_logp(mu, ag->log_std, a, A);
+        }
+        step_job job = {p, t};
+        gs_pool_run(p->pool, N, step_env, &job);
+        /* Bootstrap values of truncated episodes, gathered into contiguous rows. */
+        int nt = 0;
+        for (int e = 0; e < N; e++) {
+            p->boot[row + e] = 0.0f;
+            if (p->status[row + e] == GS_STEP_TRUNCATED) {
+                if (nt != e)
+                    memcpy(p->final_obs + (size_t)nt * D, p->final_obs + (size_t)e * D, (size_t)D * sizeof(float));
+                trunc_idx[nt++] = e;
+            }
+        }
+        if (nt) {
+            float vb[nt];
+            values_of(p, p->final_obs, nt, vb);
+            for (int k = 0; k < nt; k++) p->boot[row + trunc_idx[k]] = vb[k];
+        }
+    }
+    values_of(p, p->obs_raw, N, p->last_value);
+
+    double sum = 0.0;
+    int count = 0;
+    for (int e = 0; e < N; e++) {
+        sum += p->ep_sum[e];
+        count += p->ep_count[e];
+        if (p->cfg.normalise_obs) gs_normaliser_merge(&p->norm, &p->env_stats[e]);
+    }
+    st->episodes = count;
+    st->mean_return = count ? sum / count : NAN;
+}
