@@ -1,0 +1,250 @@
+/* stream_log.c: LCM event logs of a stream, and their replay into an OpenSim .mot
+ * (gaitsim/stream_msg.h). Logs are written by liblcm's lcm_eventlog API, the same code
+ * lcm-logger uses, so lcm-logplayer and lcm-spy read them. */
+#include "gaitsim/stream_msg.h"
+
+#include <errno.h>
+#include <lcm/eventlog.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+struct gs_log {
+    lcm_eventlog_t *log;
+    char *path;     /* final name */
+    char *partial;  /* path.partial, renamed to path on close */
+    long events;    /* events written */
+    int failed;     /* a write failed */
+};
+
+static void set_err(char *err, size_t errsz, const char *fmt, ...)
+{
+    if (!err || !errsz) return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, errsz, fmt, ap);
+    va_end(ap);
+}
+
+static char *join(const char *a, const char *b)
+{
+    size_t na = strlen(a), nb = strlen(b);
+    char *s = malloc(na + nb + 1);
+    if (s) { memcpy(s, a, na); memcpy(s + na, b, nb + 1); }
+    return s;
+}
+
+gs_log *gs_log_create(const char *path, char *err, size_t errsz)
+{
+    gs_log *l = calloc(1, sizeof *l);
+    if (!l || !(l->path = join(path, "")) || !(l->partial = join(path, ".partial"))) {
+        set_err(err, errsz, "%s: out of memory", path);
+        goto fail;
+    }
+    errno = 0;
+    l->log = lcm_eventlog_create(l->partial, "w");
+    if (!l->log) {
+        set_err(err, errsz, "%s: cannot create the log (%s)", l->partial, errno ? strerror(errno) : "error");
+        goto fail;
+    }
+    return l;
+fail:
+    if (l) { free(l->path); free(l->partial); free(l); }
+    return NULL;
+}
+
+int gs_log_write(gs_log *l, int64_t utime, const char *channel, const void *data, int len)
+{
+    lcm_eventlog_event_t ev = {
+        .eventnum = l->events, .timestamp = utime, .channellen = (int32_t)strlen(channel),
+        .datalen = len, .channel = (char *)channel, .data = (void *)data,
+    };
+    if (lcm_eventlog_write_event(l->log, &ev) != 0) { l->failed = 1; return -1; }
+    l->events++;
+    return 0;
+}
+
+long gs_log_events(const gs_log *l) { return l ? l->events : 0; }
+
+int gs_log_close(gs_log *l, char *err, size_t errsz)
+{
+    if (!l) return 0;
+    int rc = 0;
+    if (l->failed) { set_err(err, errsz, "%s: writing the log failed", l->partial); rc = -1; }
+    if (rc == 0 && (fflush(l->log->f) != 0 || fsync(fileno(l->log->f)) != 0)) {
+        set_err(err, errsz, "%s: cannot flush the log (%s)", l->partial, strerror(errno));
+        rc = -1;
+    }
+    lcm_eventlog_destroy(l->log);
+    if (rc == 0 && rename(l->partial, l->path) != 0) {
+        set_err(err, errsz, "%s: cannot rename to %s (%s)", l->partial, l->path, strerror(errno));
+        rc = -1;
+    }
+    free(l->path);
+    free(l->partial);
+    free(l);
+    return rc;
+}
+
+/* ---- replay ---- */
+
+/* The prefix of channel when it ends in one of our suffixes, else 0. */
+static int channel_prefix(const char *channel, char *prefix)
+{
+    const char *slash = strrchr(channel, '/');
+    if (!slash || (size_t)(slash - channel) >= GS_STREAM_PREFIX_MAX) return 0;
+    memcpy(prefix, channel, (size_t)(slash - channel));
+    prefix[slash - channel] = 0;
+    return gs_stream_prefix_valid(prefix) && gs_msg_channel_kind(prefix, channel) != GS_MSG_FOREIGN;
+}
+
+typedef struct {
+    int nrow, cap, ncoord;
+    double *time; /* nrow (s) */
+    double *q;    /* nrow x ncoord (rad, m) */
+} state_rows;
+
+static int rows_push(state_rows *r, double t, const double *q)
+{
+    if (r->nrow == r->cap) {
+        int cap = r->cap ? 2 * r->cap : 256;
+        double *nt = realloc(r->time, (size_t)cap * sizeof *nt);
+        if (!nt) return -1;
+        r->time = nt;
+        double *nq = realloc(r->q, (size_t)cap * (size_t)r->ncoord * sizeof *nq + 1);
+        if (!nq) return -1;
+        r->q = nq;
+        r->cap = cap;
+    }
+    r->time[r->nrow] = t;
+    memcpy(r->q + (size_t)r->nrow * r->ncoord, q, (size_t)r->ncoord * sizeof *q);
+    r->nrow++;
+    return 0;
+}
+
+/* Writes the .mot through a temporary file in the same directory: fsync, rename. */
+static int write_mot(const char *path, const gaitsim_model_description *d, const state_rows *r,
+                     char *err, size_t errsz)
+{
+    char *tmp = join(path, ".XXXXXX");
+    if (!tmp) { set_err(err, errsz, "%s: out of memory", path); return -1; }
+    int fd = mkstemp(tmp);
+    FILE *f = fd >= 0 ? fdopen(fd, "w") : NULL;
+    if (!f) {
+        set_err(err, errsz, "%s: cannot create a temporary file next to it (%s)", path, strerror(errno));
+        if (fd >= 0) { close(fd); unlink(tmp); }
+        free(tmp);
+        return -1;
+    }
+    fprintf(f, "Coordinates\nversion=1\nnRows=%d\nnColumns=%d\ninDegrees=yes\n"
+               "# replayed by gaitsim from model %s\nendheader\ntime",
+            r->nrow, r->ncoord + 1, d->model_name);
+    for (int c = 0; c < r->ncoord; c++) fprintf(f, "\t%s", d->coord_name[c]);
+    fputc('\n', f);
+    for (int i = 0; i < r->nrow; i++) {
+        fprintf(f, "%.10f", r->time[i]);
+        for (int c = 0; c < r->ncoord; c++) {
+            double v = r->q[(size_t)i * r->ncoord + c];
+            fprintf(f, "\t%.15g", d->coord_rotational[c] ? v * (180.0 / M_PI) : v);
+        }
+        fputc('\n', f);
+    }
+    int bad = ferror(f) || fflush(f) != 0 || fsync(fileno(f)) != 0;
+    bad |= fclose(f) != 0;
+    if (bad || rename(tmp, path) != 0) {
+        set_err(err, errsz, "%s: cannot write (%s)", path, strerror(errno));
+        unlink(tmp);
+        free(tmp);
+        return -1;
+    }
+    free(tmp);
+    return 0;
+}
+
+int gs_replay_to_mot(const char *log_path, const char *mot_path, const gs_replay_options *opt,
+                     gs_replay_result *res, char *err, size_t errsz)
+{
+    gs_replay_result local;
+    if (!res) res = &local;
+    memset(res, 0, sizeof *res);
+    res->env = opt && opt->env >= 0 ? opt->env : -1;
+    res->episode = opt && opt->episode >= 0 ? opt->episode : -1;
+    if (opt && opt->prefix) {
+        if (!gs_stream_prefix_valid(opt->prefix)) {
+            set_err(err, errsz, "prefix \"%s\": expected 1 to %d characters of A-Z a-z 0-9 _ . -",
+                    opt->prefix, GS_STREAM_PREFIX_MAX - 1);
+            return -1;
+        }
+        strcpy(res->prefix, opt->prefix);
+    }
+    errno = 0;
+    lcm_eventlog_t *log = lcm_eventlog_create(log_path, "r");
+    if (!log) {
+        set_err(err, errsz, "%s: cannot open the LCM log (%s)", log_path, errno ? strerror(errno) : "error");
+        return -1;
+    }
+    gs_msg model = { .kind = GS_MSG_FOREIGN };
+    state_rows rows = { .ncoord = -1 };
+    int rc = -1;
+    lcm_eventlog_event_t *ev;
+    while ((ev = lcm_eventlog_read_next_event(log))) {
+        res->events++;
+        char chan[GS_STREAM_CHANNEL_MAX];
+        if (ev->channellen <= 0 || ev->channellen >= (int32_t)sizeof chan) { lcm_eventlog_free_event(ev); continue; }
+        memcpy(chan, ev->channel, (size_t)ev->channellen);
+        chan[ev->channellen] = 0;
+        if (!res->prefix[0]) channel_prefix(chan, res->prefix);
+        gs_msg msg;
+        int kind = res->prefix[0] ? gs_msg_decode(res->prefix, chan, ev->data, ev->datalen, &msg, NULL) : 0;
+        lcm_eventlog_free_event(ev);
+        if (kind < 0) { res->malformed++; continue; }
+        if (kind == GS_MSG_MODEL) {
+            gs_msg_free(&model);
+            model = msg;
+            continue;
+        }
+        if (kind == GS_MSG_SIM_STATE) {
+            const gaitsim_sim_state *st = &msg.u.sim_state;
+            if (res->env < 0) res->env = st->env;
+            if (st->env == res->env && res->episode < 0) res->episode = st->episode;
+            if (rows.ncoord < 0 && st->env == res->env && st->episode == res->episode) rows.ncoord = st->ncoord;
+            int mine = st->env == res->env && st->episode == res->episode && st->ncoord == rows.ncoord &&
+                       isfinite(st->time) && (rows.nrow == 0 || st->time > rows.time[rows.nrow - 1]);
+            if (!mine) res->other++;
+            else if (rows_push(&rows, st->time, st->q)) {
+                set_err(err, errsz, "%s: out of memory after %d states", log_path, rows.nrow);
+                gs_msg_free(&msg);
+                goto done;
+            }
+        }
+        gs_msg_free(&msg);
+    }
+    res->rows = rows.nrow;
+    res->ncoord = rows.ncoord > 0 ? rows.ncoord : 0;
+    if (rows.nrow == 0) {
+        set_err(err, errsz, "%s: no %s/SIM_STATE message%s to replay (%ld events read, %ld malformed)",
+                log_path, res->prefix[0] ? res->prefix : "PREFIX",
+                res->env >= 0 ? " of the chosen environment" : "", res->events, res->malformed);
+        goto done;
+    }
+    if (model.kind != GS_MSG_MODEL) {
+        set_err(err, errsz, "%s: no %s/MODEL message: the .mot needs the coordinate names (record "
+                "with gaitsim-monitor --log, which asks the run for its model)", log_path, res->prefix);
+        goto done;
+    }
+    if (model.u.model.ncoord != rows.ncoord) {
+        set_err(err, errsz, "%s: the model description names %d coordinates, the states carry %d",
+                log_path, model.u.model.ncoord, rows.ncoord);
+        goto done;
+    }
+    rc = write_mot(mot_path, &model.u.model, &rows, err, errsz);
+done:
+    lcm_eventlog_destroy(log);
+    gs_msg_free(&model);
+    free(rows.time);
+    free(rows.q);
+    return rc;
+}
