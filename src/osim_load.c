@@ -240,6 +240,9 @@ typedef struct {
     int *joint_child;      /* per file joint, child body index */
     int *joint_parent;     /* per file joint, parent body index (-1 ground) */
     int nfile_joint;
+    int nwrapped;                      /* muscles whose path wrapping is ignored */
+    xmlNode *first_wrap;               /* the first such wrap, for the warning's line */
+    char first_wrapped[GS_NAME_MAX];   /* and its muscle */
 } build;
 
 static int body_index(const gs_model *m, const char *name)
@@ -669,8 +672,7 @@ static void read_path(build *B, xmlNode *mn, gs_muscle *mu)
     xmlNode *wraps = child(child(gp, "PathWrapSet"), "objects");
     for (xmlNode *w = wraps ? wraps->children : NULL; w; w = w->next)
         if (is_elem(w, NULL)) {
-            warn(&B->L, w, "muscle \"%s\": path wrapping is not supported and is ignored (its length differs from OpenSim's)",
-                 mu->name);
+            if (!B->nwrapped++) { B->first_wrap = w; snprintf(B->first_wrapped, GS_NAME_MAX, "%s", mu->name); }
             break;
         }
 }
@@ -819,6 +821,9 @@ static void read_end_effectors(build *B, const xmlNode *model)
 
 static void check_unsupported(build *B, const xmlNode *model)
 {
+    if (B->nwrapped)
+        warn(&B->L, B->first_wrap, "path wrapping is not supported and is ignored on %d muscle%s (the first is \"%s\"): "
+             "their lengths differ from OpenSim's", B->nwrapped, B->nwrapped == 1 ? "" : "s", B->first_wrapped);
     xmlNode *objs = objects_of(model, "ConstraintSet");
     for (xmlNode *n = objs ? objs->children : NULL; n; n = n->next)
         if (is_elem(n, NULL)) {

@@ -1,0 +1,197 @@
+/* test_osim_load.c: the .osim loader on good and bad input, the spline functions against
+ * exact answers, and subject scaling. */
+#include "gaitsim/kinematics.h"
+#include "gs_test.h"
+#include "../src/function.h"
+
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define SMALL_MODEL "models/opensim/gait10dof18musc.osim"
+
+static char *read_all(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *s = malloc((size_t)n + 1);
+    if (fread(s, 1, (size_t)n, f) != (size_t)n) { free(s); fclose(f); return NULL; }
+    s[n] = 0;
+    fclose(f);
+    return s;
+}
+
+/* The small model with the first occurrence of `from` replaced by `to`, in /tmp. */
+static const char *mutated(const char *name, const char *from, const char *to)
+{
+    static char path[256];
+    char *s = read_all(SMALL_MODEL);
+    if (!s) return NULL;
+    char *at = strstr(s, from);
+    if (!at) { free(s); return NULL; }
+    snprintf(path, sizeof path, "/tmp/gaitsim_test_%d_%s.osim", (int)getpid(), name);
+    FILE *f = fopen(path, "wb");
+    fwrite(s, 1, (size_t)(at - s), f);
+    fputs(to, f);
+    fputs(at + strlen(from), f);
+    fclose(f);
+    free(s);
+    return path;
+}
+
+/* Loads a bad file and checks the message names the file, a line, and `expect`. */
+static void expect_error(const char *name, const char *from, const char *to, const char *expect)
+{
+    const char *path = mutated(name, from, to);
+    CHECK(path != NULL, "%s: could not make the bad file (pattern \"%s\" not found)", name, from);
+    if (!path) return;
+    char err[512] = "";
+    gs_model *m = gs_model_load(path, NULL, err, sizeof err);
+    CHECK(m == NULL, "%s: the bad file was accepted", name);
+    gs_model_free(m);
+    char line_prefix[300];
+    snprintf(line_prefix, sizeof line_prefix, "%s:", path);
+    int has_line = strncmp(err, line_prefix, strlen(line_prefix)) == 0 && err[strlen(line_prefix)] >= '1' &&
+                   err[strlen(line_prefix)] <= '9';
+    CHECK(has_line, "%s: message should start with file:line: \"%s\"", name, err);
+    CHECK(strstr(err, expect) != NULL, "%s: message should mention \"%s\": \"%s\"", name, expect, err);
+    printf("  %-22s -> %s\n", name, err + strlen(line_prefix) - 0);
+    remove(path);
+}
+
+TEST(malformed_files_give_clear_errors)
+{
+    expect_error("bad_xml", "<BodySet name=\"bodyset\">", "<BodySet name=\"bodyset\"><unclosed>", "XML");
+    expect_error("missing_parent_body", "<socket_parent>/bodyset/femur_r</socket_parent>",
+                 "<socket_parent>/bodyset/femur_q</socket_parent>", "unknown body \"femur_q\"");
+    expect_error("negative_mass", "<mass>11.776999999999999</mass>", "<mass>-3</mass>", "mass");
+    expect_error("nan_mass", "<mass>11.776999999999999</mass>", "<mass>nan</mass>", "mass");
+    expect_error("text_mass", "<mass>11.776999999999999</mass>", "<mass>heavy</mass>", "<mass>");
+    expect_error("unknown_coordinate", "<coordinates>knee_angle_r</coordinates>",
+                 "<coordinates>knee_angle_x</coordinates>", "unknown coordinate \"knee_angle_x\"");
+    expect_error("empty_path", "<Millard2012EquilibriumMuscle name=\"hamstrings_r\">",
+                 "<Millard2012EquilibriumMuscle name=\"empty\"><max_isometric_force>1</max_isometric_force>"
+                 "<optimal_fiber_length>0.1</optimal_fiber_length><tendon_slack_length>0.1</tendon_slack_length>"
+                 "<GeometryPath><PathPointSet><objects></objects></PathPointSet></GeometryPath>"
+                 "</Millard2012EquilibriumMuscle><Millard2012EquilibriumMuscle name=\"hamstrings_r\">",
+                 "path has 0 points");
+    expect_error("unsupported_force", "<Millard2012EquilibriumMuscle name=\"hamstrings_r\">",
+                 "<PointActuator name=\"p\"/><Millard2012EquilibriumMuscle name=\"hamstrings_r\">", "not supported");
+    expect_error("bad_axis", "<axis>0 0 1</axis>", "<axis>0 0</axis>", "<axis>");
+
+    char err[512] = "";
+    gs_model *m = gs_model_load("/nonexistent/model.osim", NULL, err, sizeof err);
+    CHECK(!m && strstr(err, "/nonexistent/model.osim"), "missing file: \"%s\"", err);
+    m = gs_model_load("tests/gs_test.h", NULL, err, sizeof err);
+    CHECK(!m && strstr(err, "tests/gs_test.h"), "not XML: \"%s\"", err);
+}
+
+TEST(loads_the_shared_models_as_the_files_say)
+{
+    char err[512];
+    gs_model *m = gs_model_load("models/opensim/gait2392_thelen2003muscle.osim", NULL, err, sizeof err);
+    CHECK(m != NULL, "%s", err);
+    if (!m) return;
+    CHECK(m->nbody == 12 && gs_model_ndof(m) == 23 && m->nmuscle == 92, "gait2392: %d bodies %d dof %d muscles",
+          m->nbody, gs_model_ndof(m), m->nmuscle);
+    CHECK_NEAR(m->total_mass, 75.1646, 1e-9, "gait2392 mass (SUMMARY.md 1.1)");
+    int soleus = gs_model_muscle(m, "soleus_r");
+    CHECK(soleus >= 0, "soleus_r");
+    if (soleus >= 0) {
+        const gs_muscle *s = &m->muscles[soleus];
+        CHECK(s->type == GS_MUSCLE_THELEN2003, "Thelen");
+        CHECK_NEAR(s->max_isometric_force, 3549, 1e-9, "soleus Fmax");
+        CHECK_NEAR(s->optimal_fiber_length, 0.05, 1e-12, "soleus l_opt");
+        CHECK_NEAR(s->tendon_slack_length, 0.25, 1e-12, "soleus l_ts");
+        CHECK_NEAR(s->pennation_angle * 180 / M_PI, 25.0, 1e-4, "soleus pennation");
+        CHECK_NEAR(s->activation_time_constant, 0.01, 1e-12, "tau_act");
+        CHECK_NEAR(s->deactivation_time_constant, 0.04, 1e-12, "tau_deact");
+    }
+    int ncond = 0, nmoving = 0;
+    for (int p = 0; p < m->npoint; p++) {
+        ncond += m->points[p].type == GS_POINT_CONDITIONAL;
+        nmoving += m->points[p].type == GS_POINT_MOVING;
+    }
+    CHECK(ncond == 26 && nmoving == 8, "26 conditional and 8 moving points (SUMMARY.md 1): %d, %d", ncond, nmoving);
+    int knee = gs_model_coord(m, "knee_angle_r");
+    CHECK(knee >= 0 && m->coords[knee].motion == GS_COORD_ROTATIONAL, "knee is rotational");
+    int ty = gs_model_coord(m, "pelvis_ty");
+    CHECK(ty >= 0 && m->coords[ty].motion == GS_COORD_TRANSLATIONAL, "pelvis_ty is translational");
+    for (int b = 0; b < m->nbody; b++)
+        CHECK(m->bodies[b].parent < b, "body %s comes after its parent", m->bodies[b].name);
+    gs_model_free(m);
+}
+
+/* A SimmSpline through samples of a cubic reproduces that cubic exactly (the FMM end
+ * conditions match the third derivative of the cubic through the end knots), and a
+ * natural spline through a straight line is that line. */
+TEST(splines_reproduce_exact_functions)
+{
+    double x[7] = {-2, -1.3, -0.5, 0.1, 0.8, 1.5, 2.2}, y[7], yl[7];
+    for (int i = 0; i < 7; i++) {
+        y[i] = 0.3 * x[i] * x[i] * x[i] - 0.7 * x[i] * x[i] + 0.2 * x[i] - 1.1;
+        yl[i] = 2.5 * x[i] - 0.4;
+    }
+    gs_function s, n;
+    CHECK(gs_function_spline_init(&s, GS_FN_SIMM_SPLINE, 7, x, y) == 0, "init");
+    CHECK(gs_function_spline_init(&n, GS_FN_NATURAL_SPLINE, 7, x, yl) == 0, "init");
+    double worst = 0, worst_d = 0, worst_n = 0;
+    for (double t = -2; t <= 2.2; t += 0.01) {
+        double exact = 0.3 * t * t * t - 0.7 * t * t + 0.2 * t - 1.1, dexact = 0.9 * t * t - 1.4 * t + 0.2;
+        worst = fmax(worst, fabs(gs_function_value(&s, t) - exact));
+        worst_d = fmax(worst_d, fabs(gs_function_deriv(&s, t) - dexact));
+        worst_n = fmax(worst_n, fabs(gs_function_value(&n, t) - (2.5 * t - 0.4)));
+    }
+    CHECK(worst < 1e-12 && worst_d < 1e-11, "SimmSpline of a cubic: value error %.3g, slope error %.3g", worst, worst_d);
+    CHECK(worst_n < 1e-12, "natural spline of a line: %.3g", worst_n);
+    /* outside the knots: the end tangent */
+    double slope_end = gs_function_deriv(&s, 2.2);
+    CHECK_NEAR(gs_function_value(&s, 3.0), gs_function_value(&s, 2.2) + 0.8 * slope_end, 1e-12, "linear beyond the end");
+    gs_function_free(&s);
+    gs_function_free(&n);
+}
+
+TEST(scaling_to_the_paper_subject)
+{
+    char err[512];
+    gs_load_options opt = {.scale = 1, .height = 1.712, .mass = 65.4};
+    gs_model *a = gs_model_load(SMALL_MODEL, NULL, err, sizeof err);
+    gs_model *b = gs_model_load(SMALL_MODEL, &opt, err, sizeof err);
+    CHECK(a && b, "%s", err);
+    if (!a || !b) return;
+    CHECK_NEAR(b->total_mass, 65.4, 1e-9, "scaled mass");
+    double s = 1.712 / 1.80;
+    gs_kin *ka = gs_kin_alloc(a), *kb = gs_kin_alloc(b);
+    double qa[64], qb[64];
+    gs_model_default_q(a, qa);
+    gs_model_default_q(b, qb);
+    int knee = gs_model_coord(a, "knee_angle_r");
+    qa[knee] = qb[knee] = -0.7; /* a flexed knee: rotations keep their meaning */
+    gs_kin_forward(a, ka, qa);
+    gs_kin_forward(b, kb, qb);
+    int pelvis = gs_model_body(a, "pelvis"), calcn = gs_model_body(a, "calcn_r");
+    double da = 0, db = 0;
+    for (int i = 0; i < 3; i++) {
+        da += pow(ka->body[calcn].p[i] - ka->body[pelvis].p[i], 2);
+        db += pow(kb->body[calcn].p[i] - kb->body[pelvis].p[i], 2);
+    }
+    CHECK_NEAR(sqrt(db) / sqrt(da), s, 1e-9, "pelvis-to-heel distance scales with height");
+    gs_path_lengths(a, ka);
+    gs_path_lengths(b, kb);
+    CHECK_NEAR(kb->mtu_length[0] / ka->mtu_length[0], s, 1e-9, "muscle-tendon length scales with height");
+    CHECK_NEAR(b->muscles[0].optimal_fiber_length / a->muscles[0].optimal_fiber_length, s, 1e-12, "l_opt scales");
+    gs_kin_free(ka); gs_kin_free(kb);
+    gs_model_free(a); gs_model_free(b);
+}
+
+int main(void)
+{
+    RUN(malformed_files_give_clear_errors);
+    RUN(loads_the_shared_models_as_the_files_say);
+    RUN(splines_reproduce_exact_functions);
+    RUN(scaling_to_the_paper_subject);
+    return TEST_SUMMARY();
+}
