@@ -17,7 +17,8 @@
  * walk advances by the cycle's forward travel, about 1.44 m per 1.1445 s cycle for the
  * Rajagopal walk) and g_c = 0 for every other coordinate, which is then periodic. So a
  * progressing coordinate passes through the raw frames exactly; the others through the
- * raw frames minus d_c tau / T (a few tenths of a degree for the Rajagopal walk).
+ * raw frames minus d_c tau / T (for the Rajagopal walk |d_c| is up to 2.8 degrees in the
+ * legs and pelvis, 5.1 in the arm rotations).
  * pelvis_tz is periodic by default: its 1.4 cm drift per cycle is the subject's path
  * being 0.6 degrees off the laboratory x axis, which a 20 s walk should not copy.
  *
