@@ -2,6 +2,7 @@
  * reference walks in data/ (made by tools/gaitsim-make-reference.c).
  * Truth: the files' own frames, analytic periodic functions, central finite
  * differences, and the Rajagopal IK file the data were made from. */
+#include "gaitsim/kinematics.h"
 #include "gaitsim/reference.h"
 #include "gaitsim/storage.h"
 #include "gs_test.h"
@@ -373,6 +374,93 @@ TEST(tool_rebuilds_the_data)
           "a window past the file's end is an error");
 }
 
+/* The shared planar model with four foot spheres (radius r), written to path. */
+static int write_model_with_spheres(const char *path, double r)
+{
+    FILE *in = fopen(SHARED "gait10dof18musc/gait10dof18musc.osim", "r");
+    if (!in) return -1;
+    static char text[400000];
+    size_t n = fread(text, 1, sizeof text - 1, in);
+    fclose(in);
+    text[n] = '\0';
+    const char *anchor = "<ContactGeometrySet name=\"contactgeometryset\">\n\t\t\t<objects />";
+    char *at = strstr(text, anchor);
+    FILE *out = fopen(path, "w");
+    if (!at || !out) {
+        if (out) fclose(out);
+        return -1;
+    }
+    fwrite(text, 1, (size_t)(at - text), out);
+    fputs("<ContactGeometrySet name=\"contactgeometryset\"><objects>\n", out);
+    const char *spheres[4][3] = {{"heel_r", "calcn_r", "0.03 0.01 0"}, {"toe_r", "toes_r", "0.04 -0.005 0"},
+                                 {"heel_l", "calcn_l", "0.03 0.01 0"}, {"toe_l", "toes_l", "0.04 -0.005 0"}};
+    for (int k = 0; k < 4; k++)
+        fprintf(out, "<ContactSphere name=\"%s\"><socket_frame>/bodyset/%s</socket_frame><location>%s</location>"
+                     "<orientation>0 0 0</orientation><radius>%.17g</radius></ContactSphere>\n",
+                spheres[k][0], spheres[k][1], spheres[k][2], r);
+    fputs("</objects>", out);
+    fputs(at + strlen(anchor), out);
+    return fclose(out);
+}
+
+/* --ground: pelvis_ty shifted so the lowest sphere bottom over the cycle is at y = 0. */
+TEST(tool_puts_the_feet_on_the_ground)
+{
+    char model[2][256], out[2][256], cmd[1024], err[512] = "";
+    double offset[2] = {0, 0};
+    gs_table *plain = read_table("data/walk_planar18.mot");
+    for (int k = 0; k < 2; k++) {
+        snprintf(model[k], sizeof model[k], "/tmp/gs_test_reference_%d_model%d.osim", (int)getpid(), k);
+        snprintf(out[k], sizeof out[k], "/tmp/gs_test_reference_%d_ground%d.mot", (int)getpid(), k);
+        CHECK(write_model_with_spheres(model[k], 0.02 + 0.01 * k) == 0, "test model %s", model[k]);
+        snprintf(cmd, sizeof cmd, "build/gaitsim-make-reference %srajagopal/subject_walk_armless_coordinates.mot "
+                 "0.248 1.3925 planar18 %s --ground %s >/dev/null", SHARED, out[k], model[k]);
+        CHECK(system(cmd) == 0, "%s", cmd);
+        gs_table *t = read_table(out[k]);
+        gs_model *m = gs_model_load(model[k], NULL, err, sizeof err);
+        CHECK(m != NULL && m->nsphere == 4, "%s", err);
+        if (!t || !m || !plain) {
+            gs_table_free(t);
+            gs_model_free(m);
+            continue;
+        }
+        int ty = gs_table_column(t, "pelvis_ty");
+        offset[k] = t->values[ty] - plain->values[ty];
+        double worst = 0;
+        for (int i = 0; i < t->nrow; i++)
+            for (int c = 0; c < t->ncol; c++) {
+                double shift = c == ty ? offset[k] : 0.0;
+                worst = fmax(worst, fabs(t->values[(size_t)i * t->ncol + c] - plain->values[(size_t)i * t->ncol + c] - shift));
+            }
+        CHECK(worst < 2e-9, "only pelvis_ty changes, by one constant: %.3g", worst);
+        /* the lowest sphere bottom over the cycle, by forward kinematics of the shifted frames */
+        gs_kin *kin = gs_kin_alloc(m);
+        double q[16], lowest = INFINITY;
+        for (int i = 0; i < t->nrow && m->ncoord <= 16; i++) {
+            for (int c = 0; c < m->ncoord; c++) {
+                int col = gs_table_column(t, m->coords[c].name);
+                q[c] = t->values[(size_t)i * t->ncol + col] * (is_translation(m->coords[c].name) ? 1.0 : DEG);
+            }
+            gs_kin_forward(m, kin, q);
+            for (int s = 0; s < m->nsphere; s++) {
+                double p[3];
+                gs_kin_point(kin, m->spheres[s].body, m->spheres[s].location, p);
+                lowest = fmin(lowest, p[1] - m->spheres[s].radius);
+            }
+        }
+        CHECK_NEAR(lowest, 0.0, 2e-9, "lowest sphere bottom (m)");
+        printf("  spheres of radius %.2f m: pelvis_ty shift %+.4f m\n", 0.02 + 0.01 * k, offset[k]);
+        gs_kin_free(kin);
+        gs_model_free(m);
+        gs_table_free(t);
+        unlink(model[k]);
+        unlink(out[k]);
+    }
+    CHECK_NEAR(offset[1] - offset[0], 0.01, 2e-9, "1 cm larger spheres lift the pelvis by 1 cm");
+    CHECK(fabs(offset[0]) < 0.2, "a plausible shift %g m", offset[0]);
+    gs_table_free(plain);
+}
+
 int main(void)
 {
     RUN(data_files_have_the_cycle);
@@ -386,5 +474,6 @@ int main(void)
     RUN(load_onto_model_coordinates);
     RUN(data_match_the_rajagopal_ik);
     RUN(tool_rebuilds_the_data);
+    RUN(tool_puts_the_feet_on_the_ground);
     return TEST_SUMMARY();
 }

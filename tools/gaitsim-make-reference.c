@@ -1,7 +1,7 @@
 /* gaitsim-make-reference: cut one gait cycle out of an OpenSim IK motion and map it onto
  * one of gaitsim's coordinate sets, as a Storage file in degrees with time from 0.
  *
- *   gaitsim-make-reference SOURCE.mot T0 T1 fullbody92|planar18 OUT.mot
+ *   gaitsim-make-reference SOURCE.mot T0 T1 fullbody92|planar18 OUT.mot [--ground MODEL.osim]
  *
  * The cycle [T0, T1] is resampled at N + 1 equally spaced times (N = the number of source
  * sample intervals in the window, rounded), so that the first and last rows are exactly
@@ -14,7 +14,13 @@
  *    copied. The knee_angle_*_beta (patella), pro_sup and wrist columns are dropped.
  *  - planar18 (gait10dof18musc): the sagittal coordinates; its knee range is -120..10
  *    degrees and its own IK (subject01_walk_IK.mot) bends the knee to -69 degrees, so
- *    flexion is negative there too: negated. */
+ *    flexion is negative there too: negated.
+ *
+ * --ground MODEL.osim shifts pelvis_ty (the ground_pelvis translation along ground y) by
+ * one constant so that the lowest bottom of the model's contact spheres over the cycle,
+ * min over frames and spheres of (centre_y - radius), is at y = 0. */
+#include "gaitsim/kinematics.h"
+#include "gaitsim/model.h"
 #include "gaitsim/storage.h"
 
 #include <math.h>
@@ -58,10 +64,12 @@ static const coord_map planar18[] = {
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: gaitsim-make-reference SOURCE.mot T0 T1 fullbody92|planar18 OUT.mot\n"
+    fprintf(f, "usage: gaitsim-make-reference SOURCE.mot T0 T1 fullbody92|planar18 OUT.mot [--ground MODEL.osim]\n"
                "  Cuts the gait cycle [T0, T1] (s) out of an OpenSim IK file with Rajagopal 2016\n"
                "  coordinate names, maps it onto the coordinate set, and writes it in degrees\n"
-               "  with time from 0 (first and last rows one cycle apart).\n");
+               "  with time from 0 (first and last rows one cycle apart).\n"
+               "  --ground MODEL.osim: shift pelvis_ty so that the lowest contact-sphere bottom\n"
+               "  of MODEL over the cycle is at y = 0.\n");
 }
 
 static int parse_time(const char *s, double *out)
@@ -92,11 +100,67 @@ static double cubic_at(const gs_table *t, int c, double x)
     return sum;
 }
 
+/* The pelvis_ty shift (m) that puts the lowest contact-sphere bottom of the model at
+ * model_path over the frames of t (degrees) at y = 0. Returns 0, or -1 after a message. */
+static int ground_offset(const char *model_path, const gs_table *t, double *offset)
+{
+    char err[1024];
+    gs_model *m = gs_model_load(model_path, NULL, err, sizeof err);
+    if (!m) {
+        fprintf(stderr, "gaitsim-make-reference: %s\n", err);
+        return -1;
+    }
+    int rc = -1;
+    gs_kin *k = gs_kin_alloc(m);
+    double *q = calloc((size_t)m->ncoord + 1, sizeof *q);
+    int *col = calloc((size_t)m->ncoord + 1, sizeof *col);
+    if (!k || !q || !col) {
+        fprintf(stderr, "gaitsim-make-reference: out of memory\n");
+        goto done;
+    }
+    if (m->nsphere == 0) {
+        fprintf(stderr, "%s: expected contact spheres (ContactSphere) to put on the ground, found none\n", model_path);
+        goto done;
+    }
+    for (int c = 0; c < m->ncoord; c++)
+        if ((col[c] = gs_table_column(t, m->coords[c].name)) < 0 && !m->coords[c].locked) {
+            fprintf(stderr, "%s: coordinate %s is not in the reference's coordinate set\n", model_path,
+                    m->coords[c].name);
+            goto done;
+        }
+    double lowest = INFINITY;
+    for (int r = 0; r < t->nrow; r++) {
+        for (int c = 0; c < m->ncoord; c++) {
+            double unit = m->coords[c].motion == GS_COORD_ROTATIONAL ? M_PI / 180.0 : 1.0;
+            q[c] = col[c] < 0 ? m->coords[c].default_value : unit * t->values[(size_t)r * t->ncol + col[c]];
+        }
+        gs_kin_forward(m, k, q);
+        for (int s = 0; s < m->nsphere; s++) {
+            double p[3];
+            gs_kin_point(k, m->spheres[s].body, m->spheres[s].location, p);
+            lowest = fmin(lowest, p[1] - m->spheres[s].radius);
+        }
+    }
+    *offset = -lowest;
+    rc = 0;
+done:
+    free(col);
+    free(q);
+    gs_kin_free(k);
+    gs_model_free(m);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
     if (argc == 2 && (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0)) {
         usage(stdout);
         return 0;
+    }
+    const char *ground_model = NULL;
+    if (argc == 8 && strcmp(argv[6], "--ground") == 0) {
+        ground_model = argv[7];
+        argc = 6;
     }
     if (argc != 6) {
         usage(stderr);
@@ -163,6 +227,14 @@ int main(int argc, char **argv)
             double unit = map[i].rotational && !src->in_degrees ? 180.0 / M_PI : 1.0;
             dst->values[(size_t)r * nmap + i] = map[i].sign * unit * cubic_at(src, cols[i], t0 + tau);
         }
+    }
+    int ty = gs_table_column(dst, "pelvis_ty");
+    if (ground_model) {
+        double offset;
+        if (ground_offset(ground_model, dst, &offset)) goto done;
+        for (int r = 0; r < dst->nrow; r++) dst->values[(size_t)r * nmap + ty] += offset;
+        printf("%s: pelvis_ty shifted by %+.6f m to put the lowest contact sphere of %s on y = 0\n", out, offset,
+               ground_model);
     }
     if (gs_storage_write(out, dst, 10, err, sizeof err)) {
         fprintf(stderr, "gaitsim-make-reference: %s\n", err);
