@@ -835,6 +835,29 @@ static void check_unsupported(build *B, const xmlNode *model)
         if (is_elem(n, NULL)) { warn(&B->L, n, "controllers in the file are ignored"); break; }
 }
 
+/* The coordinates that can change muscle i's length (gs_muscle.crossed_*). */
+static void find_crossed_coords(gs_model *m)
+{
+    int total = 0;
+    m->crossed_coords = malloc(((size_t)m->nmuscle * (size_t)m->ncoord + 1) * sizeof *m->crossed_coords);
+    for (int i = 0; i < m->nmuscle; i++) {
+        gs_muscle *mu = &m->muscles[i];
+        mu->crossed_begin = total;
+        for (int c = 0; c < m->ncoord; c++) {
+            const unsigned char *moves = &m->coord_moves_body[(size_t)c * m->nbody];
+            int some = 0, all = 1, drives_point = 0;
+            for (int p = mu->point_begin; p < mu->point_begin + mu->npoint; p++) {
+                const gs_path_point *pt = &m->points[p];
+                some |= moves[pt->body];
+                all &= moves[pt->body];
+                drives_point |= pt->coord == c || pt->loc_coord[0] == c || pt->loc_coord[1] == c || pt->loc_coord[2] == c;
+            }
+            if ((some && !all) || drives_point) m->crossed_coords[total++] = c;
+        }
+        mu->ncrossed = total - mu->crossed_begin;
+    }
+}
+
 static void finish_model(gs_model *m)
 {
     m->total_mass = 0.0;
@@ -847,6 +870,7 @@ static void finish_model(gs_model *m)
             for (int k = 0; k < 6; k++)
                 if (j->axes[k].coord >= 0) m->coord_moves_body[j->axes[k].coord * m->nbody + b] = 1;
         }
+    find_crossed_coords(m);
 }
 
 void gs_model_scale(gs_model *m, double length_scale, double mass_scale);
@@ -929,6 +953,6 @@ void gs_model_free(gs_model *m)
     for (int p = 0; p < m->npoint; p++)
         for (int k = 0; k < 3; k++) free_function(&m->points[p].loc_fn[k]);
     free(m->bodies); free(m->joints); free(m->coords); free(m->muscles); free(m->points);
-    free(m->spheres); free(m->actuators); free(m->coord_moves_body);
+    free(m->spheres); free(m->actuators); free(m->coord_moves_body); free(m->crossed_coords);
     free(m);
 }

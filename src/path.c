@@ -6,7 +6,9 @@
  * arriving at and leaving point i). For a point on a body that coordinate c moves,
  * dp/dq_c = w_c x p + v0_c (gs_kin_partials), so per body the points reduce to a
  * "force" F_b = sum g_i and a "moment" T_b = sum p_i x g_i, and dL/dq_c = sum_b
- * (w_c . T_b + v0_c . F_b), plus the motion of moving points in their body. */
+ * (w_c . T_b + v0_c . F_b), plus the motion of moving points in their body. Only the
+ * coordinates a muscle crosses (gs_muscle.crossed_*) can have a non-zero moment arm: a
+ * coordinate that moves every point of the path moves it rigidly. */
 #include "gaitsim/kinematics.h"
 #include "mat3.h"
 
@@ -102,7 +104,8 @@ static void muscle_length_gradient(const gs_model *m, const gs_kin *k, int mus, 
             }
         }
     }
-    for (int c = 0; c < m->ncoord; c++) {
+    for (int ci = 0; ci < mu->ncrossed; ci++) {
+        int c = m->crossed_coords[mu->crossed_begin + ci];
         const double *w = &k->coord_w[3 * c], *v0 = &k->coord_v0[3 * c];
         const unsigned char *moves = &m->coord_moves_body[c * m->nbody];
         double s = 0.0;

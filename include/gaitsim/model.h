@@ -122,6 +122,7 @@ typedef struct {
     double minimum_activation;
     double default_activation;
     int point_begin, npoint;        /* path points [begin, begin+n) in model->points */
+    int crossed_begin, ncrossed;    /* coordinates it crosses: model->crossed_coords[begin..] */
 } gs_muscle;
 
 typedef struct {
@@ -159,6 +160,8 @@ typedef struct gs_model {
     int nactuator; gs_coord_actuator *actuators;
     gs_end_effector end_effectors[GS_EE_COUNT];
     unsigned char *coord_moves_body; /* ncoord x nbody: 1 if coordinate c moves body b */
+    int *crossed_coords;  /* per muscle, the coordinates that can change its length: those that
+                             move some but not all bodies of its path, or drive a moving point */
 } gs_model;
 
 typedef struct {
