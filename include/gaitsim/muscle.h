@@ -1,0 +1,180 @@
+/* gaitsim/muscle.h: the Thelen 2003 Hill-type muscle (Thelen, J Biomech Eng 125:70-77,
+ * 2003) with the curve forms and conventions of OpenSim's Thelen2003Muscle, and the
+ * CVODE integration of all muscle states of a model.
+ *
+ * Per muscle the state is (activation a, fiber length l_M). The fiber velocity follows
+ * from the equilibrium of tendon force and fiber force along the tendon, by inverting the
+ * force-velocity relation; the MTU speed does not enter it (it only moves the MTU length
+ * over a step). Units: N, m, s, rad. Normalized quantities carry an N suffix (lN = l /
+ * optimal fiber length, tlN = tendon length / tendon slack length, velocities vN in
+ * optimal fiber lengths per second divided by max_contraction_velocity).
+ * docs/muscles.md lists the equations, the singular corners and how they are handled. */
+#ifndef GAITSIM_MUSCLE_H
+#define GAITSIM_MUSCLE_H
+
+#include <stddef.h>
+#include "gaitsim/model.h"
+
+/* ---- one muscle: constants and pure functions (no allocation, thread-safe) ---- */
+
+/* Constants of one muscle, derived once from a gs_muscle by gs_thelen_init. */
+typedef struct {
+    double max_isometric_force;   /* F_max (N) */
+    double optimal_fiber_length;  /* l_opt (m) */
+    double tendon_slack_length;   /* l_ts (m) */
+    double max_fiber_velocity;    /* v_max * l_opt (m/s) */
+    double tau_activation;        /* s */
+    double tau_deactivation;      /* s */
+    double min_activation;        /* lower bound of a, >= 0.01 */
+    double default_activation;    /* initial a when none is given */
+    double tendon_toe_strain;     /* e_toe: end of the exponential toe region */
+    double tendon_klin;           /* slope of the linear region (normalized force per strain) */
+    double passive_strain;        /* FmaxMuscleStrain */
+    double kshape_active;         /* KshapeActive */
+    double kshape_passive;        /* KshapePassive */
+    double passive_scale;         /* 1 / (exp(KshapePassive) - 1) */
+    double Af;                    /* force-velocity shape factor */
+    double Flen;                  /* max normalized lengthening force */
+    double fv_threshold;          /* fv_linear_extrap_threshold (fraction of Flen) */
+    double height;                /* l_opt sin(pennation at optimal): constant thickness (m) */
+    double max_pennation;         /* largest pennation angle used (rad) */
+    double cos_max_pennation;     /* cos(max_pennation) */
+    double min_fiber_length;      /* l_M lower bound (m) */
+} gs_thelen;
+
+/* Fills p from m. Invalid or missing optional values take OpenSim's Thelen2003Muscle
+ * defaults (fv_linear_extrap_threshold 0.95, maximum_pennation_angle acos(0.1),
+ * minimum_activation 0.01); see docs/muscles.md. */
+void gs_thelen_init(gs_thelen *p, const gs_muscle *m);
+
+/* Curves (normalized); each writes its derivative into *d when d is not NULL. */
+double gs_thelen_fal(const gs_thelen *p, double lN, double *d);  /* active force-length, d/dlN */
+double gs_thelen_fpe(const gs_thelen *p, double lN, double *d);  /* passive force-length, d/dlN */
+double gs_thelen_fse(const gs_thelen *p, double tlN, double *d); /* tendon force-length, d/dtlN */
+
+/* Normalized fiber velocity vN from the normalized active fiber force F = a fal fv, with
+ * afl = a fal (Thelen 2003 eqs. 6-7 inverted, linearly extrapolated below F = 0 and
+ * above fv_threshold * Flen * afl). *dv_dF = dvN/dF when not NULL. */
+double gs_thelen_fiber_velocity(const gs_thelen *p, double a, double afl, double F, double *dv_dF);
+
+/* Activation rate da/dt (1/s) for excitation u (Thelen 2003 eq. 1-2, OpenSim's
+ * MuscleFirstOrderActivationDynamicModel); u and a are clamped to [min_activation, 1]. */
+double gs_thelen_activation_rate(const gs_thelen *p, double a, double u);
+
+/* cos of the pennation angle at fiber length lM (constant thickness), *dcos = d cos/d lM. */
+double gs_thelen_cos_pennation(const gs_thelen *p, double lM, double *dcos);
+
+/* Everything about one muscle at a state. */
+typedef struct {
+    double activation;            /* a clamped to [min_activation, 1] */
+    double fiber_length;          /* l_M clamped to >= min_fiber_length (m) */
+    double cos_pennation;         /* cos of the pennation angle */
+    double fiber_length_along_tendon; /* l_M cos(pennation) (m) */
+    double tendon_length;         /* MTU length - fiber length along tendon (m) */
+    double fal, fpe, fse;         /* curve values (normalized) */
+    double fv;                    /* force-velocity multiplier from the equilibrium */
+    double fiber_velocity;        /* dl_M/dt, lengthening positive (m/s) */
+    double activation_rate;       /* da/dt (1/s) */
+    double tendon_force;          /* N */
+    double fiber_stiffness;       /* K_M = dF_M,AT/dl_M,AT with a and fv held (N/m); 0 when clamped */
+    double tendon_stiffness;      /* K_T = dF_T/dl_T (N/m) */
+    double mtu_stiffness;         /* K_MTU = 1/(1/K_M + 1/K_T) (N/m); K_T when clamped */
+    int clamped;                  /* 1: fiber held at its minimum length (shortening stopped) */
+} gs_thelen_eval;
+
+/* Full evaluation at activation a, fiber length lM (m), excitation u and MTU length L (m). */
+void gs_thelen_evaluate(const gs_thelen *p, double a, double lM, double u, double L,
+                        gs_thelen_eval *out);
+
+/* State derivative only (the integrator's right-hand side): da/dt (1/s), dl_M/dt (m/s).
+ * Finite for every finite input. */
+void gs_thelen_derivative(const gs_thelen *p, double a, double lM, double u, double L,
+                          double *adot, double *lMdot);
+
+/* Tendon force (N) at fiber length lM and MTU length L. */
+double gs_thelen_tendon_force(const gs_thelen *p, double lM, double L);
+
+/* Static equilibrium at activation a and MTU length L: the fiber length at which the
+ * tendon force equals the fiber force along the tendon at zero fiber velocity (fv = 1),
+ * by Newton's method safeguarded by bisection. Writes *lM (m) and *force (tendon force, N).
+ * Returns GS_EQ_CONVERGED, or GS_EQ_AT_MIN_FIBER_LENGTH when even the shortest fiber
+ * pulls harder than the tendon (then *lM = min_fiber_length, *force = its tendon force). */
+enum { GS_EQ_CONVERGED = 0, GS_EQ_AT_MIN_FIBER_LENGTH = 1 };
+int gs_thelen_equilibrium(const gs_thelen *p, double a, double L, double *lM, double *force);
+
+/* ---- all muscles of a model, integrated by CVODE (one object per simulation) ---- */
+
+typedef enum {
+    GS_MUSCLE_LAYOUT_BANDED,     /* one CVODE system of 2n states, band matrix (bandwidth 1) */
+    GS_MUSCLE_LAYOUT_PER_MUSCLE  /* one 2-state CVODE system per muscle */
+} gs_muscle_layout;
+
+typedef struct {
+    double rtol;              /* CVODE relative tolerance (default 1e-6) */
+    double atol_activation;   /* absolute tolerance on activation (default 1e-8) */
+    double atol_fiber_length; /* absolute tolerance on fiber length (m, default 1e-9) */
+    int hold_mtu;             /* 1: MTU length held over a step; 0 (default): L + V (t - t0) */
+    gs_muscle_layout layout;  /* default GS_MUSCLE_LAYOUT_BANDED (see docs/muscles.md) */
+    long max_steps;           /* CVODE internal steps per physics step (default 5000) */
+} gs_muscle_options;
+
+void gs_muscle_options_default(gs_muscle_options *o);
+
+typedef struct gs_muscles gs_muscles;
+
+/* Counters since creation, for benchmarks. */
+typedef struct {
+    long steps;       /* physics steps taken */
+    long cv_steps;    /* CVODE internal steps */
+    long rhs_evals;   /* muscle right-hand sides evaluated (one muscle = 1) */
+    long jac_evals;   /* Jacobian evaluations (per system) */
+} gs_muscle_stats;
+
+/* Uses m->nmuscle and m->muscles only. opt may be NULL (defaults). Returns NULL and writes
+ * the reason into err on failure. States start at optimal fiber length and default
+ * activation. */
+gs_muscles *gs_muscles_create(const gs_model *m, const gs_muscle_options *opt,
+                              char *err, size_t errsz);
+void gs_muscles_free(gs_muscles *g);
+
+int gs_muscles_count(const gs_muscles *g);
+const gs_thelen *gs_muscles_params(const gs_muscles *g, int i);
+
+/* The paper's initial state: fiber at optimal length (zero velocity), activation from
+ * `activation` (nmuscle values) or each muscle's default when NULL, MTU lengths
+ * `mtu_length` (m) for gs_muscles_tendon_forces, or, when NULL, the lengths at which the
+ * tendon is slack. Clears an "unstable" status. */
+void gs_muscles_init_optimal(gs_muscles *g, const double *mtu_length, const double *activation);
+
+/* Static equilibrium at MTU lengths L (nmuscle, m): fiber lengths as
+ * gs_thelen_equilibrium gives them. Returns how many muscles sit at their minimum fiber
+ * length. Clears an "unstable" status. */
+int gs_muscles_init_equilibrium(gs_muscles *g, const double *mtu_length, const double *activation);
+
+/* Sets one muscle's state (activation, fiber length in m). */
+void gs_muscles_set_state(gs_muscles *g, int i, double activation, double fiber_length);
+
+/* Integrates all muscle states over [t, t + dt]. mtu_length and mtu_speed (nmuscle, m and
+ * m/s) are the skeleton's values at t; over the step the length is L + V (s - t), or held
+ * at L when hold_mtu is set (mtu_speed may then be NULL). excitation: nmuscle values in
+ * [0, 1]. Returns 0, or a negative CVODE flag: the run is then "unstable", the states keep
+ * their last good values, and every later step returns the same flag until an init. */
+int gs_muscles_step(gs_muscles *g, const double *mtu_length, const double *mtu_speed,
+                    const double *excitation, double dt);
+
+/* Tendon forces (N, nmuscle) at the current states and the MTU lengths at the end of
+ * the last step (or of the last init). */
+void gs_muscles_tendon_forces(const gs_muscles *g, double *force);
+
+/* Full evaluation of muscle i at its current state and end-of-step MTU length. */
+void gs_muscles_evaluate(const gs_muscles *g, int i, double excitation, gs_thelen_eval *out);
+
+double gs_muscles_activation(const gs_muscles *g, int i);   /* muscle i's activation */
+double gs_muscles_fiber_length(const gs_muscles *g, int i); /* muscle i's fiber length (m) */
+
+/* 0 while stable; else the CVODE flag, with *message (may be NULL) set to its text. */
+int gs_muscles_status(const gs_muscles *g, const char **message);
+
+gs_muscle_stats gs_muscles_get_stats(const gs_muscles *g);
+
+#endif

@@ -1,0 +1,287 @@
+/* test_muscle.c: the Thelen 2003 muscle against OpenSim 4.6 (equilibrium tendon force and
+ * fiber length of Gait2392 at the oracle's poses), its curve derivatives and stiffness
+ * against finite differences, and its singular corners. */
+#include <float.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gs_test.h"
+#include "gs_muscle_fixture.h"
+#include "gaitsim/muscle.h"
+
+#define ORACLE_MUSCLES "tests/oracle/gait2392_public_muscles.csv"
+#define ORACLE_POSES "tests/oracle/gait2392_public_poses.csv"
+
+static gs_model model; /* muscles only */
+
+/* Activation of each pose of the oracle (index = pose number). */
+static int read_pose_activations(double *act, int max)
+{
+    FILE *f = fopen(ORACLE_POSES, "r");
+    char line[8192], *fld[FIXTURE_MAX_COLS];
+    int n = 0;
+    if (!f || !fgets(line, sizeof line, f)) {
+        if (f) fclose(f);
+        return 0;
+    }
+    while (fgets(line, sizeof line, f)) {
+        if (fixture_split(line, fld, FIXTURE_MAX_COLS) < 2) continue;
+        int pose = atoi(fld[0]);
+        if (pose >= 0 && pose < max) act[pose] = atof(fld[1]), n = pose + 1 > n ? pose + 1 : n;
+    }
+    fclose(f);
+    return n;
+}
+
+TEST(equilibrium_matches_opensim)
+{
+    double act[64];
+    int nposes = read_pose_activations(act, 64);
+    CHECK(nposes == 6, "%s: %d poses, expected 6", ORACLE_POSES, nposes);
+    FILE *f = fopen(ORACLE_MUSCLES, "r");
+    CHECK(f != NULL, "cannot open %s", ORACLE_MUSCLES);
+    if (!f || nposes == 0) return;
+    char line[8192], *fld[FIXTURE_MAX_COLS];
+    CHECK(fgets(line, sizeof line, f) != NULL, "empty %s", ORACLE_MUSCLES);
+    int rows = 0, skipped = 0, at_min = 0, worst_row = -1, worst_l_row = -1;
+    double worst = 0, worst_l = 0;
+    char worst_name[GS_NAME_MAX] = "", worst_l_name[GS_NAME_MAX] = "";
+    while (fgets(line, sizeof line, f)) {
+        if (fixture_split(line, fld, FIXTURE_MAX_COLS) < 6) continue;
+        int pose = atoi(fld[0]);
+        int i = fixture_muscle_index(&model, fld[1]);
+        CHECK(i >= 0 && pose < nposes, "unknown muscle %s or pose %d", fld[1], pose);
+        if (i < 0 || pose >= nposes) continue;
+        if (atoi(fld[5]) == 1) {
+            skipped++;
+            continue;
+        }
+        double L = atof(fld[2]), F_os = atof(fld[3]), l_os = atof(fld[4]);
+        gs_thelen p;
+        gs_thelen_init(&p, &model.muscles[i]);
+        double lM, F;
+        int st = gs_thelen_equilibrium(&p, act[pose], L, &lM, &F);
+        double tol = fmax(0.01 * fabs(F_os), 1.0);
+        at_min += st == GS_EQ_AT_MIN_FIBER_LENGTH; /* OpenSim does not flag slack MTUs */
+        CHECK_NEAR(F, F_os, tol, "tendon force, pose %d %s", pose, fld[1]);
+        double lerr = fabs(lM - l_os) / l_os;
+        CHECK(lerr < 1e-3, "pose %d %s: fiber length %.9g, OpenSim %.9g", pose, fld[1], lM, l_os);
+        double e = fabs(F - F_os) / tol;
+        if (e > worst) worst = e, worst_row = pose, snprintf(worst_name, sizeof worst_name, "%s", fld[1]);
+        if (lerr > worst_l) worst_l = lerr, worst_l_row = pose, snprintf(worst_l_name, sizeof worst_l_name, "%s", fld[1]);
+        rows++;
+    }
+    fclose(f);
+    CHECK(rows == 550, "%d rows compared, expected 550 (%d skipped at minimum fiber length)", rows, skipped);
+    printf("  %d rows (%d skipped at min fiber length, %d slack at gaitsim's minimum): worst tendon force error %.3g of the "
+           "tolerance (pose %d %s), worst fiber length error %.3g relative (pose %d %s)\n",
+           rows, skipped, at_min, worst, worst_row, worst_name, worst_l, worst_l_row, worst_l_name);
+}
+
+/* Central difference of f at x with step h. */
+#define CENTRAL(f, x, h) (((f)((x) + (h)) - (f)((x) - (h))) / (2 * (h)))
+
+static gs_thelen P; /* the muscle the curve tests use */
+static double fal_of(double x) { return gs_thelen_fal(&P, x, NULL); }
+static double fpe_of(double x) { return gs_thelen_fpe(&P, x, NULL); }
+static double fse_of(double x) { return gs_thelen_fse(&P, x, NULL); }
+static double cos_of(double x) { return gs_thelen_cos_pennation(&P, x, NULL); }
+static double fv_a, fv_afl;
+static double fv_of(double F) { return gs_thelen_fiber_velocity(&P, fv_a, fv_afl, F, NULL); }
+
+static void check_derivative(double (*f)(double), double value_d, double x, double h, const char *what)
+{
+    double fd = CENTRAL(f, x, h);
+    CHECK(fabs(value_d - fd) <= 1e-6 * fmax(1.0, fabs(fd)), "%s at %.6g: analytic %.10g, finite difference %.10g",
+          what, x, value_d, fd);
+}
+
+TEST(curve_derivatives_match_finite_differences)
+{
+    int soleus = fixture_muscle_index(&model, "soleus_r");
+    CHECK(soleus >= 0, "soleus_r missing");
+    if (soleus < 0) return;
+    gs_thelen_init(&P, &model.muscles[soleus]); /* pennated (25 deg) */
+    double d;
+    for (double x = 0.3; x < 1.9; x += 0.0937) {
+        gs_thelen_fal(&P, x, &d);
+        check_derivative(fal_of, d, x, 1e-6, "f_AL");
+        if (fabs(x - 1.0) > 1e-3) {
+            gs_thelen_fpe(&P, x, &d);
+            check_derivative(fpe_of, d, x, 1e-6, "f_PE");
+        }
+    }
+    for (double x = 0.99; x < 1.06; x += 0.00173) {
+        if (fabs(x - 1.0) < 1e-4) continue;
+        gs_thelen_fse(&P, x, &d);
+        check_derivative(fse_of, d, x, 1e-8, "f_SE");
+    }
+    /* Tendon: continuous slope where toe meets line, force 1 at FmaxTendonStrain. */
+    double e_toe = P.tendon_toe_strain, dl, dr;
+    gs_thelen_fse(&P, 1 + e_toe - 1e-9, &dl);
+    gs_thelen_fse(&P, 1 + e_toe + 1e-9, &dr);
+    CHECK_NEAR(dl, dr, 1e-5 * dr, "tendon slope continuous at the toe strain");
+    CHECK_NEAR(gs_thelen_fse(&P, 1 + model.muscles[soleus].FmaxTendonStrain, NULL), 1.0, 1e-12,
+               "f_SE = 1 at FmaxTendonStrain");
+    CHECK_NEAR(gs_thelen_fpe(&P, 1 + P.passive_strain, NULL), 1.0, 1e-12, "f_PE = 1 at FmaxMuscleStrain");
+    for (double lM = P.min_fiber_length * 1.01; lM < 2 * P.optimal_fiber_length; lM += 0.003) {
+        gs_thelen_cos_pennation(&P, lM, &d);
+        check_derivative(cos_of, d, lM, 1e-8, "cos(pennation)");
+    }
+    /* Force-velocity inverse: every region (extrapolated concentric, concentric,
+     * eccentric, extrapolated eccentric), and vN = 0 at F = a f_AL. */
+    double acts[] = {0.01, 0.3, 1.0}, fals[] = {0.2, 1.0};
+    for (int ia = 0; ia < 3; ia++)
+        for (int il = 0; il < 2; il++) {
+            fv_a = acts[ia];
+            fv_afl = acts[ia] * fals[il];
+            CHECK_NEAR(fv_of(fv_afl), 0.0, 1e-15, "vN(a f_AL) = 0");
+            double Fmax = P.fv_threshold * P.Flen * fv_afl;
+            double pts[] = {-0.5, 0.1, 0.5, 0.9, 1.2, 1.5, 0.99 * P.fv_threshold * P.Flen, 2.0};
+            for (int k = 0; k < 8; k++) {
+                double F = pts[k] * fv_afl;
+                if (fabs(F - Fmax) < 1e-6 * fv_afl || fabs(F) < 1e-6 * fv_afl) continue;
+                gs_thelen_fiber_velocity(&P, fv_a, fv_afl, F, &d);
+                check_derivative(fv_of, d, F, 1e-7 * fv_afl, "dvN/dF");
+                CHECK(d > 0, "velocity increases with force (a %g, F %g): slope %g", fv_a, F, d);
+            }
+            /* Continuity at the switches into the extrapolations. */
+            CHECK_NEAR(fv_of(-1e-12), fv_of(1e-12), 1e-6 * fabs(fv_of(0)), "v continuous at F = 0");
+            CHECK_NEAR(fv_of(Fmax * (1 - 1e-12)), fv_of(Fmax * (1 + 1e-12)), 1e-6 * fabs(fv_of(Fmax)),
+                       "v continuous at the eccentric threshold");
+        }
+    /* Thelen 2003 eq. 6 at isometric force: zero; concentric at F = 0: -(0.25 + 0.75 a). */
+    fv_a = 1.0; fv_afl = 1.0;
+    CHECK_NEAR(fv_of(0.0), -1.0, 1e-12, "max shortening velocity at full activation, F = 0");
+}
+
+/* Series stiffness K_MTU against the slope of the equilibrium force with respect to the MTU
+ * length, for every muscle at a spread of lengths and activations. */
+TEST(mtu_stiffness_matches_equilibrium_slope)
+{
+    int checked = 0;
+    double worst = 0;
+    for (int i = 0; i < model.nmuscle; i++) {
+        gs_thelen p;
+        gs_thelen_init(&p, &model.muscles[i]);
+        double a_list[] = {0.02, 0.2, 0.7};
+        for (int ia = 0; ia < 3; ia++)
+            for (double s = 0.9; s <= 1.25; s += 0.07) {
+                double a = a_list[ia];
+                double L = s * (p.optimal_fiber_length + p.tendon_slack_length);
+                double lM, F, lp, Fp, lm, Fm;
+                if (gs_thelen_equilibrium(&p, a, L, &lM, &F) != GS_EQ_CONVERGED) continue;
+                gs_thelen_eval ev;
+                gs_thelen_evaluate(&p, a, lM, a, L, &ev);
+                double tstrain = ev.tendon_length / p.tendon_slack_length - 1;
+                double lN = lM / p.optimal_fiber_length;
+                /* skip the kinks: slack tendon edge, passive onset at lN = 1 */
+                if (tstrain < 1e-4 || fabs(lN - 1) < 1e-4) continue;
+                double h = 1e-7 * L;
+                gs_thelen_equilibrium(&p, a, L + h, &lp, &Fp);
+                gs_thelen_equilibrium(&p, a, L - h, &lm, &Fm);
+                double fd = (Fp - Fm) / (2 * h);
+                CHECK_NEAR(ev.fv, 1.0, 1e-6, "fv = 1 at the static equilibrium (%s)", p.optimal_fiber_length > 0 ? model.muscles[i].name : "");
+                CHECK_NEAR(ev.mtu_stiffness, fd, 0.01 * fabs(fd) + 1e-6, "K_MTU of %s at a %g, L %g",
+                           model.muscles[i].name, a, L);
+                CHECK_NEAR(ev.tendon_force, F, 1e-9 * p.max_isometric_force, "tendon force of the evaluation");
+                if (fd != 0) worst = fmax(worst, fabs(ev.mtu_stiffness - fd) / fabs(fd));
+                checked++;
+            }
+    }
+    CHECK(checked > 1000, "only %d equilibria checked", checked);
+    printf("  %d equilibria: worst K_MTU relative error %.3g\n", checked, worst);
+}
+
+/* At equilibrium the state derivative is zero: the fiber velocity follows from the force
+ * balance. A perturbed state moves back toward it (the tendon pulls a short fiber long). */
+TEST(equilibrium_is_a_rest_point)
+{
+    int i = fixture_muscle_index(&model, "vas_int_r");
+    gs_thelen p;
+    gs_thelen_init(&p, &model.muscles[i]);
+    double L = p.optimal_fiber_length + p.tendon_slack_length * 1.02, lM, F, adot, ldot;
+    CHECK(gs_thelen_equilibrium(&p, 0.3, L, &lM, &F) == GS_EQ_CONVERGED, "converges");
+    gs_thelen_derivative(&p, 0.3, lM, 0.3, L, &adot, &ldot);
+    CHECK_NEAR(ldot, 0.0, 1e-9, "fiber velocity at equilibrium");
+    CHECK_NEAR(adot, 0.0, 0, "activation at rest when equal to the excitation");
+    gs_thelen_derivative(&p, 0.3, lM * 0.98, 0.3, L, &adot, &ldot);
+    CHECK(ldot > 0, "shortened fiber lengthens (%g)", ldot);
+    gs_thelen_derivative(&p, 0.3, lM * 1.02, 0.3, L, &adot, &ldot);
+    CHECK(ldot < 0, "lengthened fiber shortens (%g)", ldot);
+}
+
+/* Thelen 2003 eq. 1-2: the time constant rises with activation (tau_a (0.5 + 1.5 a)) and
+ * falls in deactivation (tau_d / (0.5 + 1.5 a)). */
+TEST(activation_dynamics)
+{
+    gs_thelen p;
+    gs_thelen_init(&p, &model.muscles[0]);
+    CHECK_NEAR(gs_thelen_activation_rate(&p, 0.2, 1.0), 0.8 / (0.01 * 0.8), 1e-9, "rising");
+    CHECK_NEAR(gs_thelen_activation_rate(&p, 0.6, 0.1), -0.5 / (0.04 / 1.4), 1e-9, "falling");
+    CHECK_NEAR(gs_thelen_activation_rate(&p, 0.01, 0.0), 0.0, 0, "held at minimum activation");
+    CHECK_NEAR(gs_thelen_activation_rate(&p, 1.0, 2.0), 0.0, 0, "held at 1");
+}
+
+/* Zero activation, fiber at or below its minimum length, slack tendon, extreme lengths,
+ * maximal pennation: every output finite, no NaN. */
+TEST(singular_corners_stay_finite)
+{
+    int n = 0;
+    for (int i = 0; i < model.nmuscle; i++) {
+        gs_muscle m = model.muscles[i];
+        m.maximum_pennation_angle = M_PI / 2; /* asks for cos(pennation) -> 0 */
+        m.minimum_activation = 0;             /* asks for a = 0 */
+        gs_thelen p;
+        gs_thelen_init(&p, &m);
+        CHECK(p.cos_max_pennation >= 0.0099, "%s: cos max pennation %g", m.name, p.cos_max_pennation);
+        double lopt = p.optimal_fiber_length, lts = p.tendon_slack_length;
+        double as[] = {0.0, -1.0, 1e-9, 1.0, 5.0};
+        double ls[] = {-1.0, 0.0, p.min_fiber_length, 1e-3 * lopt, lopt, 3 * lopt, 30 * lopt};
+        double Ls[] = {0.0, lts, lts + lopt, 2 * (lts + lopt), 10 * (lts + lopt)};
+        for (int ia = 0; ia < 5; ia++)
+            for (int il = 0; il < 7; il++)
+                for (int iL = 0; iL < 5; iL++) {
+                    gs_thelen_eval ev;
+                    gs_thelen_evaluate(&p, as[ia], ls[il], 0.5, Ls[iL], &ev);
+                    double s = ev.fiber_velocity + ev.activation_rate + ev.tendon_force + ev.fv +
+                               ev.fiber_stiffness + ev.tendon_stiffness + ev.mtu_stiffness + ev.cos_pennation;
+                    CHECK(isfinite(s), "%s: a %g lM %g L %g: v %g adot %g F %g K %g %g %g", m.name, as[ia],
+                          ls[il], Ls[iL], ev.fiber_velocity, ev.activation_rate, ev.tendon_force,
+                          ev.fiber_stiffness, ev.tendon_stiffness, ev.mtu_stiffness);
+                    CHECK(ev.cos_pennation >= 0.0099, "cos(pennation) bounded away from 0");
+                    if (ls[il] <= p.min_fiber_length) {
+                        CHECK(ev.fiber_velocity >= 0, "%s: fiber at its minimum does not shorten", m.name);
+                    }
+                    double lM, F;
+                    gs_thelen_equilibrium(&p, as[ia], Ls[iL], &lM, &F);
+                    CHECK(isfinite(lM) && isfinite(F) && lM >= p.min_fiber_length, "%s: equilibrium %g %g",
+                          m.name, lM, F);
+                    n++;
+                }
+        /* MTU shorter than the tendon: slack, zero force, fiber at its minimum. */
+        double lM, F;
+        CHECK(gs_thelen_equilibrium(&p, 0.5, 0.9 * lts, &lM, &F) == GS_EQ_AT_MIN_FIBER_LENGTH,
+              "%s: slack MTU puts the fiber at its minimum", m.name);
+        CHECK_NEAR(F, 0.0, 0, "slack tendon carries no force");
+    }
+    CHECK(n > 10000, "%d corner evaluations", n);
+}
+
+int main(void)
+{
+    if (fixture_load_muscles(&model) != 0) {
+        printf("FAIL fixture: cannot read the Gait2392 muscle table\n");
+        return 1;
+    }
+    RUN(equilibrium_matches_opensim);
+    RUN(curve_derivatives_match_finite_differences);
+    RUN(mtu_stiffness_matches_equilibrium_slope);
+    RUN(equilibrium_is_a_rest_point);
+    RUN(activation_dynamics);
+    RUN(singular_corners_stay_finite);
+    free(model.muscles);
+    return TEST_SUMMARY();
+}
