@@ -13,8 +13,9 @@
 /* ---- log-gamma ---- */
 
 /* A&S 6.1.40: ln Gamma(z) ~ (z - 1/2) ln z - z + ln(2 pi)/2 + sum_m B_2m / (2m (2m-1) z^(2m-1)),
- * used for z >= 10 where the first omitted term (691/360360 z^-11) is below 2e-14;
- * smaller arguments are shifted up by Gamma(x + 1) = x Gamma(x) (A&S 6.1.15). */
+ * seven terms (B_2 .. B_14), used for z >= 10 where the first omitted one (3617/122400
+ * z^-15) is below 3e-17; smaller arguments are shifted up by Gamma(x + 1) = x Gamma(x)
+ * (A&S 6.1.15). */
 double gs_lgamma(double x)
 {
     if (!(x > 0.0)) return HUGE_VAL;
@@ -25,7 +26,8 @@ double gs_lgamma(double x)
     }
     double z2 = 1.0 / (x * x);
     double series = (1.0 / 12.0 + z2 * (-1.0 / 360.0 + z2 * (1.0 / 1260.0 +
-                     z2 * (-1.0 / 1680.0 + z2 * (1.0 / 1188.0))))) / x;
+                     z2 * (-1.0 / 1680.0 + z2 * (1.0 / 1188.0 + z2 * (-691.0 / 360360.0 +
+                     z2 * (1.0 / 156.0))))))) / x;
     return (x - 0.5) * log(x) - x + 0.91893853320467274178 /* ln(2 pi)/2 */ + series - log(shift);
 }
 
