@@ -328,21 +328,27 @@ TEST(data_match_the_rajagopal_ik)
             CHECK(s >= 0, "%s in the source", t->labels[c]);
             if (s < 0) continue;
             double sign = strncmp(t->labels[c], "knee_angle", 10) == 0 ? -1.0 : 1.0;
+            /* pelvis_ty is shifted by one constant (feet on the ground): the first row's
+             * shift, known to the ty curvature error (1e-5 m) */
+            int ty = strcmp(t->labels[c], "pelvis_ty") == 0;
+            double shift = ty ? t->values[c] - gs_table_interp(src, s, 0.248) : 0.0;
+            if (ty) CHECK(shift < 0.0 && shift > -0.05, "%s: pelvis_ty shift %g m", t->labels[c], shift);
             for (int i = 0; i < t->nrow; i++) {
                 double ts = 0.248 + t->time[i];
                 int j = (int)floor(ts / 0.01 + 1e-9);
                 double y[4];
                 for (int k = 0; k < 4; k++) y[k] = src->values[(size_t)(j - 1 + k) * src->ncol + s];
                 double bound = fmax(fabs(y[2] - 2 * y[1] + y[0]), fabs(y[3] - 2 * y[2] + y[1])) / 8 + 1e-9;
-                double e = fabs(t->values[(size_t)i * t->ncol + c] - sign * gs_table_interp(src, s, ts));
+                double e = fabs(t->values[(size_t)i * t->ncol + c] - shift - sign * gs_table_interp(src, s, ts));
                 worst = e > worst ? e : worst;
-                over += e > bound;
+                over += e > bound + (ty ? 1e-4 : 0.0);
             }
         }
     }
     CHECK(over == 0, "%d values are not the source's cubic interpolant (sign applied)", over);
     CHECK(worst < 0.3, "largest difference from the linearly interpolated source (deg or m) %.3g", worst);
     for (int c = 0; c < pl->ncol; c++) {
+        if (strcmp(pl->labels[c], "pelvis_ty") == 0) continue; /* each model's own feet */
         int k = gs_table_column(fb, pl->labels[c]), same = k >= 0;
         for (int i = 0; same && i < pl->nrow; i++)
             same = pl->values[(size_t)i * pl->ncol + c] == fb->values[(size_t)i * fb->ncol + k];
@@ -365,13 +371,36 @@ TEST(tool_rebuilds_the_data)
         char out[256], cmd[1024], committed[256];
         snprintf(out, sizeof out, "/tmp/gs_test_reference_%d_%s.mot", (int)getpid(), sets[k]);
         snprintf(committed, sizeof committed, "data/walk_%s.mot", sets[k]);
-        snprintf(cmd, sizeof cmd, "%s %srajagopal/subject_walk_armless_coordinates.mot 0.248 1.3925 %s %s >/dev/null && cmp -s %s %s",
-                 tool, SHARED, sets[k], out, out, committed);
+        snprintf(cmd, sizeof cmd, "%s %srajagopal/subject_walk_armless_coordinates.mot 0.248 1.3925 %s %s "
+                 "--ground models/%s.osim >/dev/null && cmp -s %s %s", tool, SHARED, sets[k], out, sets[k], out, committed);
         CHECK(system(cmd) == 0, "%s differs from a rebuild", committed);
         unlink(out);
     }
     CHECK(system("build/gaitsim-make-reference " SHARED "rajagopal/subject_walk_armless_coordinates.mot 0.248 9 planar18 /tmp/x.mot 2>/dev/null") != 0,
           "a window past the file's end is an error");
+}
+
+/* The lowest contact-sphere bottom of model m over the frames of t (degrees), by
+ * forward kinematics (m). */
+static double lowest_sphere_bottom(const gs_model *m, const gs_table *t)
+{
+    gs_kin *kin = gs_kin_alloc(m);
+    double *q = calloc((size_t)m->ncoord + 1, sizeof *q), lowest = INFINITY;
+    for (int i = 0; kin && q && i < t->nrow; i++) {
+        for (int c = 0; c < m->ncoord; c++) {
+            int col = gs_table_column(t, m->coords[c].name);
+            q[c] = col < 0 ? NAN : t->values[(size_t)i * t->ncol + col] * (is_translation(m->coords[c].name) ? 1.0 : DEG);
+        }
+        gs_kin_forward(m, kin, q);
+        for (int s = 0; s < m->nsphere; s++) {
+            double p[3];
+            gs_kin_point(kin, m->spheres[s].body, m->spheres[s].location, p);
+            lowest = fmin(lowest, p[1] - m->spheres[s].radius);
+        }
+    }
+    free(q);
+    gs_kin_free(kin);
+    return lowest;
 }
 
 /* The shared planar model with four foot spheres (radius r), written to path. */
@@ -433,30 +462,28 @@ TEST(tool_puts_the_feet_on_the_ground)
                 worst = fmax(worst, fabs(t->values[(size_t)i * t->ncol + c] - plain->values[(size_t)i * t->ncol + c] - shift));
             }
         CHECK(worst < 2e-9, "only pelvis_ty changes, by one constant: %.3g", worst);
-        /* the lowest sphere bottom over the cycle, by forward kinematics of the shifted frames */
-        gs_kin *kin = gs_kin_alloc(m);
-        double q[16], lowest = INFINITY;
-        for (int i = 0; i < t->nrow && m->ncoord <= 16; i++) {
-            for (int c = 0; c < m->ncoord; c++) {
-                int col = gs_table_column(t, m->coords[c].name);
-                q[c] = t->values[(size_t)i * t->ncol + col] * (is_translation(m->coords[c].name) ? 1.0 : DEG);
-            }
-            gs_kin_forward(m, kin, q);
-            for (int s = 0; s < m->nsphere; s++) {
-                double p[3];
-                gs_kin_point(kin, m->spheres[s].body, m->spheres[s].location, p);
-                lowest = fmin(lowest, p[1] - m->spheres[s].radius);
-            }
-        }
+        double lowest = lowest_sphere_bottom(m, t);
         CHECK_NEAR(lowest, 0.0, 2e-9, "lowest sphere bottom (m)");
-        printf("  spheres of radius %.2f m: pelvis_ty shift %+.4f m\n", 0.02 + 0.01 * k, offset[k]);
-        gs_kin_free(kin);
+        printf("  spheres of radius %.2f m: pelvis_ty %+.4f m from data/walk_planar18.mot\n", 0.02 + 0.01 * k, offset[k]);
         gs_model_free(m);
         gs_table_free(t);
         unlink(model[k]);
         unlink(out[k]);
     }
     CHECK_NEAR(offset[1] - offset[0], 0.01, 2e-9, "1 cm larger spheres lift the pelvis by 1 cm");
+    /* the committed walks stand on the models' own spheres */
+    const char *sets[2] = {"fullbody92", "planar18"};
+    for (int k = 0; k < 2; k++) {
+        char mpath[128], dpath[128];
+        snprintf(mpath, sizeof mpath, "models/%s.osim", sets[k]);
+        snprintf(dpath, sizeof dpath, "data/walk_%s.mot", sets[k]);
+        gs_model *m = gs_model_load(mpath, NULL, err, sizeof err);
+        gs_table *t = read_table(dpath);
+        CHECK(m != NULL && m->nsphere > 0, "%s", err);
+        if (m && t) CHECK_NEAR(lowest_sphere_bottom(m, t), 0.0, 1e-8, "%s on %s: lowest sphere bottom (m)", dpath, mpath);
+        gs_model_free(m);
+        gs_table_free(t);
+    }
     CHECK(fabs(offset[0]) < 0.2, "a plausible shift %g m", offset[0]);
     gs_table_free(plain);
 }

@@ -16,8 +16,9 @@
  * endheader, a row with the wrong number of values, something that is not a number,
  * decreasing time, a file without rows: each is an error "file:line: what was expected".
  *
- * The inDegrees flag is kept as read; the file does not say which columns are angles
- * (that is the model's knowledge), so callers convert the rotational columns. */
+ * The inDegrees flag is kept as read (no when absent); the file does not say which
+ * columns are angles (that is the model's knowledge), so callers convert the
+ * rotational columns. */
 #ifndef GAITSIM_STORAGE_H
 #define GAITSIM_STORAGE_H
 
