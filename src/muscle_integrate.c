@@ -342,7 +342,6 @@ int gs_muscles_step(gs_muscles *g, const double *mtu_length, const double *mtu_s
         g->L0[i] = mtu_length[i];
         g->V[i] = g->opt.hold_mtu || !mtu_speed ? 0.0 : mtu_speed[i];
         g->u[i] = excitation[i];
-        g->L_end[i] = mtu_length_at(g, i, dt);
     }
     memcpy(g->y_saved, g->y, 2 * (size_t)g->n * sizeof *g->y);
     for (int k = 0; k < g->nsys; k++) {
@@ -361,6 +360,7 @@ int gs_muscles_step(gs_muscles *g, const double *mtu_length, const double *mtu_s
             return flag;
         }
     }
+    for (int i = 0; i < g->n; i++) g->L_end[i] = mtu_length_at(g, i, dt);
     g->stats.steps++;
     return 0;
 }

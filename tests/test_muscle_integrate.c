@@ -1,0 +1,266 @@
+/* test_muscle_integrate.c: the CVODE integration of muscle states against an independent
+ * fine explicit RK4 written here, the two Jacobian layouts against each other, failure
+ * reporting, and independent integrators in parallel threads. */
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gs_test.h"
+#include "gs_muscle_fixture.h"
+#include "gaitsim/muscle.h"
+
+#include <cvode/cvode.h> /* flag values */
+
+#define DT 1e-3 /* physics step (s) */
+
+static gs_model model; /* Gait2392's 92 muscles */
+
+/* Prescribed MTU length of muscle i at time t: a walking-like swing about the length
+ * where fiber and tendon are near optimal and slack, plus a faster ripple. */
+static double prescribed_length(const gs_muscle *m, int i, double t)
+{
+    double L0 = 1.02 * m->optimal_fiber_length * cos(m->pennation_angle) + 1.03 * m->tendon_slack_length;
+    double amp = 0.15 * m->optimal_fiber_length;
+    return L0 + amp * sin(2 * M_PI * 1.1 * t + 0.3 * i) + 0.1 * amp * sin(2 * M_PI * 9.0 * t);
+}
+
+/* Excitation pattern: low, a burst, then a moderate level. */
+static double prescribed_excitation(int i, double t)
+{
+    double t0 = 0.04 + 0.001 * (i % 7);
+    return t < t0 ? 0.05 : (t < t0 + 0.08 ? 0.9 : 0.2);
+}
+
+/* Reference: classical RK4 with `sub` substeps per physics step, on the same
+ * piecewise-linear MTU length (chord between step ends) and held excitation. */
+static void rk4_step(const gs_thelen *p, double x[2], double u, double L0, double V, int sub)
+{
+    double h = DT / sub;
+    for (int s = 0; s < sub; s++) {
+        double t = s * h, k[4][2], y[2];
+        gs_thelen_derivative(p, x[0], x[1], u, L0 + V * t, &k[0][0], &k[0][1]);
+        for (int j = 0; j < 2; j++) y[j] = x[j] + 0.5 * h * k[0][j];
+        gs_thelen_derivative(p, y[0], y[1], u, L0 + V * (t + 0.5 * h), &k[1][0], &k[1][1]);
+        for (int j = 0; j < 2; j++) y[j] = x[j] + 0.5 * h * k[1][j];
+        gs_thelen_derivative(p, y[0], y[1], u, L0 + V * (t + 0.5 * h), &k[2][0], &k[2][1]);
+        for (int j = 0; j < 2; j++) y[j] = x[j] + h * k[2][j];
+        gs_thelen_derivative(p, y[0], y[1], u, L0 + V * (t + h), &k[3][0], &k[3][1]);
+        for (int j = 0; j < 2; j++) x[j] += h / 6 * (k[0][j] + 2 * k[1][j] + 2 * k[2][j] + k[3][j]);
+    }
+}
+
+/* One muscle, 0.3 s, CVODE at tight tolerances against RK4 at 1 us. */
+static void one_muscle_vs_rk4(const char *name, gs_muscle_layout layout)
+{
+    int i = fixture_muscle_index(&model, name);
+    CHECK(i >= 0, "muscle %s", name);
+    if (i < 0) return;
+    gs_model one = {0};
+    one.nmuscle = 1;
+    one.muscles = &model.muscles[i];
+    gs_muscle_options opt;
+    gs_muscle_options_default(&opt);
+    opt.rtol = 1e-11;
+    opt.atol_activation = 1e-13;
+    opt.atol_fiber_length = 1e-14;
+    opt.layout = layout;
+    char err[256];
+    gs_muscles *g = gs_muscles_create(&one, &opt, err, sizeof err);
+    CHECK(g != NULL, "create: %s", err);
+    if (!g) return;
+    const gs_thelen *p = gs_muscles_params(g, 0);
+    double L = prescribed_length(one.muscles, i, 0), a0 = 0.05;
+    gs_muscles_init_equilibrium(g, &L, &a0);
+    double x[2] = {gs_muscles_activation(g, 0), gs_muscles_fiber_length(g, 0)};
+    double worst_a = 0, worst_l = 0, worst_f = 0, lmin = 1e9, lmax = 0;
+    int nsteps = 300;
+    for (int k = 0; k < nsteps; k++) {
+        double t = k * DT, L0 = prescribed_length(one.muscles, i, t);
+        double V = (prescribed_length(one.muscles, i, t + DT) - L0) / DT;
+        double u = prescribed_excitation(i, t);
+        int flag = gs_muscles_step(g, &L0, &V, &u, DT);
+        CHECK(flag == 0, "%s step %d: flag %d", name, k, flag);
+        if (flag) break;
+        rk4_step(p, x, u, L0, V, 1000);
+        double a = gs_muscles_activation(g, 0), l = gs_muscles_fiber_length(g, 0), F;
+        gs_muscles_tendon_forces(g, &F);
+        double Fref = gs_thelen_tendon_force(p, x[1], L0 + V * DT);
+        worst_a = fmax(worst_a, fabs(a - x[0]) / fabs(x[0]));
+        worst_l = fmax(worst_l, fabs(l - x[1]) / fabs(x[1]));
+        worst_f = fmax(worst_f, fabs(F - Fref) / p->max_isometric_force);
+        lmin = fmin(lmin, l);
+        lmax = fmax(lmax, l);
+    }
+    CHECK(worst_a < 1e-6, "%s: activation relative error %.3g", name, worst_a);
+    CHECK(worst_l < 1e-6, "%s: fiber length relative error %.3g", name, worst_l);
+    CHECK(worst_f < 1e-6, "%s: tendon force error %.3g of max isometric force", name, worst_f);
+    /* The history must exercise the dynamics, not sit still. */
+    CHECK((lmax - lmin) / p->optimal_fiber_length > 0.05, "%s: fiber length range %g..%g", name, lmin, lmax);
+    gs_muscle_stats st = gs_muscles_get_stats(g);
+    printf("  %s (%s): worst relative error a %.2g, l_M %.2g, force %.2g F_max; %ld CVODE steps\n", name,
+           layout == GS_MUSCLE_LAYOUT_BANDED ? "banded" : "per-muscle", worst_a, worst_l, worst_f,
+           st.cv_steps);
+    gs_muscles_free(g);
+}
+
+TEST(one_muscle_matches_rk4_banded)
+{
+    one_muscle_vs_rk4("soleus_r", GS_MUSCLE_LAYOUT_BANDED);
+    one_muscle_vs_rk4("glut_med1_r", GS_MUSCLE_LAYOUT_BANDED);
+}
+
+TEST(one_muscle_matches_rk4_per_muscle)
+{
+    one_muscle_vs_rk4("vas_int_r", GS_MUSCLE_LAYOUT_PER_MUSCLE);
+    one_muscle_vs_rk4("tib_ant_r", GS_MUSCLE_LAYOUT_PER_MUSCLE);
+}
+
+/* Runs all 92 muscles for nsteps with the prescribed histories; final states into x (2n). */
+static int run_all(gs_muscle_layout layout, double rtol, int nsteps, double *x, gs_muscle_stats *stats)
+{
+    gs_muscle_options opt;
+    gs_muscle_options_default(&opt);
+    opt.layout = layout;
+    opt.rtol = rtol;
+    opt.atol_activation = 1e-3 * rtol;
+    opt.atol_fiber_length = 1e-5 * rtol;
+    char err[256];
+    gs_muscles *g = gs_muscles_create(&model, &opt, err, sizeof err);
+    if (!g) return -1;
+    int n = model.nmuscle, flag = 0;
+    double L[128], V[128], u[128];
+    for (int i = 0; i < n; i++) L[i] = prescribed_length(&model.muscles[i], i, 0);
+    gs_muscles_init_equilibrium(g, L, NULL);
+    for (int k = 0; k < nsteps && !flag; k++) {
+        double t = k * DT;
+        for (int i = 0; i < n; i++) {
+            L[i] = prescribed_length(&model.muscles[i], i, t);
+            V[i] = (prescribed_length(&model.muscles[i], i, t + DT) - L[i]) / DT;
+            u[i] = prescribed_excitation(i, t);
+        }
+        flag = gs_muscles_step(g, L, V, u, DT);
+    }
+    for (int i = 0; i < n; i++) {
+        x[2 * i] = gs_muscles_activation(g, i);
+        x[2 * i + 1] = gs_muscles_fiber_length(g, i);
+    }
+    if (stats) *stats = gs_muscles_get_stats(g);
+    gs_muscles_free(g);
+    return flag;
+}
+
+TEST(layouts_agree_on_all_muscles)
+{
+    double xb[256], xp[256];
+    gs_muscle_stats sb, sp;
+    int fb = run_all(GS_MUSCLE_LAYOUT_BANDED, 1e-9, 200, xb, &sb);
+    int fp = run_all(GS_MUSCLE_LAYOUT_PER_MUSCLE, 1e-9, 200, xp, &sp);
+    CHECK(fb == 0 && fp == 0, "flags %d %d", fb, fp);
+    double worst = 0;
+    for (int j = 0; j < 2 * model.nmuscle; j++) worst = fmax(worst, fabs(xb[j] - xp[j]) / fabs(xp[j]));
+    CHECK(worst < 1e-6, "banded and per-muscle differ by %.3g relative", worst);
+    printf("  92 muscles, 200 steps: layouts differ by %.2g; CVODE steps banded %ld, per-muscle %ld "
+           "(sum over muscles); muscle RHS evaluations %ld vs %ld\n",
+           worst, sb.cv_steps, sp.cv_steps, sb.rhs_evals, sp.rhs_evals);
+}
+
+/* A non-finite MTU length ends the run as unstable with CVODE's flag and message; the
+ * states keep their last good values; nothing crashes; an init restarts it. */
+TEST(failure_is_reported_not_a_crash)
+{
+    for (int lay = 0; lay < 2; lay++) {
+        gs_muscle_options opt;
+        gs_muscle_options_default(&opt);
+        opt.layout = lay ? GS_MUSCLE_LAYOUT_PER_MUSCLE : GS_MUSCLE_LAYOUT_BANDED;
+        char err[256];
+        gs_muscles *g = gs_muscles_create(&model, &opt, err, sizeof err);
+        CHECK(g != NULL, "create: %s", err);
+        if (!g) return;
+        int n = model.nmuscle;
+        double L[128], V[128] = {0}, u[128], F[128];
+        for (int i = 0; i < n; i++) L[i] = prescribed_length(&model.muscles[i], i, 0), u[i] = 0.3;
+        gs_muscles_init_equilibrium(g, L, NULL);
+        CHECK(gs_muscles_step(g, L, V, u, DT) == 0, "a good step");
+        double a5 = gs_muscles_activation(g, 5), l5 = gs_muscles_fiber_length(g, 5);
+        L[5] = NAN;
+        int flag = gs_muscles_step(g, L, V, u, DT);
+        const char *msg = NULL;
+        CHECK(flag < 0, "NaN length: flag %d", flag);
+        CHECK(gs_muscles_status(g, &msg) == flag && msg && msg[0], "status %d, message '%s'",
+              gs_muscles_status(g, NULL), msg ? msg : "(null)");
+        printf("  %s: unstable: %s\n", lay ? "per-muscle" : "banded", msg ? msg : "");
+        CHECK(gs_muscles_activation(g, 5) == a5 && gs_muscles_fiber_length(g, 5) == l5,
+              "states restored to the last good step");
+        L[5] = prescribed_length(&model.muscles[5], 5, 0);
+        CHECK(gs_muscles_step(g, L, V, u, DT) == flag, "stays unstable until an init");
+        gs_muscles_tendon_forces(g, F);
+        for (int i = 0; i < n; i++) CHECK(isfinite(F[i]), "force %d finite", i);
+        gs_muscles_init_optimal(g, L, NULL);
+        CHECK(gs_muscles_status(g, NULL) == 0, "init clears the status");
+        CHECK(gs_muscles_step(g, L, V, u, DT) == 0, "steps again after init");
+        gs_muscles_free(g);
+    }
+    /* Too few internal steps allowed: CVODE's TOO_MUCH_WORK, reported. */
+    gs_muscle_options opt;
+    gs_muscle_options_default(&opt);
+    opt.max_steps = 1;
+    opt.rtol = 1e-12;
+    opt.atol_activation = opt.atol_fiber_length = 1e-16;
+    char err[256];
+    gs_muscles *g = gs_muscles_create(&model, &opt, err, sizeof err);
+    CHECK(g != NULL, "create: %s", err);
+    if (!g) return;
+    double L[128], V[128] = {0}, u[128];
+    for (int i = 0; i < model.nmuscle; i++) L[i] = prescribed_length(&model.muscles[i], i, 0), u[i] = 1.0;
+    gs_muscles_init_optimal(g, L, NULL);
+    int flag = gs_muscles_step(g, L, V, u, DT);
+    CHECK(flag == CV_TOO_MUCH_WORK, "max_steps 1: flag %d, expected %d", flag, CV_TOO_MUCH_WORK);
+    gs_muscles_free(g);
+    CHECK(gs_muscles_create(&model, &(gs_muscle_options){.rtol = -1}, err, sizeof err) == NULL,
+          "negative tolerance refused");
+    CHECK(strstr(err, "tolerance") != NULL, "message names the tolerance: %s", err);
+}
+
+typedef struct {
+    double x[256];
+    int flag;
+} thread_result;
+
+static void *thread_run(void *arg)
+{
+    thread_result *r = arg;
+    r->flag = run_all(GS_MUSCLE_LAYOUT_BANDED, 1e-6, 100, r->x, NULL);
+    return NULL;
+}
+
+/* One integrator per simulation: two threads at once give exactly the serial result. */
+TEST(parallel_simulations_are_independent)
+{
+    thread_result serial, r[2];
+    serial.flag = run_all(GS_MUSCLE_LAYOUT_BANDED, 1e-6, 100, serial.x, NULL);
+    pthread_t th[2];
+    for (int k = 0; k < 2; k++) pthread_create(&th[k], NULL, thread_run, &r[k]);
+    for (int k = 0; k < 2; k++) pthread_join(th[k], NULL);
+    CHECK(serial.flag == 0 && r[0].flag == 0 && r[1].flag == 0, "flags %d %d %d", serial.flag, r[0].flag,
+          r[1].flag);
+    for (int k = 0; k < 2; k++)
+        CHECK(memcmp(serial.x, r[k].x, 2 * (size_t)model.nmuscle * sizeof(double)) == 0,
+              "thread %d differs from the serial run", k);
+}
+
+int main(void)
+{
+    if (fixture_load_muscles(&model) != 0) {
+        printf("FAIL fixture: cannot read the Gait2392 muscle table\n");
+        return 1;
+    }
+    RUN(one_muscle_matches_rk4_banded);
+    RUN(one_muscle_matches_rk4_per_muscle);
+    RUN(layouts_agree_on_all_muscles);
+    RUN(failure_is_reported_not_a_crash);
+    RUN(parallel_simulations_are_independent);
+    free(model.muscles);
+    return TEST_SUMMARY();
+}
