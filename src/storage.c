@@ -423,6 +423,10 @@ int gs_storage_write(const char *path, const gs_table *t, int digits, char *err,
         set_err(err, errsz, "%s: expected 1..17 significant digits, got %d", path, digits);
         return -1;
     }
+    if (t->nrow < 1) {
+        set_err(err, errsz, "%s: expected at least one row to write (a Storage file without rows does not read back)", path);
+        return -1;
+    }
     for (int c = 0; c < t->ncol; c++)
         if (!t->labels[c] || !*t->labels[c] || strpbrk(t->labels[c], " \t\n")) {
             set_err(err, errsz, "%s: column %d needs a label without blanks, found '%s'", path, c + 1,

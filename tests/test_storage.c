@@ -202,6 +202,12 @@ TEST(writer_header_is_opensim_version_1)
     /* a directory that does not exist: an error naming the file */
     CHECK(gs_storage_write("/nonexistent-dir/x.mot", t, 8, err, sizeof err) == -1, "no directory");
     CHECK(strstr(err, "/nonexistent-dir/x.mot") != NULL, "err: %s", err);
+    /* a table without rows would not read back */
+    gs_table *empty = gs_table_alloc(0, 1);
+    gs_table_set_label(empty, 0, "a");
+    CHECK(empty && gs_storage_write(path, empty, 8, err, sizeof err) == -1 && strstr(err, "at least one row"),
+          "err: %s", err);
+    gs_table_free(empty);
     /* a label the format cannot hold */
     gs_table_set_label(t, 1, "pelvis ty");
     CHECK(gs_storage_write(path, t, 8, err, sizeof err) == -1 && strstr(err, "label"), "err: %s", err);

@@ -60,8 +60,9 @@ gs_table *gs_storage_read(const char *path, char *err, size_t errsz);
  * nRows, nColumns (time included, as OpenSim counts), inDegrees as t->in_degrees says,
  * endheader, tab-separated labels and rows. Numbers are printed with `digits`
  * significant digits (1..17; 17 reproduces every double exactly). The file is written
- * atomically: a temporary file in the same directory, fsync, rename. Returns 0, or -1
- * with a message naming the file in err. */
+ * atomically: a temporary file in the same directory, fsync, rename. t needs at least
+ * one row and labels without blanks. Returns 0, or -1 with a message naming the file
+ * in err. */
 int gs_storage_write(const char *path, const gs_table *t, int digits, char *err, size_t errsz);
 
 #endif
