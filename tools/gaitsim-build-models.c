@@ -113,8 +113,10 @@ static xmlDoc *read_osim(const char *path)
     xmlDoc *doc = xmlReadFile(path, NULL, XML_PARSE_NONET | XML_PARSE_NOERROR | XML_PARSE_NOWARNING);
     if (!doc) {
         const xmlError *e = xmlGetLastError();
-        die("%s:%d: not well-formed XML: %s", path, e ? e->line : 0,
-            e && e->message ? e->message : "parse error\n");
+        char msg[512];
+        snprintf(msg, sizeof msg, "%s", e && e->message ? e->message : "parse error");
+        msg[strcspn(msg, "\n")] = 0;
+        die("%s:%d: not well-formed XML: %s", path, e ? e->line : 0, msg);
     }
     xmlNode *root = xmlDocGetRootElement(doc);
     if (!root || strcmp((const char *)root->name, "OpenSimDocument"))
@@ -639,7 +641,8 @@ static void check_torso_frames(xmlNode *g_model, xmlNode *r_model)
         mass_props r = read_body_mass(need_member(rb, "Body", bodies[i]));
         for (int k = 0; k < 3; k++)
             if (fabs(g.com[k] - r.com[k]) > FRAME_TOL)
-                die_at(need_member(rb, "Body", bodies[i]), "%s mass centre differs from Gait2392's: the frames do not coincide", bodies[i]);
+                die_at(need_member(rb, "Body", bodies[i]), "%s mass centre differs from the one in %s: the frames do not coincide",
+                       bodies[i], (const char *)g_model->doc->URL);
     }
     xmlNode *gback = need_member(gj, NULL, "back"), *rback = need_member(rj, NULL, "back");
     const char *sockets[] = {"socket_parent_frame", "socket_child_frame"};
@@ -647,11 +650,11 @@ static void check_torso_frames(xmlNode *g_model, xmlNode *r_model)
         char g_body[256], r_body[256];
         transform g = joint_frame(gback, sockets[s], g_body, sizeof g_body);
         transform r = joint_frame(rback, sockets[s], r_body, sizeof r_body);
-        if (strcmp(g_body, r_body)) die_at(rback, "back joint %s is on %s, Gait2392's on %s", sockets[s], r_body, g_body);
+        if (strcmp(g_body, r_body)) die_at(rback, "back joint %s is on %s, in %s on %s", sockets[s], r_body, (const char *)g_model->doc->URL, g_body);
         for (int k = 0; k < 3; k++)
-            if (fabs(g.p[k] - r.p[k]) > FRAME_TOL) die_at(rback, "back joint %s location differs from Gait2392's", sockets[s]);
+            if (fabs(g.p[k] - r.p[k]) > FRAME_TOL) die_at(rback, "back joint %s location differs from the one in %s", sockets[s], (const char *)g_model->doc->URL);
         for (int k = 0; k < 9; k++)
-            if (fabs(g.R[k] - r.R[k]) > FRAME_TOL) die_at(rback, "back joint %s orientation differs from Gait2392's", sockets[s]);
+            if (fabs(g.R[k] - r.R[k]) > FRAME_TOL) die_at(rback, "back joint %s orientation differs from the one in %s", sockets[s], (const char *)g_model->doc->URL);
         if (s == 0) printf("  back joint in the pelvis: %.17g %.17g %.17g in both models\n", g.p[0], g.p[1], g.p[2]);
     }
     mass_props t = read_body_mass(need_member(gb, "Body", "torso"));
