@@ -134,27 +134,46 @@ void gs_path_speeds(const gs_model *m, const gs_kin *k, const double *qdot, doub
     }
 }
 
-/* Moment arm of muscle mus about coordinate c at coordinates q (k is scratch). */
-static double moment_arm_at(const gs_model *m, gs_kin *k, const double *q, int mus, int c, double *grad)
+static int crosses(const gs_model *m, const gs_muscle *mu, int c)
+{
+    for (int i = 0; i < mu->ncrossed; i++)
+        if (m->crossed_coords[mu->crossed_begin + i] == c) return 1;
+    return 0;
+}
+
+/* Moment arms about c of the muscles crossing c, at coordinates q, into r (nmuscle). */
+static void moment_arms_about(const gs_model *m, gs_kin *k, const double *q, int c, double *r, double *grad)
 {
     gs_kin_forward(m, k, q);
     gs_kin_partials(m, k);
-    k->mtu_length[mus] = muscle_length(m, k, mus);
-    muscle_length_gradient(m, k, mus, grad);
-    return -grad[c];
+    for (int mus = 0; mus < m->nmuscle; mus++) {
+        if (!crosses(m, &m->muscles[mus], c)) { r[mus] = 0.0; continue; }
+        k->mtu_length[mus] = muscle_length(m, k, mus);
+        muscle_length_gradient(m, k, mus, grad);
+        r[mus] = -grad[c];
+    }
 }
 
-double gs_path_moment_arm_deriv(const gs_model *m, gs_kin *k, const double *q, int mus, int c, double h)
+void gs_path_moment_arm_derivs(const gs_model *m, gs_kin *k, const double *q, int c, double h, double *dr)
 {
-    double qq[512], grad[512];
-    if (m->ncoord > 512) return NAN;
+    double qq[512], grad[512], rp[1024];
+    if (m->ncoord > 512 || m->nmuscle > 1024) {
+        for (int i = 0; i < m->nmuscle; i++) dr[i] = NAN;
+        return;
+    }
     memcpy(qq, q, (size_t)m->ncoord * sizeof *q);
     qq[c] = q[c] + h;
-    double rp = moment_arm_at(m, k, qq, mus, c, grad);
+    moment_arms_about(m, k, qq, c, rp, grad);
     qq[c] = q[c] - h;
-    double rm = moment_arm_at(m, k, qq, mus, c, grad);
+    moment_arms_about(m, k, qq, c, dr, grad);
+    for (int i = 0; i < m->nmuscle; i++) dr[i] = (rp[i] - dr[i]) / (2.0 * h);
     gs_kin_forward(m, k, q);
     gs_kin_partials(m, k);
     gs_path_lengths(m, k);
-    return (rp - rm) / (2.0 * h);
+    for (int mus = 0; mus < m->nmuscle; mus++) {
+        k->moment_arm[(size_t)mus * m->ncoord + c] = 0.0;
+        if (!crosses(m, &m->muscles[mus], c)) continue;
+        muscle_length_gradient(m, k, mus, grad);
+        k->moment_arm[(size_t)mus * m->ncoord + c] = -grad[c];
+    }
 }

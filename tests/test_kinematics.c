@@ -189,10 +189,50 @@ TEST(moment_arms_equal_finite_differences_of_length)
     gs_model_free(m);
 }
 
+/* dr/dq = -d2L/dq2: the batched moment-arm derivatives against a second central
+ * difference of the path length, about hip flexion, knee and ankle of fullbody92. */
+TEST(moment_arm_derivatives_equal_second_differences_of_length)
+{
+    gs_model *m = load("models/fullbody92.osim");
+    if (!m) { CHECK(0, "model"); return; }
+    gs_kin *k = gs_kin_alloc(m);
+    double *q = calloc((size_t)m->ncoord, sizeof *q), *dr = calloc((size_t)m->nmuscle, sizeof *dr);
+    double *L0 = calloc((size_t)m->nmuscle, sizeof *L0), *Lp = calloc((size_t)m->nmuscle, sizeof *Lp);
+    gs_model_default_q(m, q);
+    const char *names[] = {"hip_flexion_r", "knee_angle_r", "ankle_angle_l"};
+    double values[] = {0.4, -0.6, 0.15}, worst = 0;
+    int compared = 0;
+    for (int n = 0; n < 3; n++) q[gs_model_coord(m, names[n])] = values[n];
+    for (int n = 0; n < 3; n++) {
+        int c = gs_model_coord(m, names[n]);
+        gs_path_moment_arm_derivs(m, k, q, c, 1e-6, dr);
+        const double h = 1e-4, q0 = q[c];
+        gs_kin_forward(m, k, q); gs_path_lengths(m, k);
+        memcpy(L0, k->mtu_length, (size_t)m->nmuscle * sizeof *L0);
+        q[c] = q0 + h; gs_kin_forward(m, k, q); gs_path_lengths(m, k);
+        memcpy(Lp, k->mtu_length, (size_t)m->nmuscle * sizeof *Lp);
+        q[c] = q0 - h; gs_kin_forward(m, k, q); gs_path_lengths(m, k);
+        q[c] = q0;
+        for (int i = 0; i < m->nmuscle; i++) {
+            double fd = -(Lp[i] - 2 * L0[i] + k->mtu_length[i]) / (h * h);
+            if (fabs(fd) > 1e-9 || fabs(dr[i]) > 1e-9) compared++;
+            double e = fabs(fd - dr[i]);
+            if (e < 0.05 && e > worst) worst = e; /* > 0.05: a conditional point switched inside the stencil */
+        }
+    }
+    printf("  fullbody92: %d non-zero dr/dq compared, worst |dr/dq + d2L/dq2| = %.3g\n", compared, worst);
+    CHECK(compared > 30, "enough muscles cross hip, knee and ankle (%d)", compared);
+    CHECK(worst < 1e-5, "moment-arm derivatives match second differences (worst %.3g)", worst);
+    free(q); free(dr); free(L0); free(Lp);
+    gs_kin_free(k);
+    gs_model_free(m);
+}
+
 int main(void)
 {
     RUN(body_origins_and_com_match_opensim);
     RUN(muscle_lengths_and_moment_arms_match_opensim);
     RUN(moment_arms_equal_finite_differences_of_length);
+    RUN(moment_arm_derivatives_equal_second_differences_of_length);
     return TEST_SUMMARY();
 }

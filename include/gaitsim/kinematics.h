@@ -51,10 +51,11 @@ void gs_path_moment_arms(const gs_model *m, gs_kin *k);
  * moment arms of the last gs_path_moment_arms. */
 void gs_path_speeds(const gs_model *m, const gs_kin *k, const double *qdot, double *speed);
 
-/* dr/dq_c of muscle `mus` about coordinate `c` at coordinates q, by a central difference
- * of the analytic moment arm (step h; 1e-6 rad is a good choice). Uses k as scratch and
- * leaves it evaluated at q. */
-double gs_path_moment_arm_deriv(const gs_model *m, gs_kin *k, const double *q, int mus, int c, double h);
+/* dr/dq_c of every muscle about coordinate c at coordinates q (dr: nmuscle; 0 for the
+ * muscles that do not cross c), by a central difference of the analytic moment arms
+ * (step h; 1e-6 rad is a good choice). Uses k as scratch: afterwards k holds the poses,
+ * partials, lengths and the moment arms about c (only) at q. */
+void gs_path_moment_arm_derivs(const gs_model *m, gs_kin *k, const double *q, int c, double h, double *dr);
 
 /* Default coordinates of the model (ncoord). */
 void gs_model_default_q(const gs_model *m, double *q);
