@@ -9,10 +9,13 @@
 
 #include "gs_test.h"
 #include "gs_muscle_fixture.h"
+#include "gaitsim/kinematics.h"
 #include "gaitsim/muscle.h"
+#include "gaitsim/stiffness.h"
 
 #define ORACLE_MUSCLES "tests/oracle/gait2392_public_muscles.csv"
 #define ORACLE_POSES "tests/oracle/gait2392_public_poses.csv"
+#define GAIT2392_OSIM "../shared/opensim/gait2392/gait2392_thelen2003muscle.osim"
 
 static gs_model model; /* muscles only */
 
@@ -270,6 +273,105 @@ TEST(singular_corners_stay_finite)
     CHECK(n > 10000, "%d corner evaluations", n);
 }
 
+/* Coordinates of oracle pose `pose` into q (model order; others at their defaults). */
+static int read_pose(const gs_model *m, int pose, double *q)
+{
+    FILE *f = fopen(ORACLE_POSES, "r");
+    char hline[8192], line[8192], *head[FIXTURE_MAX_COLS], *fld[FIXTURE_MAX_COLS];
+    int found = 0;
+    gs_model_default_q(m, q);
+    if (!f || !fgets(hline, sizeof hline, f)) {
+        if (f) fclose(f);
+        return -1;
+    }
+    int nh = fixture_split(hline, head, FIXTURE_MAX_COLS);
+    while (!found && fgets(line, sizeof line, f)) {
+        int n = fixture_split(line, fld, FIXTURE_MAX_COLS);
+        if (n < nh || atoi(fld[0]) != pose) continue;
+        for (int j = 2; j < nh; j++) {
+            int c = gs_model_coord(m, head[j]);
+            if (c >= 0) q[c] = atof(fld[j]);
+        }
+        found = 1;
+    }
+    fclose(f);
+    return found ? 0 : -1;
+}
+
+/* Static muscle moment about coordinate c at q, every muscle at its static equilibrium
+ * with activation a: M = sum r F (OpenSim's moment-arm sign). Writes forces and K_MTU. */
+static double static_moment(const gs_model *m, const gs_thelen *par, gs_kin *k, const double *q, int c,
+                            double a, double *force, double *k_mtu)
+{
+    gs_kin_forward(m, k, q);
+    gs_kin_partials(m, k);
+    gs_path_lengths(m, k);
+    gs_path_moment_arms(m, k);
+    double M = 0;
+    for (int i = 0; i < m->nmuscle; i++) {
+        double L = k->mtu_length[i], lM, F;
+        gs_thelen_equilibrium(&par[i], a, L, &lM, &F);
+        gs_thelen_eval ev;
+        gs_thelen_evaluate(&par[i], a, lM, a, L, &ev);
+        force[i] = F;
+        k_mtu[i] = ev.mtu_stiffness;
+        M += k->moment_arm[(size_t)i * m->ncoord + c] * F;
+    }
+    return M;
+}
+
+/* The paper's joint stiffness against -dM/dq by a central difference of the static
+ * moment (activations held, each muscle re-equilibrated), hip flexion, knee and ankle. */
+TEST(joint_stiffness_matches_moment_slope)
+{
+    char err[512];
+    gs_model *m = gs_model_load(GAIT2392_OSIM, NULL, err, sizeof err);
+    CHECK(m != NULL, "%s", err);
+    if (!m) return;
+    gs_kin *k = gs_kin_alloc(m);
+    gs_thelen par[128];
+    double q[256], qq[256], F[128], Km[128], Fs[128], Ks[128];
+    for (int i = 0; i < m->nmuscle; i++) gs_thelen_init(&par[i], &m->muscles[i]);
+    const char *names[] = {"hip_flexion_r", "knee_angle_r", "ankle_angle_r", "hip_flexion_l", "knee_angle_l", "ankle_angle_l"};
+    int coords[6];
+    for (int j = 0; j < 6; j++) {
+        coords[j] = gs_model_coord(m, names[j]);
+        CHECK(coords[j] >= 0, "coordinate %s", names[j]);
+        if (coords[j] < 0) return;
+    }
+    double worst = 0, kmin = INFINITY, kmax = 0, acts[] = {0.05, 0.3, 0.8};
+    int checked = 0;
+    for (int pose = 0; pose < 6; pose++) {
+        if (read_pose(m, pose, q) != 0) continue;
+        for (int ia = 0; ia < 3; ia++) {
+            double K[6];
+            static_moment(m, par, k, q, 0, acts[ia], F, Km);
+            CHECK(gs_joint_stiffness_at(m, k, q, F, Km, coords, 6, K) == 0, "stiffness");
+            for (int j = 0; j < 6; j++) {
+                int c = coords[j];
+                double h = 1e-5;
+                memcpy(qq, q, (size_t)m->ncoord * sizeof *q);
+                qq[c] = q[c] + h;
+                double Mp = static_moment(m, par, k, qq, c, acts[ia], Fs, Ks);
+                qq[c] = q[c] - h;
+                double Mm = static_moment(m, par, k, qq, c, acts[ia], Fs, Ks);
+                double fd = -(Mp - Mm) / (2 * h);
+                CHECK_NEAR(K[j], fd, 0.01 * fabs(fd), "K of %s at pose %d, activation %g (N m/rad)", names[j],
+                           pose, acts[ia]);
+                worst = fmax(worst, fabs(K[j] - fd) / fabs(fd));
+                kmin = fmin(kmin, fabs(fd));
+                kmax = fmax(kmax, fabs(fd));
+                checked++;
+            }
+        }
+    }
+    CHECK(checked == 6 * 6 * 3, "%d stiffnesses checked", checked);
+    printf("  %d joint stiffnesses (hip flexion, knee, ankle, both sides, 6 poses, 3 activations): "
+           "|K| %.3g..%.3g N m/rad, worst relative error %.3g\n", checked, kmin, kmax, worst);
+    gs_kin_free(k);
+    gs_model_free(m);
+}
+
 int main(void)
 {
     if (fixture_load_muscles(&model) != 0) {
@@ -282,6 +384,7 @@ int main(void)
     RUN(equilibrium_is_a_rest_point);
     RUN(activation_dynamics);
     RUN(singular_corners_stay_finite);
+    RUN(joint_stiffness_matches_moment_slope);
     free(model.muscles);
     return TEST_SUMMARY();
 }
