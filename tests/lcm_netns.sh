@@ -1,0 +1,48 @@
+#!/bin/sh
+# UDP multicast test that stays on the machine, run by build/tests/test_lcm:
+#   sh tests/lcm_netns.sh PUBLISHER MONITOR OUTDIR
+# Inside a private network namespace (unshare -n: only lo, brought up, with a multicast
+# route), lcm-logger and gaitsim-monitor --log listen while PUBLISHER --publish URL PREFIX
+# streams a synthetic run. Leaves OUTDIR/monitor.out, monitor.lcm, logger.lcm.
+# Exit 77 with a "skipped:" line where network namespaces are not permitted.
+set -u
+pub=$1 mon=$2 out=$3
+url='udpm://239.255.76.67:7667?ttl=0'
+prefix=NSTEST
+
+if [ "${GS_NETNS_INSIDE:-}" != 1 ]; then
+    if ! command -v unshare >/dev/null 2>&1; then
+        echo "skipped: unshare(1) is not installed"; exit 77
+    fi
+    if ! unshare -n true 2>/dev/null; then
+        echo "skipped: network namespaces are not permitted here (unshare -n failed; needs root or user namespaces)"
+        exit 77
+    fi
+    GS_NETNS_INSIDE=1 exec unshare -n sh "$0" "$@"
+fi
+
+ip link set lo up || { echo "cannot bring lo up in the namespace"; exit 1; }
+ip route add 224.0.0.0/4 dev lo || { echo "cannot add the multicast route on lo"; exit 1; }
+
+logger_pid=
+if command -v lcm-logger >/dev/null 2>&1; then
+    lcm-logger --lcm-url="$url" -c "$prefix/.*" -f -q "$out/logger.lcm" >"$out/logger.out" 2>&1 &
+    logger_pid=$!
+else
+    echo "lcm-logger is not installed (liblcm-bin)"; exit 1
+fi
+# The publisher describes its model, then waits for a model request: gaitsim-monitor,
+# started after it like a late subscriber, asks for the model and so starts the run.
+"$pub" --publish "$url" "$prefix" >"$out/publisher.out" 2>&1 &
+pub_pid=$!
+sleep 0.3
+"$mon" --lcm "$url" --prefix "$prefix" --plain --log "$out/monitor.lcm" --until-end --duration 20 \
+    >"$out/monitor.out" 2>&1 &
+mon_pid=$!
+wait "$pub_pid"; pub_rc=$?
+wait "$mon_pid"; mon_rc=$?
+sleep 0.2
+kill -INT "$logger_pid" 2>/dev/null; wait "$logger_pid"
+cat "$out/publisher.out" "$out/monitor.out"
+echo "publisher exit $pub_rc, monitor exit $mon_rc"
+[ "$pub_rc" -eq 0 ] && [ "$mon_rc" -eq 0 ]
