@@ -1,0 +1,553 @@
+/* sim_build.c: the ODE world of a model (bodies merged across welds, joints, collision
+ * spheres), reset to a pose, and freed. See gaitsim/sim.h for the layout. */
+#include "sim_internal.h"
+#include "mat3.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define SEGMENT_DENSITY 1000.0   /* kg/m^3, to size segment spheres from mass and length */
+#define SEGMENT_MIN_MASS 0.2     /* kg: lighter bodies (the talus) get no segment spheres */
+#define MIN_GROUP_MASS 1e-3      /* kg given to a massless ODE body */
+
+static pthread_once_t ode_once = PTHREAD_ONCE_INIT;
+static _Thread_local int ode_thread_ready;
+static int ode_messages; /* ODE messages printed so far (the rest are dropped) */
+
+static void ode_message(int num, const char *msg, va_list ap)
+{
+    if (__atomic_fetch_add(&ode_messages, 1, __ATOMIC_RELAXED) >= 10) return;
+    fprintf(stderr, "gaitsim: ODE message %d: ", num);
+    vfprintf(stderr, msg, ap);
+    fputc('\n', stderr);
+}
+
+static void ode_init(void)
+{
+    dInitODE2(0);
+    dSetMessageHandler(ode_message);
+}
+
+/* ODE 0.16: dInitODE2 once per process, dAllocateODEDataForThread in every thread that
+ * calls ODE (odeinit.h). Cheap after the first call in a thread. */
+void sim_thread_ready(void)
+{
+    pthread_once(&ode_once, ode_init);
+    if (!ode_thread_ready) {
+        dAllocateODEDataForThread(dAllocateMaskAll);
+        ode_thread_ready = 1;
+    }
+}
+
+void gs_sim_default_options(gs_sim_options *o)
+{
+    memset(o, 0, sizeof *o);
+    o->dt = 1e-3;
+    o->solver_iterations = 0;
+    o->contact_stiffness = 1e6;
+    o->contact_damping = 2e3;
+    o->joint_erp = 0.2;
+    o->joint_cfm = 1e-10;
+    o->stop_erp = 0.2;
+    o->stop_cfm = 1e-8;
+    o->joint_stops = 1;
+    o->fix_pelvis = 0;
+    o->segment_contacts = 1;
+    o->max_speed = 50.0;
+    o->max_angular_speed = 500.0;
+}
+
+/* ---- joint classification ---- */
+
+static int classify_joint(const gs_model *m, int j, const gs_sim_options *o, sim_joint *sj,
+                          char *err, size_t errsz)
+{
+    const gs_joint *J = &m->joints[j];
+    int nrot = 0, ntrans = 0;
+    for (int a = 0; a < 6; a++) {
+        int c = J->axes[a].coord;
+        sj->slot_coord[a] = (c >= 0 && !m->coords[c].locked) ? c : -1;
+    }
+    sj->rot_slot = -1;
+    for (int c = J->coord_begin; c < J->coord_begin + J->ncoord; c++) {
+        if (m->coords[c].locked) continue;
+        int nr = 0, nt = 0, slot = -1;
+        for (int a = 0; a < 6; a++)
+            if (J->axes[a].coord == c) { if (a < 3) { nr++; slot = a; } else nt++; }
+        if (m->coords[c].motion == GS_COORD_ROTATIONAL) {
+            if (nr != 1) {
+                snprintf(err, errsz, "%s: joint %s: coordinate %s drives %d rotation axes; "
+                         "the ODE layout needs exactly one", m->path, J->name, m->coords[c].name, nr);
+                return -1;
+            }
+            nrot++;
+            sj->rot_slot = slot;
+        } else {
+            if (nr != 0 || nt != 1) {
+                snprintf(err, errsz, "%s: joint %s: translational coordinate %s must drive one "
+                         "translation axis and no rotation", m->path, J->name, m->coords[c].name);
+                return -1;
+            }
+            ntrans++;
+        }
+    }
+    int nfree = nrot + ntrans;
+    if (J->parent < 0 && (o->fix_pelvis || nfree == 0)) sj->kind = SIM_FIXED;
+    else if (nfree == 0) sj->kind = SIM_MERGED;
+    else if (J->parent < 0 && nrot == 3 && ntrans == 3) sj->kind = SIM_FREE;
+    else if (J->parent < 0 && nrot == 1 && ntrans == 2) sj->kind = SIM_PLANAR;
+    else if (ntrans == 0 && nrot == 1) sj->kind = SIM_HINGE;
+    else if (ntrans == 0 && nrot >= 2) sj->kind = SIM_BALL;
+    else {
+        snprintf(err, errsz, "%s: joint %s: %d rotational and %d translational coordinates: "
+                 "expected rotations only, or at the root 3+3 (free) or 1+2 (planar)",
+                 m->path, J->name, nrot, ntrans);
+        return -1;
+    }
+    return 0;
+}
+
+/* ---- mass of a group of welded bodies ---- */
+
+static void group_mass(gs_sim *s, int g, dMass *total)
+{
+    const gs_model *m = s->m;
+    double com[3];
+    dMassSetZero(total);
+    for (int b = 0; b < m->nbody; b++) {
+        if (s->body_group[b] != g || m->bodies[b].mass <= 0.0) continue;
+        const gs_body *B = &m->bodies[b];
+        dMass mb;
+        dMatrix3 Ro;
+        double c[3];
+        dMassSetParameters(&mb, B->mass, 0, 0, 0, B->inertia[0], B->inertia[1], B->inertia[2],
+                           B->inertia[3], B->inertia[4], B->inertia[5]);
+        sim_rot_to_ode(&s->body_R[9 * b], Ro);
+        dMassRotate(&mb, Ro);
+        gs_m3_apply(&s->body_R[9 * b], B->com, c);
+        dMassTranslate(&mb, s->body_p[3 * b] + c[0], s->body_p[3 * b + 1] + c[1], s->body_p[3 * b + 2] + c[2]);
+        dMassAdd(total, &mb);
+    }
+    if (total->mass < MIN_GROUP_MASS) dMassSetSphereTotal(total, MIN_GROUP_MASS, 0.01);
+    for (int i = 0; i < 3; i++) com[i] = total->c[i];
+    dMassTranslate(total, -com[0], -com[1], -com[2]);
+    total->c[0] = total->c[1] = total->c[2] = 0.0;
+    /* bodies with (near) zero principal inertia: a tiny isotropic inertia */
+    for (int tries = 0; tries < 8 && !dMassCheck(total); tries++)
+        for (int i = 0; i < 3; i++) total->I[5 * i] += 1e-6 * total->mass;
+    /* the model bodies' frames in the ODE body frame, whose origin is the mass centre */
+    for (int b = 0; b < m->nbody; b++)
+        if (s->body_group[b] == g)
+            for (int i = 0; i < 3; i++) s->body_p[3 * b + i] -= com[i];
+}
+
+/* ---- collision spheres ---- */
+
+static int foot_side(const gs_model *m, int b)
+{
+    static const int ee[GS_FOOT_COUNT] = { GS_EE_FOOT_R, GS_EE_FOOT_L };
+    for (int f = 0; f < GS_FOOT_COUNT; f++)
+        for (int a = b; a >= 0; a = m->bodies[a].parent)
+            if (a == m->end_effectors[ee[f]].body) return f;
+    size_t n = strlen(m->bodies[b].name);
+    return (n >= 2 && strcmp(m->bodies[b].name + n - 2, "_l") == 0) ? GS_FOOT_L : GS_FOOT_R;
+}
+
+static void add_geom(gs_sim *s, int b, int foot, const double local[3], double radius)
+{
+    sim_geom *G = &s->geoms[s->ngeom++];
+    double off[3];
+    int g = s->body_group[b];
+    gs_m3_apply(&s->body_R[9 * b], local, off);
+    G->geom = dCreateSphere(s->space, radius);
+    dGeomSetBody(G->geom, s->groups[g].body);
+    dGeomSetOffsetPosition(G->geom, off[0] + s->body_p[3 * b], off[1] + s->body_p[3 * b + 1],
+                           off[2] + s->body_p[3 * b + 2]);
+    G->body = b;
+    G->group = g;
+    G->foot = foot;
+    G->radius = radius;
+}
+
+static double clampd(double x, double lo, double hi) { return x < lo ? lo : x > hi ? hi : x; }
+
+/* Segment ends of body b in its frame: the origins of its child joints and, when the
+ * mass centre is off the origin, twice the mass centre (the far end of a limb, the head
+ * on a torso). Returns their number (at most max). */
+static int segment_ends(const gs_model *m, int b, double (*ends)[3], int max)
+{
+    int n = 0;
+    for (int j = 0; j < m->njoint && n < max; j++)
+        if (m->joints[j].parent == b) memcpy(ends[n++], m->joints[j].parent_pos, 3 * sizeof(double));
+    const double *c = m->bodies[b].com;
+    if (n < max && sqrt(gs_v3_dot(c, c)) > 0.02) {
+        for (int i = 0; i < 3; i++) ends[n][i] = 2.0 * c[i];
+        n++;
+    }
+    return n;
+}
+
+/* Three spheres along each segment of every body without contact spheres, radius from
+ * a cylinder of the body's mass at SEGMENT_DENSITY (an approximation: they only tell
+ * that the body touched the ground). */
+static void add_segment_geoms(gs_sim *s, int b)
+{
+    const gs_model *m = s->m;
+    double ends[16][3];
+    int n = segment_ends(m, b, ends, 16);
+    double length = 0.0, mass = m->bodies[b].mass;
+    for (int e = 0; e < n; e++) length += sqrt(gs_v3_dot(ends[e], ends[e]));
+    if (n == 0 || length < 1e-3) {
+        add_geom(s, b, -1, m->bodies[b].com, clampd(cbrt(3.0 * mass / (4.0 * M_PI * SEGMENT_DENSITY)), 0.02, 0.1));
+        return;
+    }
+    double r = clampd(sqrt(mass / (SEGMENT_DENSITY * M_PI * length)), 0.02, 0.1);
+    static const double at[3] = { 0.15, 0.5, 0.85 };
+    for (int e = 0; e < n; e++)
+        for (int k = 0; k < 3; k++) {
+            double p[3] = { at[k] * ends[e][0], at[k] * ends[e][1], at[k] * ends[e][2] };
+            add_geom(s, b, -1, p, r);
+        }
+}
+
+static int count_segment_geoms(const gs_model *m, const unsigned char *has_sphere)
+{
+    int n = 0;
+    for (int b = 0; b < m->nbody; b++) {
+        double ends[16][3];
+        if (has_sphere[b] || m->bodies[b].mass < SEGMENT_MIN_MASS) continue;
+        int e = segment_ends(m, b, ends, 16);
+        n += e ? 3 * e : 1;
+    }
+    return n;
+}
+
+/* ---- joints ---- */
+
+static void set_param_pair(dJointID jt, void (*set)(dJointID, int, dReal), int group, double lo, double hi)
+{
+    set(jt, dParamLoStop + dParamGroup * group, -dInfinity);
+    set(jt, dParamHiStop + dParamGroup * group, dInfinity);
+    if (lo <= hi) {
+        set(jt, dParamLoStop + dParamGroup * group, lo);
+        set(jt, dParamHiStop + dParamGroup * group, hi);
+    }
+}
+
+/* Slot angle range of rotation slot k from its coordinate's range; lo > hi: no stop.
+ * ODE stops must lie within [-pi, pi]: a bound beyond is dropped. */
+static void slot_range(const gs_sim *s, int j, int k, double *lo, double *hi)
+{
+    const gs_model *m = s->m;
+    const sim_joint *sj = &s->joints[j];
+    int c = sj->slot_coord[k];
+    const gs_function *f = &m->joints[j].axes[k].fn;
+    if (c < 0) { /* a constant rotation inside a 2-coordinate ball joint: held there */
+        *lo = *hi = gs_function_value(f, 0.0);
+        return;
+    }
+    const gs_coordinate *C = &m->coords[c];
+    if (!s->opt.joint_stops || !(C->range[0] < C->range[1])) { *lo = 1.0; *hi = -1.0; return; }
+    double a = gs_function_value(f, C->range[0]), b = gs_function_value(f, C->range[1]);
+    *lo = fmin(a, b);
+    *hi = fmax(a, b);
+}
+
+static void create_joints(gs_sim *s)
+{
+    const gs_model *m = s->m;
+    for (int j = 0; j < m->njoint; j++) {
+        sim_joint *sj = &s->joints[j];
+        dBodyID child = s->groups[sj->child_group].body;
+        dBodyID parent = sj->parent_group >= 0 ? s->groups[sj->parent_group].body : 0;
+        switch (sj->kind) {
+        case SIM_HINGE:
+            sj->joint = dJointCreateHinge(s->world, 0);
+            dJointAttach(sj->joint, child, parent);
+            dJointSetHingeParam(sj->joint, dParamStopERP, s->opt.stop_erp);
+            dJointSetHingeParam(sj->joint, dParamStopCFM, s->opt.stop_cfm);
+            break;
+        case SIM_BALL:
+            sj->joint = dJointCreateBall(s->world, 0);
+            dJointAttach(sj->joint, child, parent);
+            sj->motor = dJointCreateAMotor(s->world, 0);
+            dJointAttach(sj->motor, child, parent);
+            dJointSetAMotorMode(sj->motor, dAMotorUser);
+            dJointSetAMotorNumAxes(sj->motor, 3);
+            for (int k = 0; k < 3; k++) {
+                slot_range(s, j, k, &sj->lo[k], &sj->hi[k]);
+                if (sj->lo[k] <= sj->hi[k]) {
+                    sj->lo[k] = sj->lo[k] < -M_PI ? -dInfinity : sj->lo[k];
+                    sj->hi[k] = sj->hi[k] > M_PI ? dInfinity : sj->hi[k];
+                }
+                dJointSetAMotorParam(sj->motor, dParamStopERP + dParamGroup * k, s->opt.stop_erp);
+                dJointSetAMotorParam(sj->motor, dParamStopCFM + dParamGroup * k, s->opt.stop_cfm);
+                set_param_pair(sj->motor, dJointSetAMotorParam, k, sj->lo[k], sj->hi[k]);
+            }
+            break;
+        case SIM_PLANAR:
+            sj->joint = dJointCreatePlane2D(s->world, 0);
+            dJointAttach(sj->joint, child, 0);
+            break;
+        default:
+            break;
+        }
+    }
+}
+
+/* The planar root must turn about world z and translate in the xy plane, through z = 0. */
+static int check_planar(const gs_sim *s, int j, char *err, size_t errsz)
+{
+    const sim_joint *sj = &s->joints[j];
+    double RGF[9], pGF[3], RGM[9], pGM[3], W[9], theta[3];
+    sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
+    for (int k = 0; k < 3; k++) theta[k] = sim_slot_value(s, j, k, s->q);
+    sim_slot_axes_world(s, j, RGF, theta, W);
+    double zaxis = fabs(W[6 + sj->rot_slot]);
+    double zoff = dBodyGetPosition(s->groups[sj->child_group].body)[2];
+    int ok = fabs(zaxis - 1.0) < 1e-9 && fabs(zoff) < 1e-9;
+    for (int a = 3; a < 6; a++)
+        if (sj->slot_coord[a] >= 0) {
+            double t[3];
+            gs_m3_apply(RGF, s->m->joints[j].axes[a].axis, t);
+            ok = ok && fabs(t[2]) < 1e-9;
+        }
+    if (!ok) {
+        snprintf(err, errsz, "%s: planar root joint %s must rotate about ground z and move in "
+                 "the plane z = 0 (mass centre z = %g m)", s->m->path, s->m->joints[j].name, zoff);
+        return -1;
+    }
+    return 0;
+}
+
+gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_options *o,
+                      char *err, size_t errsz)
+{
+    sim_thread_ready();
+    gs_sim *s = calloc(1, sizeof *s);
+    if (!s) { snprintf(err, errsz, "out of memory"); return NULL; }
+    s->m = m;
+    if (t) s->terrain = *t; else gs_terrain_flat(&s->terrain, 0.8);
+    if (o) s->opt = *o; else gs_sim_default_options(&s->opt);
+    if (!(s->opt.dt > 0.0)) { snprintf(err, errsz, "time step %g s: expected > 0", s->opt.dt); free(s); return NULL; }
+
+    int nb = m->nbody, nc = m->ncoord;
+    unsigned char *has_sphere = calloc((size_t)nb + 1, 1);
+    s->groups = calloc((size_t)nb, sizeof *s->groups);
+    s->body_group = calloc((size_t)nb, sizeof *s->body_group);
+    s->body_R = calloc(9 * (size_t)nb, sizeof *s->body_R);
+    s->body_p = calloc(3 * (size_t)nb, sizeof *s->body_p);
+    s->joints = calloc((size_t)nb, sizeof *s->joints);
+    s->body_touch = calloc((size_t)nb + 1, 1);
+    s->q = calloc((size_t)nc + 1, sizeof *s->q);
+    s->qdot = calloc((size_t)nc + 1, sizeof *s->qdot);
+    s->q_default = calloc((size_t)nc + 1, sizeof *s->q_default);
+    s->coord_force = calloc((size_t)nc + 1, sizeof *s->coord_force);
+    s->kin = gs_kin_alloc(m);
+    if (!has_sphere || !s->groups || !s->body_group || !s->body_R || !s->body_p || !s->joints ||
+        !s->body_touch || !s->q || !s->qdot || !s->q_default || !s->coord_force || !s->kin) {
+        snprintf(err, errsz, "out of memory");
+        goto fail;
+    }
+
+    /* joints and groups of welded bodies */
+    for (int j = 0; j < nb; j++) {
+        sim_joint *sj = &s->joints[j];
+        if (classify_joint(m, j, &s->opt, sj, err, errsz)) goto fail;
+        int parent = m->joints[j].parent;
+        if (sj->kind == SIM_MERGED) {
+            s->body_group[j] = s->body_group[parent];
+        } else {
+            s->body_group[j] = s->ngroup;
+            s->groups[s->ngroup++].root = j;
+        }
+        sj->child_group = s->body_group[j];
+        sj->parent_group = parent >= 0 ? s->body_group[parent] : -1;
+    }
+
+    /* body frames relative to their group's root, at the default pose */
+    gs_model_default_q(m, s->q_default);
+    gs_kin_forward(m, s->kin, s->q_default);
+    for (int b = 0; b < nb; b++) {
+        const gs_pose *B = &s->kin->body[b], *Rt = &s->kin->body[s->groups[s->body_group[b]].root];
+        double d[3] = { B->p[0] - Rt->p[0], B->p[1] - Rt->p[1], B->p[2] - Rt->p[2] };
+        gs_m3_tmul(Rt->R, B->R, &s->body_R[9 * b]);
+        gs_m3_tapply(Rt->R, d, &s->body_p[3 * b]);
+    }
+
+    s->world = dWorldCreate();
+    dWorldSetGravity(s->world, m->gravity[0], m->gravity[1], m->gravity[2]);
+    dWorldSetERP(s->world, s->opt.joint_erp);
+    dWorldSetCFM(s->world, s->opt.joint_cfm);
+    dWorldSetContactSurfaceLayer(s->world, 0.0);
+    dWorldSetAutoDisableFlag(s->world, 0);
+    if (s->opt.solver_iterations > 0) dWorldSetQuickStepNumIterations(s->world, s->opt.solver_iterations);
+    s->space = dSimpleSpaceCreate(0);
+    s->contact_group = dJointGroupCreate(0);
+
+    for (int g = 0; g < s->ngroup; g++) {
+        dMass mass;
+        group_mass(s, g, &mass);
+        s->groups[g].body = dBodyCreate(s->world);
+        if (s->joints[s->groups[g].root].kind == SIM_FIXED) dBodySetKinematic(s->groups[g].body);
+        else dBodySetMass(s->groups[g].body, &mass);
+    }
+
+    /* collision spheres: the model's (feet), then segments of the other bodies */
+    for (int i = 0; i < m->nsphere; i++) has_sphere[m->spheres[i].body] = 1;
+    int maxgeom = m->nsphere + (s->opt.segment_contacts ? count_segment_geoms(m, has_sphere) : 0);
+    s->geoms = calloc((size_t)maxgeom + 1, sizeof *s->geoms);
+    s->contact_geom = calloc((size_t)maxgeom + 1, sizeof *s->contact_geom);
+    s->contact_pos = calloc(3 * (size_t)maxgeom + 3, sizeof *s->contact_pos);
+    s->contact_normal = calloc(3 * (size_t)maxgeom + 3, sizeof *s->contact_normal);
+    s->feedback = calloc((size_t)maxgeom + 1, sizeof *s->feedback);
+    if (!s->geoms || !s->contact_geom || !s->contact_pos || !s->contact_normal || !s->feedback) {
+        snprintf(err, errsz, "out of memory");
+        goto fail;
+    }
+    for (int i = 0; i < m->nsphere; i++)
+        add_geom(s, m->spheres[i].body, foot_side(m, m->spheres[i].body), m->spheres[i].location,
+                 m->spheres[i].radius);
+    if (s->opt.segment_contacts)
+        for (int b = 0; b < nb; b++)
+            if (!has_sphere[b] && m->bodies[b].mass >= SEGMENT_MIN_MASS) add_segment_geoms(s, b);
+
+    create_joints(s);
+    gs_sim_reset(s, NULL, NULL);
+    for (int j = 0; j < nb; j++)
+        if (s->joints[j].kind == SIM_PLANAR && check_planar(s, j, err, errsz)) goto fail;
+    free(has_sphere);
+    return s;
+
+fail:
+    free(has_sphere);
+    gs_sim_free(s);
+    return NULL;
+}
+
+void gs_sim_free(gs_sim *s)
+{
+    if (!s) return;
+    sim_thread_ready();
+    if (s->contact_group) dJointGroupDestroy(s->contact_group);
+    if (s->space) dSpaceDestroy(s->space); /* destroys its geoms */
+    if (s->world) dWorldDestroy(s->world); /* and its bodies and joints */
+    gs_kin_free(s->kin);
+    free(s->groups); free(s->body_group); free(s->body_R); free(s->body_p); free(s->joints);
+    free(s->body_touch); free(s->q); free(s->qdot); free(s->q_default); free(s->coord_force);
+    free(s->geoms); free(s->contact_geom); free(s->contact_pos); free(s->contact_normal);
+    free(s->feedback);
+    free(s);
+}
+
+/* ---- reset ---- */
+
+static void place_group(gs_sim *s, int g, const double *qdot)
+{
+    const gs_model *m = s->m;
+    int r = s->groups[g].root;
+    dBodyID body = s->groups[g].body;
+    const gs_pose *B = &s->kin->body[r];
+    /* ODE body frame: R_o = R_b R_off^T, p_o = p_b - R_o p_off */
+    double Ro[9], po[3], t[3];
+    for (int i = 0; i < 3; i++)
+        for (int k = 0; k < 3; k++)
+            Ro[3 * i + k] = B->R[3 * i] * s->body_R[9 * r + 3 * k] + B->R[3 * i + 1] * s->body_R[9 * r + 3 * k + 1] +
+                            B->R[3 * i + 2] * s->body_R[9 * r + 3 * k + 2];
+    gs_m3_apply(Ro, &s->body_p[3 * r], t);
+    for (int i = 0; i < 3; i++) po[i] = B->p[i] - t[i];
+    dMatrix3 R;
+    sim_rot_to_ode(Ro, R);
+    dBodySetPosition(body, po[0], po[1], po[2]);
+    dBodySetRotation(body, R);
+    double w[3] = { 0, 0, 0 }, v[3] = { 0, 0, 0 };
+    if (s->joints[r].kind != SIM_FIXED)
+        for (int c = 0; c < m->ncoord; c++) {
+            if (!qdot[c] || !m->coord_moves_body[(size_t)c * m->nbody + r]) continue;
+            const double *wc = &s->kin->coord_w[3 * c], *v0 = &s->kin->coord_v0[3 * c];
+            double x[3];
+            gs_v3_cross(wc, po, x);
+            for (int i = 0; i < 3; i++) { w[i] += wc[i] * qdot[c]; v[i] += (x[i] + v0[i]) * qdot[c]; }
+        }
+    dBodySetAngularVel(body, w[0], w[1], w[2]);
+    dBodySetLinearVel(body, v[0], v[1], v[2]);
+    dBodySetForce(body, 0, 0, 0);
+    dBodySetTorque(body, 0, 0, 0);
+}
+
+static void reset_joint(gs_sim *s, int j)
+{
+    sim_joint *sj = &s->joints[j];
+    double RGF[9], pGF[3], RGM[9], pGM[3];
+    for (int k = 0; k < 3; k++) sj->theta[k] = sim_slot_value(s, j, k, s->q);
+    if (sj->kind == SIM_HINGE) {
+        double W[9], lo, hi;
+        sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
+        sim_slot_axes_world(s, j, RGF, sj->theta, W);
+        int k = sj->rot_slot;
+        dJointSetHingeAnchor(sj->joint, pGM[0], pGM[1], pGM[2]);
+        dJointSetHingeAxis(sj->joint, W[k], W[3 + k], W[6 + k]);
+        sj->hinge_theta0 = sj->theta[k];
+        /* ODE's hinge angle is zero at the pose where the axis was set */
+        slot_range(s, j, k, &lo, &hi);
+        if (lo <= hi) {
+            lo = fmin(lo - sj->hinge_theta0, 0.0);
+            hi = fmax(hi - sj->hinge_theta0, 0.0);
+            lo = lo < -M_PI ? -dInfinity : lo;
+            hi = hi > M_PI ? dInfinity : hi;
+        }
+        set_param_pair(sj->joint, dJointSetHingeParam, 0, lo, hi);
+    } else if (sj->kind == SIM_BALL) {
+        sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
+        dJointSetBallAnchor(sj->joint, pGM[0], pGM[1], pGM[2]);
+    } else if (sj->kind == SIM_PLANAR) {
+        /* the body turns about world z only: its orientation is R(w, theta) R_base */
+        double W[9], w[3], Rm[9], Rcur[9], Rbase[9];
+        dMatrix3 Ro;
+        sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
+        sim_slot_axes_world(s, j, RGF, sj->theta, W);
+        int k = sj->rot_slot;
+        w[0] = W[k]; w[1] = W[3 + k]; w[2] = W[6 + k];
+        gs_m3_axis_angle(w, -sj->theta[k], Rm);
+        sim_rot_from_ode(dBodyGetRotation(s->groups[sj->child_group].body), Rcur);
+        gs_m3_mul(Rm, Rcur, Rbase);
+        sim_rot_to_ode(Rbase, Ro);
+        dRtoQ(Ro, sj->base_q);
+    }
+}
+
+gs_sim_status gs_sim_reset(gs_sim *s, const double *q, const double *qdot)
+{
+    const gs_model *m = s->m;
+    sim_thread_ready();
+    s->status = GS_SIM_OK;
+    for (int c = 0; c < m->ncoord; c++) {
+        int locked = m->coords[c].locked;
+        s->q[c] = (q && !locked) ? q[c] : s->q_default[c];
+        s->qdot[c] = locked ? 0.0 : qdot ? qdot[c] : m->coords[c].default_speed;
+        if (!isfinite(s->q[c]) || !isfinite(s->qdot[c])) {
+            s->status = GS_SIM_NONFINITE;
+            s->q[c] = s->q_default[c];
+            s->qdot[c] = 0.0;
+        }
+        s->coord_force[c] = 0.0;
+    }
+    gs_kin_forward(m, s->kin, s->q);
+    gs_kin_partials(m, s->kin);
+    for (int g = 0; g < s->ngroup; g++) place_group(s, g, s->qdot);
+    for (int j = 0; j < m->njoint; j++) reset_joint(s, j);
+
+    dJointGroupEmpty(s->contact_group);
+    s->ncontact = 0;
+    memset(s->foot, 0, sizeof s->foot);
+    memset(s->body_touch, 0, (size_t)m->nbody);
+    s->non_foot_contacts = 0;
+    s->time = 0.0;
+    s->readout_valid = 0;
+    sim_readout(s);
+    return s->status;
+}

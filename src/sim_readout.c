@@ -1,0 +1,322 @@
+/* sim_readout.c: coordinates and speeds from the ODE bodies, with the forward
+ * kinematics' conventions (gaitsim/model.h: R_FM = R(a1,f1) R(a2,f2) R(a3,f3),
+ * p_FM = sum f_i a_i), and the per-coordinate axes that loads and motors use. */
+#include "sim_internal.h"
+#include "mat3.h"
+
+#include <math.h>
+#include <string.h>
+
+void gs_sim_body_pose(const gs_sim *s, int b, gs_pose *pose)
+{
+    dBodyID body = s->groups[s->body_group[b]].body;
+    double Ro[9];
+    sim_rot_from_ode(dBodyGetRotation(body), Ro);
+    const dReal *po = dBodyGetPosition(body);
+    gs_m3_mul(Ro, &s->body_R[9 * b], pose->R);
+    gs_m3_apply(Ro, &s->body_p[3 * b], pose->p);
+    for (int i = 0; i < 3; i++) pose->p[i] += po[i];
+}
+
+void gs_sim_point_velocity(const gs_sim *s, int b, const double point[3], double v[3])
+{
+    dVector3 r;
+    dBodyGetPointVel(s->groups[s->body_group[b]].body, point[0], point[1], point[2], r);
+    for (int i = 0; i < 3; i++) v[i] = r[i];
+}
+
+/* Frames F (in the parent) and M (in the child) of joint j, in ground. */
+void sim_joint_frames(const gs_sim *s, int j, double RGF[9], double pGF[3], double RGM[9], double pGM[3])
+{
+    const gs_joint *J = &s->m->joints[j];
+    gs_pose P, C;
+    if (J->parent < 0) {
+        memcpy(RGF, J->parent_rot, 9 * sizeof(double));
+        memcpy(pGF, J->parent_pos, 3 * sizeof(double));
+    } else {
+        gs_sim_body_pose(s, J->parent, &P);
+        gs_m3_mul(P.R, J->parent_rot, RGF);
+        gs_m3_apply(P.R, J->parent_pos, pGF);
+        for (int i = 0; i < 3; i++) pGF[i] += P.p[i];
+    }
+    gs_sim_body_pose(s, j, &C);
+    gs_m3_mul(C.R, J->child_rot, RGM);
+    gs_m3_apply(C.R, J->child_pos, pGM);
+    for (int i = 0; i < 3; i++) pGM[i] += C.p[i];
+}
+
+double sim_slot_value(const gs_sim *s, int j, int slot, const double *q)
+{
+    const gs_transform_axis *ax = &s->m->joints[j].axes[slot];
+    return gs_function_value(&ax->fn, ax->coord >= 0 ? q[ax->coord] : 0.0);
+}
+
+/* Column k of W: rotation slot k's axis in ground, R_GF R(a1,t1)..R(a_k-1,t_k-1) a_k. */
+void sim_slot_axes_world(const gs_sim *s, int j, const double RGF[9], const double theta[3], double W[9])
+{
+    const gs_joint *J = &s->m->joints[j];
+    double A[9], Rk[9], w[3];
+    memcpy(A, RGF, sizeof A);
+    for (int k = 0; k < 3; k++) {
+        gs_m3_apply(A, J->axes[k].axis, w);
+        W[k] = w[0]; W[3 + k] = w[1]; W[6 + k] = w[2];
+        gs_m3_axis_angle(J->axes[k].axis, theta[k], Rk);
+        gs_m3_mul(A, Rk, A);
+    }
+}
+
+/* Dual basis D of the columns of W (D^T W = I): column k of D is w_k+1 x w_k+2 / det. */
+static void dual_basis(const double W[9], double D[9])
+{
+    double w[3][3], d[3];
+    for (int k = 0; k < 3; k++) { w[k][0] = W[k]; w[k][1] = W[3 + k]; w[k][2] = W[6 + k]; }
+    gs_v3_cross(w[1], w[2], d);
+    double det = gs_v3_dot(w[0], d);
+    for (int k = 0; k < 3; k++) {
+        gs_v3_cross(w[(k + 1) % 3], w[(k + 2) % 3], d);
+        for (int i = 0; i < 3; i++) D[3 * i + k] = d[i] / det;
+    }
+}
+
+static double unwrap(double a, double ref) { return a + 2.0 * M_PI * round((ref - a) / (2.0 * M_PI)); }
+
+/* q with f(q) = value, by Newton's method from q0 (one step for a linear function). */
+static double invert_function(const gs_function *f, double value, double q0)
+{
+    double q = q0;
+    for (int it = 0; it < 50; it++) {
+        double d = gs_function_deriv(f, q);
+        if (d == 0.0) break;
+        double dq = (gs_function_value(f, q) - value) / d;
+        q -= dq;
+        if (fabs(dq) <= 1e-15 * (1.0 + fabs(q))) break;
+    }
+    return q;
+}
+
+/* Angle of the rotation M about unit axis a (M must be such a rotation). */
+static double axis_angle_of(const double M[9], const double a[3])
+{
+    double v[3] = { 0.5 * (M[7] - M[5]), 0.5 * (M[2] - M[6]), 0.5 * (M[3] - M[1]) };
+    return atan2(gs_v3_dot(a, v), 0.5 * (M[0] + M[4] + M[8] - 1.0));
+}
+
+/* Slot i's angle when the other two are known: R_FM = A R(a_i, t) B. */
+static double single_slot_angle(const gs_joint *J, const double RFM[9], const double theta[3], int i)
+{
+    double A[9], B[9], Rk[9], M[9];
+    gs_m3_identity(A);
+    gs_m3_identity(B);
+    for (int k = 0; k < 3; k++) {
+        if (k == i) continue;
+        gs_m3_axis_angle(J->axes[k].axis, theta[k], Rk);
+        if (k < i) gs_m3_mul(A, Rk, A); else gs_m3_mul(B, Rk, B);
+    }
+    gs_m3_tmul(A, RFM, M);
+    double Bt[9] = { B[0], B[3], B[6], B[1], B[4], B[7], B[2], B[5], B[8] };
+    gs_m3_mul(M, Bt, M);
+    return axis_angle_of(M, J->axes[i].axis);
+}
+
+static int axes_orthonormal(const gs_joint *J)
+{
+    for (int a = 0; a < 3; a++)
+        for (int b = a + 1; b < 3; b++)
+            if (fabs(gs_v3_dot(J->axes[a].axis, J->axes[b].axis)) > 1e-12) return 0;
+    return 1;
+}
+
+/* The three slot angles of R_FM = R(a1,t1) R(a2,t2) R(a3,t3), the solution nearest to
+ * prev. Orthonormal axes: closed form in the basis P (rows a1, a2, s a3; s makes P a
+ * rotation), where the product is Rx(t1) Ry(t2) Rz(s t3); otherwise Newton's method on
+ * the rotation error from prev. */
+static void three_slot_angles(const gs_joint *J, const double RFM[9], const double prev[3], double theta[3])
+{
+    const double *a1 = J->axes[0].axis, *a2 = J->axes[1].axis, *a3 = J->axes[2].axis;
+    if (axes_orthonormal(J)) {
+        double c[3];
+        gs_v3_cross(a1, a2, c);
+        double sg = gs_v3_dot(c, a3) > 0 ? 1.0 : -1.0;
+        double P[9] = { a1[0], a1[1], a1[2], a2[0], a2[1], a2[2], sg * a3[0], sg * a3[1], sg * a3[2] };
+        double T[9], M[9];
+        gs_m3_mul(P, RFM, T);
+        double Pt[9] = { P[0], P[3], P[6], P[1], P[4], P[7], P[2], P[5], P[8] };
+        gs_m3_mul(T, Pt, M);
+        double t1 = atan2(-M[5], M[8]);
+        double t2 = atan2(M[2], hypot(M[5], M[8]));
+        double t3 = sg * atan2(-M[1], M[0]);
+        double alt[3] = { t1 + M_PI, M_PI - t2, t3 + M_PI };
+        double cand[3] = { t1, t2, t3 }, e0 = 0.0, e1 = 0.0;
+        for (int k = 0; k < 3; k++) {
+            e0 += fabs(unwrap(cand[k], prev[k]) - prev[k]);
+            e1 += fabs(unwrap(alt[k], prev[k]) - prev[k]);
+        }
+        for (int k = 0; k < 3; k++) theta[k] = unwrap(e1 < e0 ? alt[k] : cand[k], prev[k]);
+        return;
+    }
+    memcpy(theta, prev, 3 * sizeof(double));
+    for (int it = 0; it < 30; it++) {
+        double R[3][9], Rall[9], E[9], r[3], Jm[9], D[9], Bk[9];
+        gs_m3_identity(Rall);
+        for (int k = 0; k < 3; k++) {
+            gs_m3_axis_angle(J->axes[k].axis, theta[k], R[k]);
+            gs_m3_mul(Rall, R[k], Rall);
+        }
+        gs_m3_tmul(Rall, RFM, E); /* error rotation in frame M */
+        r[0] = 0.5 * (E[7] - E[5]); r[1] = 0.5 * (E[2] - E[6]); r[2] = 0.5 * (E[3] - E[1]);
+        /* d(R)/dt_k in M: (R(a_k+1) .. R(a_3))^T a_k */
+        gs_m3_identity(Bk);
+        for (int k = 2; k >= 0; k--) {
+            double col[3];
+            gs_m3_tapply(Bk, J->axes[k].axis, col);
+            Jm[k] = col[0]; Jm[3 + k] = col[1]; Jm[6 + k] = col[2];
+            gs_m3_mul(R[k], Bk, Bk);
+        }
+        dual_basis(Jm, D);
+        double step = 0.0;
+        for (int k = 0; k < 3; k++) {
+            double dk = D[k] * r[0] + D[3 + k] * r[1] + D[6 + k] * r[2];
+            theta[k] += dk;
+            step += fabs(dk);
+        }
+        if (step < 1e-15) break;
+    }
+}
+
+static void readout_joint(gs_sim *s, int j)
+{
+    const gs_model *m = s->m;
+    const gs_joint *J = &m->joints[j];
+    sim_joint *sj = &s->joints[j];
+    double RGF[9], pGF[3], RGM[9], pGM[3], RFM[9], W[9];
+    sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
+    gs_m3_tmul(RGF, RGM, RFM);
+    memcpy(sj->pM, pGM, sizeof sj->pM);
+
+    double prev[3] = { sj->theta[0], sj->theta[1], sj->theta[2] };
+    if (sj->kind == SIM_HINGE || sj->kind == SIM_PLANAR) {
+        int i = sj->rot_slot;
+        sj->theta[i] = unwrap(single_slot_angle(J, RFM, sj->theta, i), prev[i]);
+    } else {
+        three_slot_angles(J, RFM, prev, sj->theta);
+    }
+    sim_slot_axes_world(s, j, RGF, sj->theta, W);
+    memcpy(sj->w_rot, W, sizeof W);
+    if (sj->kind == SIM_HINGE || sj->kind == SIM_PLANAR) {
+        int i = sj->rot_slot;
+        memset(sj->d_rot, 0, sizeof sj->d_rot);
+        for (int r = 0; r < 3; r++) sj->d_rot[3 * r + i] = W[3 * r + i];
+    } else {
+        dual_basis(W, sj->d_rot);
+    }
+
+    /* relative angular velocity in ground, and the motion of M relative to F */
+    dBodyID child = s->groups[sj->child_group].body;
+    dBodyID parent = sj->parent_group >= 0 ? s->groups[sj->parent_group].body : 0;
+    const dReal *wc = dBodyGetAngularVel(child);
+    double wrel[3] = { wc[0], wc[1], wc[2] }, wp[3] = { 0, 0, 0 };
+    if (parent) {
+        const dReal *w = dBodyGetAngularVel(parent);
+        for (int i = 0; i < 3; i++) { wp[i] = w[i]; wrel[i] -= w[i]; }
+    }
+    for (int k = 0; k < 3; k++) {
+        int c = sj->slot_coord[k];
+        if (c < 0) continue;
+        const gs_function *f = &J->axes[k].fn;
+        double rate = sj->d_rot[k] * wrel[0] + sj->d_rot[3 + k] * wrel[1] + sj->d_rot[6 + k] * wrel[2];
+        s->q[c] = invert_function(f, sj->theta[k], s->q[c]);
+        double g = gs_function_deriv(f, s->q[c]);
+        s->qdot[c] = g != 0.0 ? rate / g : 0.0;
+    }
+
+    if (sj->kind != SIM_FREE && sj->kind != SIM_PLANAR) return;
+    double T[9];
+    for (int k = 0; k < 3; k++) {
+        double t[3];
+        gs_m3_apply(RGF, J->axes[3 + k].axis, t);
+        T[k] = t[0]; T[3 + k] = t[1]; T[6 + k] = t[2];
+    }
+    dual_basis(T, sj->d_trans);
+    dVector3 vM, vF = { 0, 0, 0 };
+    dBodyGetPointVel(child, pGM[0], pGM[1], pGM[2], vM);
+    if (parent) dBodyGetPointVel(parent, pGF[0], pGF[1], pGF[2], vF);
+    double dp[3] = { pGM[0] - pGF[0], pGM[1] - pGF[1], pGM[2] - pGF[2] }, x[3], dv[3];
+    gs_v3_cross(wp, dp, x);
+    for (int i = 0; i < 3; i++) dv[i] = vM[i] - vF[i] - x[i];
+    for (int k = 0; k < 3; k++) {
+        int c = sj->slot_coord[3 + k];
+        if (c < 0) continue;
+        const double *d = sj->d_trans;
+        const gs_function *f = &J->axes[3 + k].fn;
+        double value = d[k] * dp[0] + d[3 + k] * dp[1] + d[6 + k] * dp[2];
+        double rate = d[k] * dv[0] + d[3 + k] * dv[1] + d[6 + k] * dv[2];
+        s->q[c] = invert_function(f, value, s->q[c]);
+        double g = gs_function_deriv(f, s->q[c]);
+        s->qdot[c] = g != 0.0 ? rate / g : 0.0;
+    }
+}
+
+void sim_readout(gs_sim *s)
+{
+    if (s->readout_valid) return;
+    for (int j = 0; j < s->m->njoint; j++)
+        if (s->joints[j].kind != SIM_MERGED && s->joints[j].kind != SIM_FIXED) readout_joint(s, j);
+    s->readout_valid = 1;
+}
+
+void gs_sim_state(gs_sim *s, double *q, double *qdot)
+{
+    sim_readout(s);
+    if (q) memcpy(q, s->q, (size_t)s->m->ncoord * sizeof *q);
+    if (qdot) memcpy(qdot, s->qdot, (size_t)s->m->ncoord * sizeof *qdot);
+}
+
+/* Generalised forces tau_c as loads: a rotational coordinate in slot k gets the torque
+ * (tau / f'(q)) d_k, d_k the dual of the slot axes, on the child and its opposite on the
+ * parent, so that its power is tau qdot_c; a translational one the force (tau / f') d_k
+ * at the origin of M. */
+void sim_apply_coord_forces(gs_sim *s)
+{
+    const gs_model *m = s->m;
+    for (int c = 0; c < m->ncoord; c++) {
+        double tau = s->coord_force[c];
+        if (tau == 0.0) continue;
+        s->coord_force[c] = 0.0;
+        int j = m->coords[c].joint;
+        const sim_joint *sj = &s->joints[j];
+        if (sj->kind == SIM_MERGED || sj->kind == SIM_FIXED) continue;
+        int slot = -1;
+        for (int k = 0; k < 6 && slot < 0; k++)
+            if (sj->slot_coord[k] == c && (k < 3 || m->coords[c].motion == GS_COORD_TRANSLATIONAL)) slot = k;
+        if (slot < 0) continue;
+        double g = gs_function_deriv(&m->joints[j].axes[slot].fn, s->q[c]);
+        if (g == 0.0) continue;
+        const double *D = slot < 3 ? sj->d_rot : sj->d_trans;
+        int k = slot % 3;
+        double L[3] = { tau / g * D[k], tau / g * D[3 + k], tau / g * D[6 + k] };
+        dBodyID child = s->groups[sj->child_group].body;
+        dBodyID parent = sj->parent_group >= 0 ? s->groups[sj->parent_group].body : 0;
+        if (slot < 3) {
+            dBodyAddTorque(child, L[0], L[1], L[2]);
+            if (parent) dBodyAddTorque(parent, -L[0], -L[1], -L[2]);
+        } else {
+            dBodyAddForceAtPos(child, L[0], L[1], L[2], sj->pM[0], sj->pM[1], sj->pM[2]);
+            if (parent) dBodyAddForceAtPos(parent, -L[0], -L[1], -L[2], sj->pM[0], sj->pM[1], sj->pM[2]);
+        }
+    }
+}
+
+/* User-mode angular motors: axes along the dual basis (so that each axis' rate is one
+ * slot's angle rate) and the current slot angles, for the stops. */
+void sim_update_motors(gs_sim *s)
+{
+    for (int j = 0; j < s->m->njoint; j++) {
+        const sim_joint *sj = &s->joints[j];
+        if (sj->kind != SIM_BALL) continue;
+        for (int k = 0; k < 3; k++) {
+            const double *D = sj->d_rot;
+            dJointSetAMotorAxis(sj->motor, k, 1, D[k], D[3 + k], D[6 + k]);
+            dJointSetAMotorAngle(sj->motor, k, sj->theta[k]);
+        }
+    }
+}
