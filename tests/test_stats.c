@@ -507,6 +507,9 @@ TEST(eval_stats_end_to_end)
         { "ctrl,lo\nA,1/2\nB,1/2\n", ":1: expected a header starting with 'controller,'" },
         { "controller,lo\nA,1/2\n", "at least 2" },
         { "controller,lo\nA,-1/2\nB,1/2\n", ":2: column 2 (condition 'lo'): expected survived/n" },
+        { "controller,lo,lo\nA,1/2,1/2\nB,1/2,1/2\n", ":1: condition 'lo' appears twice" },
+        { "controller,lo\nA,1/2\nA,1/2\n", ":3: controller 'A' has a row already" },
+        { "controller,lo\nA\xff,1/2\nB,1/2\n", ":2: expected UTF-8 text" },
     };
     for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
         char path[160], expect[256];

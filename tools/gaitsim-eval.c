@@ -123,6 +123,27 @@ static int parse_cell(char *cell, long *survived, long *trials)
                ? 0 : -1;
 }
 
+/* 1 when s is valid UTF-8 (the JSON report passes names through unchanged). */
+static int valid_utf8(const char *s)
+{
+    for (const unsigned char *c = (const unsigned char *)s; *c; ) {
+        int extra = *c < 0x80 ? 0 : (*c & 0xE0) == 0xC0 ? 1 : (*c & 0xF0) == 0xE0 ? 2
+                  : (*c & 0xF8) == 0xF0 ? 3 : -1;
+        if (extra < 0) return 0;
+        c++;
+        for (int k = 0; k < extra; k++, c++)
+            if ((*c & 0xC0) != 0x80) return 0;
+    }
+    return 1;
+}
+
+static int find_name(char *const *names, int n, const char *name)
+{
+    for (int i = 0; i < n; i++)
+        if (strcmp(names[i], name) == 0) return i;
+    return -1;
+}
+
 static int skippable(const char *line)
 {
     while (isspace((unsigned char)*line)) line++;
@@ -153,6 +174,10 @@ static int read_counts(const char *path, survival_table *t)
         lineno++;
         line[strcspn(line, "\r\n")] = '\0';
         if (skippable(line)) continue;
+        if (!valid_utf8(line)) {
+            fprintf(stderr, "gaitsim-eval: %s:%d: expected UTF-8 text\n", path, lineno);
+            goto fail;
+        }
         free(copy);
         copy = strdup(line); /* the original, for messages */
         if (!copy) goto oom;
@@ -180,6 +205,11 @@ static int read_counts(const char *path, survival_table *t)
                             "(expected a condition name)\n", path, lineno, j + 1);
                     goto fail;
                 }
+                if (find_name(t->cond, t->ncond, field[j]) >= 0) {
+                    fprintf(stderr, "gaitsim-eval: %s:%d: condition '%s' appears twice in the "
+                            "header\n", path, lineno, field[j]);
+                    goto fail;
+                }
                 if (!(t->cond[t->ncond++] = strdup(field[j]))) goto oom;
             }
             have_header = 1;
@@ -194,6 +224,11 @@ static int read_counts(const char *path, survival_table *t)
         if (!*field[0]) {
             fprintf(stderr, "gaitsim-eval: %s:%d: empty controller name in column 1\n",
                     path, lineno);
+            goto fail;
+        }
+        if (find_name(t->ctrl, t->nctrl, field[0]) >= 0) {
+            fprintf(stderr, "gaitsim-eval: %s:%d: controller '%s' has a row already\n",
+                    path, lineno, field[0]);
             goto fail;
         }
         if (grow((void **)&t->ctrl, sizeof(char *), t->nctrl) ||
@@ -225,8 +260,8 @@ static int read_counts(const char *path, survival_table *t)
         goto fail;
     }
     if (!have_header) {
-        fprintf(stderr, "gaitsim-eval: %s:%d: no header line (expected "
-                "controller,<condition>,...)\n", path, lineno);
+        fprintf(stderr, "gaitsim-eval: %s: no header line (expected "
+                "controller,<condition>,...)\n", path);
         goto fail;
     }
     if (t->nctrl < 2) {
