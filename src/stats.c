@@ -2,7 +2,6 @@
  * for the references). */
 #include "gaitsim/stats.h"
 
-#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 
