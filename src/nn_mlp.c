@@ -1,7 +1,9 @@
 /* nn_mlp.c: activations, linear layers and the multilayer perceptron (forward/backward). */
+#pragma GCC optimize("O3", "no-trapping-math")
 #include "gaitsim/nn.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -23,6 +25,22 @@ int gs_activation_parse(const char *name, gs_activation *out)
     return -1;
 }
 
+/* exp(x) for x <= 0 without branches, so that the loop below vectorises: x = n ln2 + r
+ * with |r| <= ln2 / 2, exp(r) by its degree-6 Taylor polynomial (relative error < 2e-7
+ * on that interval), 2^n put into the exponent bits. Below -87 the result flushes to 0. */
+static inline float exp_nonpositive(float x)
+{
+    x = x < -87.0f ? -87.0f : x;
+    int32_t ni = -(int32_t)(0.5f - x * 1.44269504f); /* nearest integer to x / ln2 (x <= 0) */
+    float n = (float)ni;
+    float r = x - n * 0.693145752f - n * 1.42860677e-6f; /* ln2 split in two parts */
+    float p = 1.0f + r * (1.0f + r * (0.5f + r * (1.0f / 6 + r * (1.0f / 24 + r * (1.0f / 120 + r * (1.0f / 720))))));
+    int32_t bits = (ni + 127) * (1 << 23);
+    float scale;
+    memcpy(&scale, &bits, sizeof scale);
+    return p * scale;
+}
+
 /* ELU with alpha = 1 (Clevert, Unterthiner & Hochreiter, ICLR 2016):
  * f(x) = x for x > 0, exp(x) - 1 otherwise; f'(x) = 1 or f(x) + 1. */
 void gs_activation_forward(gs_activation a, float *y, const float *x, size_t n)
@@ -35,7 +53,10 @@ void gs_activation_forward(gs_activation a, float *y, const float *x, size_t n)
         for (size_t i = 0; i < n; i++) y[i] = x[i] > 0.0f ? x[i] : 0.0f;
         break;
     case GS_ACT_ELU:
-        for (size_t i = 0; i < n; i++) y[i] = x[i] > 0.0f ? x[i] : expm1f(x[i]);
+        for (size_t i = 0; i < n; i++) {
+            float v = x[i], e = exp_nonpositive(v < 0.0f ? v : 0.0f) - 1.0f;
+            y[i] = v > 0.0f ? v : e;
+        }
         break;
     case GS_ACT_IDENTITY:
         if (y != x) memmove(y, x, n * sizeof *y);

@@ -1,0 +1,176 @@
+/* bench_nn: throughput of the learning core on one core.
+ *
+ * 1. Forward + backward of the paper's policy network 72-512-256-100 (ELU) at batch 4096,
+ *    in GFLOP/s (2 flops per multiply-add of the matrix products; activations and biases
+ *    are not counted but are timed).
+ * 2. The same matrix products through OpenBLAS's cblas_sgemm, single-threaded, loaded at
+ *    run time with dlopen (the product itself never links BLAS), and the ratio.
+ * 3. One PPO learning phase on 40,000 samples (200 envs x 200 steps, 4 epochs of
+ *    4,000-sample minibatches, policy and value 512-256), and one rollout of a dummy
+ *    72-input, 100-output task, in seconds.
+ * Figures are medians of several repetitions. */
+#include "gaitsim/ppo.h"
+
+#include <dlfcn.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+enum { BATCH = 4096, REPS = 5 };
+
+static double seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static double median(double *t, int n)
+{
+    qsort(t, (size_t)n, sizeof *t, cmp_double);
+    return n % 2 ? t[n / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2]);
+}
+
+/* cblas_sgemm(order, transA, transB, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc) */
+typedef void (*sgemm_fn)(int, int, int, int, int, int, float, const float *, int, const float *, int,
+                         float, float *, int);
+enum { ROW_MAJOR = 101, NO_TRANS = 111, TRANS = 112 };
+
+/* A task with the paper's sizes and trivial dynamics, to time the learner alone. */
+static void dummy_reset(gs_env *env, uint64_t seed, float *obs)
+{
+    gs_rng r;
+    gs_rng_seed(&r, seed, 0);
+    for (int i = 0; i < env->obs_size; i++) obs[i] = (float)gs_rng_normal(&r);
+}
+static gs_step_status dummy_step(gs_env *env, const float *action, float *obs, float *reward)
+{
+    double s = 0;
+    for (int i = 0; i < env->obs_size; i++) {
+        obs[i] = 0.9f * obs[i] + 0.1f * action[i % env->action_size];
+        s += obs[i] * obs[i];
+    }
+    *reward = (float)-s;
+    return GS_STEP_CONTINUE;
+}
+static void dummy_destroy(gs_env *env) { free(env); }
+static gs_env *dummy_create(void)
+{
+    gs_env *e = calloc(1, sizeof *e);
+    if (!e) return NULL;
+    *e = (gs_env){"dummy", 72, 100, NULL, dummy_reset, dummy_step, dummy_destroy};
+    return e;
+}
+
+int main(void)
+{
+    const gs_mlp_arch arch = {.n_layers = 3, .sizes = {72, 512, 256, 100}, .hidden = GS_ACT_ELU};
+    size_t np = gs_mlp_param_count(&arch);
+    float *params = malloc(np * sizeof(float)), *grads = calloc(np, sizeof(float));
+    float *x = malloc(sizeof(float) * BATCH * 72), *dy = malloc(sizeof(float) * BATCH * 100);
+    gs_rng r;
+    gs_rng_seed(&r, 1, 0);
+    for (int i = 0; i < BATCH * 72; i++) x[i] = (float)gs_rng_normal(&r);
+    for (int i = 0; i < BATCH * 100; i++) dy[i] = (float)gs_rng_normal(&r);
+    gs_mlp m;
+    gs_mlp_bind(&m, &arch, params, grads);
+    gs_mlp_init(&m, &r, 1.0f);
+    gs_mlp_cache c;
+    if (!params || !grads || !x || !dy || gs_mlp_cache_alloc(&c, &arch, BATCH)) {
+        fprintf(stderr, "bench_nn: out of memory\n");
+        return 1;
+    }
+    double macs_fwd = 0, macs_dx = 0;
+    for (int l = 0; l < arch.n_layers; l++) {
+        macs_fwd += (double)arch.sizes[l] * arch.sizes[l + 1];
+        if (l) macs_dx += (double)arch.sizes[l] * arch.sizes[l + 1];
+    }
+    /* forward, weight gradient, input gradient (not needed for the first layer) */
+    double flops = 2.0 * BATCH * (2 * macs_fwd + macs_dx);
+
+    double t[REPS];
+    gs_mlp_forward(&m, &c, x, BATCH); /* warm up */
+    for (int k = 0; k < REPS; k++) {
+        double t0 = seconds();
+        gs_mlp_forward(&m, &c, x, BATCH);
+        gs_mlp_backward(&m, &c, x, BATCH, dy, NULL);
+        t[k] = seconds() - t0;
+    }
+    double ours = flops / median(t, REPS) * 1e-9;
+    printf("policy 72-512-256-100 ELU, batch %d, forward+backward: %.2f GFLOP per pass\n", BATCH, flops * 1e-9);
+    printf("  gaitsim (plain C, 1 core):      %6.1f GFLOP/s (median of %d)\n", ours, REPS);
+
+    void *lib = dlopen("libopenblas.so.0", RTLD_NOW);
+    if (!lib) lib = dlopen("libopenblas.so", RTLD_NOW);
+    sgemm_fn sgemm = lib ? (sgemm_fn)dlsym(lib, "cblas_sgemm") : NULL;
+    void (*set_threads)(int) = lib ? (void (*)(int))dlsym(lib, "openblas_set_num_threads") : NULL;
+    if (!sgemm) {
+        printf("  OpenBLAS: not found (apt-get install libopenblas-dev), no ratio\n");
+    } else {
+        if (set_threads) set_threads(1);
+        for (int k = 0; k <= REPS; k++) {
+            double t0 = seconds();
+            for (int l = 0; l < arch.n_layers; l++) {
+                int nin = arch.sizes[l], nout = arch.sizes[l + 1];
+                const float *in = l ? c.out[l - 1] : x;
+                sgemm(ROW_MAJOR, NO_TRANS, TRANS, BATCH, nout, nin, 1.0f, in, nin, m.w[l], nin, 0.0f, c.out[l], nout);
+            }
+            for (int l = arch.n_layers - 1; l >= 0; l--) {
+                int nin = arch.sizes[l], nout = arch.sizes[l + 1];
+                const float *in = l ? c.out[l - 1] : x, *d = l == arch.n_layers - 1 ? dy : c.dout[l];
+                sgemm(ROW_MAJOR, TRANS, NO_TRANS, nout, nin, BATCH, 1.0f, d, nout, in, nin, 1.0f, m.dw[l], nin);
+                if (l) sgemm(ROW_MAJOR, NO_TRANS, NO_TRANS, BATCH, nin, nout, 1.0f, d, nout, m.w[l], nin, 0.0f, c.dout[l - 1], nin);
+            }
+            if (k) t[k - 1] = seconds() - t0; /* first round is a warm-up */
+        }
+        double blas = flops / median(t, REPS) * 1e-9;
+        printf("  OpenBLAS sgemm (1 thread):      %6.1f GFLOP/s (same products only)\n", blas);
+        printf("  ratio gaitsim / OpenBLAS:       %6.2f (target >= 0.5)\n", ours / blas);
+    }
+
+    gs_ppo_config cfg;
+    gs_ppo_config_default(&cfg);
+    snprintf(cfg.env, sizeof cfg.env, "dummy");
+    cfg.target_kl = 0.0; /* time all 4 epochs */
+    gs_env **envs = calloc((size_t)cfg.n_envs, sizeof *envs);
+    for (int e = 0; e < cfg.n_envs; e++) envs[e] = dummy_create();
+    char err[200];
+    gs_ppo *p = gs_ppo_create(&cfg, envs, 1, err, sizeof err);
+    free(envs);
+    if (!p) {
+        fprintf(stderr, "bench_nn: %s\n", err);
+        return 1;
+    }
+    gs_ppo_stats st;
+    double rt[2], lt[2];
+    for (int k = 0; k < 2; k++) {
+        gs_ppo_update(p, &st);
+        rt[k] = st.rollout_s;
+        lt[k] = st.learn_s;
+    }
+    /* matrix-product flops of the learning phase: policy and value, forward + backward */
+    gs_mlp_arch va = p->agent.v_arch;
+    double mv = 0, mvx = 0;
+    for (int l = 0; l < va.n_layers; l++) {
+        mv += (double)va.sizes[l] * va.sizes[l + 1];
+        if (l) mvx += (double)va.sizes[l] * va.sizes[l + 1];
+    }
+    double learn_flops = 2.0 * cfg.epochs * cfg.n_envs * cfg.n_steps * (2 * macs_fwd + macs_dx + 2 * mv + mvx);
+    double best_l = lt[0] < lt[1] ? lt[0] : lt[1], best_r = rt[0] < rt[1] ? rt[0] : rt[1];
+    printf("PPO update, %d samples (%d envs x %d steps), %d epochs of %d-sample minibatches, 512-256:\n",
+           cfg.n_envs * cfg.n_steps, cfg.n_envs, cfg.n_steps, cfg.epochs, cfg.minibatch);
+    printf("  learning phase:                 %6.2f s (best of 2; %.0f GFLOP, %.1f GFLOP/s; target <= 8 s)\n",
+           best_l, learn_flops * 1e-9, learn_flops / best_l * 1e-9);
+    printf("  rollout (dummy task, 1 thread): %6.2f s\n", best_r);
+    gs_ppo_destroy(p);
+    gs_mlp_cache_free(&c);
+    free(params), free(grads), free(x), free(dy);
+    return 0;
+}
