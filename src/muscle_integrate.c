@@ -34,6 +34,8 @@ typedef struct {
     SUNMatrix A;
     SUNLinearSolver LS;
     double h_next;      /* CVODE's next step size at the end of the last physics step (s) */
+    int fresh;          /* 1: the state was set from outside, CVodeReInit before stepping */
+    long nst, nje;      /* CVODE's step and Jacobian counters at the end of the last step */
 } muscle_system;
 
 struct gs_muscles {
@@ -44,7 +46,9 @@ struct gs_muscles {
     double *y;              /* 2n: a_i, l_M,i (state; l in m) */
     double *y_saved;        /* 2n: state at the start of the step, restored on failure */
     double *L0, *V, *u;     /* n each: MTU length (m), speed (m/s), excitation of this step */
+    double *u_prev;         /* n: excitation of the previous step */
     double *L_end;          /* n: MTU length at the end of the last step (m) */
+    double t0;              /* CVODE time at the start of the current step (s) */
     SUNContext ctx;
     int nsys;
     muscle_system *sys;     /* nsys */
@@ -61,11 +65,12 @@ void gs_muscle_options_default(gs_muscle_options *o)
     o->hold_mtu = 0;
     o->layout = GS_MUSCLE_LAYOUT_BANDED;
     o->max_steps = 5000;
+    o->restart_each_step = 0;
 }
 
 static double mtu_length_at(const struct gs_muscles *g, int i, double t)
 {
-    return g->L0[i] + g->V[i] * t;
+    return g->L0[i] + g->V[i] * (t - g->t0);
 }
 
 /* Right-hand side of muscles [first, first + count) at local time t in the step;
@@ -158,6 +163,7 @@ static int system_create(struct gs_muscles *g, muscle_system *s, int first, int 
     s->first = first;
     s->count = count;
     s->h_next = 0.0;
+    s->fresh = 1;
     s->y = N_VMake_Serial(N, g->y + 2 * first, g->ctx);
     N_Vector atol = N_VNew_Serial(N, g->ctx);
     s->cvode = CVodeCreate(CV_BDF, g->ctx);
@@ -211,6 +217,7 @@ void gs_muscles_free(gs_muscles *g)
     free(g->L0);
     free(g->V);
     free(g->u);
+    free(g->u_prev);
     free(g->L_end);
     free(g);
 }
@@ -242,10 +249,11 @@ gs_muscles *gs_muscles_create(const gs_model *m, const gs_muscle_options *opt, c
     g->L0 = calloc((size_t)n, sizeof(double));
     g->V = calloc((size_t)n, sizeof(double));
     g->u = calloc((size_t)n, sizeof(double));
+    g->u_prev = calloc((size_t)n, sizeof(double));
     g->L_end = calloc((size_t)n, sizeof(double));
     g->nsys = g->opt.layout == GS_MUSCLE_LAYOUT_PER_MUSCLE ? n : 1;
     g->sys = calloc((size_t)g->nsys, sizeof *g->sys);
-    if (!g->par || !g->y || !g->y_saved || !g->L0 || !g->V || !g->u || !g->L_end || !g->sys ||
+    if (!g->par || !g->y || !g->y_saved || !g->L0 || !g->V || !g->u || !g->u_prev || !g->L_end || !g->sys ||
         SUNContext_Create(NULL, &g->ctx) != 0) {
         snprintf(err, errsz, "gs_muscles_create: out of memory for %d muscles", n);
         gs_muscles_free(g);
@@ -268,11 +276,17 @@ const gs_thelen *gs_muscles_params(const gs_muscles *g, int i) { return &g->par[
 double gs_muscles_activation(const gs_muscles *g, int i) { return g->y[2 * i]; }
 double gs_muscles_fiber_length(const gs_muscles *g, int i) { return g->y[2 * i + 1]; }
 
+static void mark_fresh(gs_muscles *g)
+{
+    for (int k = 0; k < g->nsys; k++) g->sys[k].fresh = 1;
+}
+
 static void clear_status(gs_muscles *g)
 {
+    g->t0 = 0.0;
     g->status = 0;
     g->message[0] = 0;
-    for (int k = 0; k < g->nsys; k++) g->sys[k].h_next = 0.0;
+    mark_fresh(g);
 }
 
 static double start_activation(const gs_muscles *g, int i, const double *activation)
@@ -313,23 +327,35 @@ void gs_muscles_set_state(gs_muscles *g, int i, double activation, double fiber_
 {
     g->y[2 * i] = activation;
     g->y[2 * i + 1] = fiber_length;
+    g->sys[g->nsys == 1 ? 0 : i].fresh = 1;
 }
 
-/* One system over [0, dt] (local time): reinitialise at the current state, stop at dt. */
+/* One system over [t0, t0 + dt]: CVodeReInit at the current state when asked to (or when
+ * the state was set from outside), else CVODE continues with its history; stop at t0 + dt. */
 static int system_step(gs_muscles *g, muscle_system *s, double dt)
 {
-    sunrealtype tret = 0.0;
+    sunrealtype tret = 0.0, t1 = g->t0 + dt;
     long nst = 0, nje = 0;
-    int flag = CVodeReInit(s->cvode, 0.0, s->y);
-    if (flag == CV_SUCCESS) flag = CVodeSetStopTime(s->cvode, dt);
-    if (flag == CV_SUCCESS) flag = CVodeSetInitStep(s->cvode, s->h_next > 0 && s->h_next < dt ? s->h_next : 0.0);
-    if (flag == CV_SUCCESS) flag = CVode(s->cvode, dt, s->y, &tret, CV_NORMAL);
+    int flag = CV_SUCCESS;
+    int jump = 0; /* an excitation step is a discontinuity: CVODE's history would span it */
+    for (int i = s->first; i < s->first + s->count && !jump; i++) jump = g->u[i] != g->u_prev[i];
+    if (s->fresh || jump || g->opt.restart_each_step) {
+        flag = CVodeReInit(s->cvode, g->t0, s->y);
+        if (flag == CV_SUCCESS)
+            flag = CVodeSetInitStep(s->cvode, s->h_next > 0 && s->h_next < dt ? s->h_next : 0.0);
+        s->nst = s->nje = 0;
+        s->fresh = 0;
+    }
+    if (flag == CV_SUCCESS) flag = CVodeSetStopTime(s->cvode, t1);
+    if (flag == CV_SUCCESS) flag = CVode(s->cvode, t1, s->y, &tret, CV_NORMAL);
     if (flag < 0) return flag;
     CVodeGetCurrentStep(s->cvode, &s->h_next);
     CVodeGetNumSteps(s->cvode, &nst);
     CVodeGetNumJacEvals(s->cvode, &nje);
-    g->stats.cv_steps += nst;
-    g->stats.jac_evals += nje;
+    g->stats.cv_steps += nst - s->nst;
+    g->stats.jac_evals += nje - s->nje;
+    s->nst = nst;
+    s->nje = nje;
     return 0;
 }
 
@@ -346,8 +372,18 @@ int gs_muscles_step(gs_muscles *g, const double *mtu_length, const double *mtu_s
     memcpy(g->y_saved, g->y, 2 * (size_t)g->n * sizeof *g->y);
     for (int k = 0; k < g->nsys; k++) {
         int flag = system_step(g, &g->sys[k], dt);
+        if (flag < 0 && !g->opt.restart_each_step) {
+            /* CVODE's history can be what fails (an input kink): retry once from the
+             * step's start with a fresh start. */
+            muscle_system *s = &g->sys[k];
+            memcpy(g->y + 2 * s->first, g->y_saved + 2 * s->first, 2 * (size_t)s->count * sizeof *g->y);
+            s->fresh = 1;
+            g->message[0] = 0;
+            flag = system_step(g, s, dt);
+        }
         if (flag < 0) {
             memcpy(g->y, g->y_saved, 2 * (size_t)g->n * sizeof *g->y);
+            mark_fresh(g);
             g->status = flag;
             char detail[320], *name = CVodeGetReturnFlagName(flag);
             snprintf(detail, sizeof detail, "%.300s", g->message);
@@ -360,7 +396,9 @@ int gs_muscles_step(gs_muscles *g, const double *mtu_length, const double *mtu_s
             return flag;
         }
     }
-    for (int i = 0; i < g->n; i++) g->L_end[i] = mtu_length_at(g, i, dt);
+    for (int i = 0; i < g->n; i++) g->L_end[i] = g->L0[i] + g->V[i] * dt;
+    memcpy(g->u_prev, g->u, (size_t)g->n * sizeof *g->u);
+    g->t0 += dt;
     g->stats.steps++;
     return 0;
 }

@@ -16,7 +16,7 @@
 #define FIXTURE_MAX_COLS 64
 
 /* Splits a CSV line in place (no quoting in these files); returns the field count. */
-static int fixture_split(char *line, char **f, int max)
+static inline int fixture_split(char *line, char **f, int max)
 {
     int n = 0;
     char *s = line;
@@ -31,7 +31,7 @@ static int fixture_split(char *line, char **f, int max)
     return n;
 }
 
-static int fixture_col(char **head, int n, const char *name)
+static inline int fixture_col(char **head, int n, const char *name)
 {
     for (int i = 0; i < n; i++)
         if (!strcmp(head[i], name)) return i;
@@ -39,7 +39,7 @@ static int fixture_col(char **head, int n, const char *name)
 }
 
 /* Fills m->nmuscle and m->muscles (calloc'd, free with free()). Returns 0 on success. */
-static int fixture_load_muscles(gs_model *m)
+static inline int fixture_load_muscles(gs_model *m)
 {
     static const char *names[] = {"max_isometric_force", "optimal_fiber_length",
         "tendon_slack_length", "pennation_angle_at_optimal", "max_contraction_velocity",
@@ -94,7 +94,7 @@ static int fixture_load_muscles(gs_model *m)
     return m->nmuscle == 92 ? 0 : -1;
 }
 
-static int fixture_muscle_index(const gs_model *m, const char *name)
+static inline int fixture_muscle_index(const gs_model *m, const char *name)
 {
     for (int i = 0; i < m->nmuscle; i++)
         if (!strcmp(m->muscles[i].name, name)) return i;

@@ -52,7 +52,7 @@ static void rk4_step(const gs_thelen *p, double x[2], double u, double L0, doubl
 }
 
 /* One muscle, 0.3 s, CVODE at tight tolerances against RK4 at 1 us. */
-static void one_muscle_vs_rk4(const char *name, gs_muscle_layout layout)
+static void one_muscle_vs_rk4(const char *name, gs_muscle_layout layout, int restart)
 {
     int i = fixture_muscle_index(&model, name);
     CHECK(i >= 0, "muscle %s", name);
@@ -66,6 +66,7 @@ static void one_muscle_vs_rk4(const char *name, gs_muscle_layout layout)
     opt.atol_activation = 1e-13;
     opt.atol_fiber_length = 1e-14;
     opt.layout = layout;
+    opt.restart_each_step = restart;
     char err[256];
     gs_muscles *g = gs_muscles_create(&one, &opt, err, sizeof err);
     CHECK(g != NULL, "create: %s", err);
@@ -99,22 +100,22 @@ static void one_muscle_vs_rk4(const char *name, gs_muscle_layout layout)
     /* The history must exercise the dynamics, not sit still. */
     CHECK((lmax - lmin) / p->optimal_fiber_length > 0.05, "%s: fiber length range %g..%g", name, lmin, lmax);
     gs_muscle_stats st = gs_muscles_get_stats(g);
-    printf("  %s (%s): worst relative error a %.2g, l_M %.2g, force %.2g F_max; %ld CVODE steps\n", name,
-           layout == GS_MUSCLE_LAYOUT_BANDED ? "banded" : "per-muscle", worst_a, worst_l, worst_f,
+    printf("  %s (%s, %s): worst relative error a %.2g, l_M %.2g, force %.2g F_max; %ld CVODE steps\n", name,
+           layout == GS_MUSCLE_LAYOUT_BANDED ? "banded" : "per-muscle", restart ? "ReInit" : "continue", worst_a, worst_l, worst_f,
            st.cv_steps);
     gs_muscles_free(g);
 }
 
 TEST(one_muscle_matches_rk4_banded)
 {
-    one_muscle_vs_rk4("soleus_r", GS_MUSCLE_LAYOUT_BANDED);
-    one_muscle_vs_rk4("glut_med1_r", GS_MUSCLE_LAYOUT_BANDED);
+    one_muscle_vs_rk4("soleus_r", GS_MUSCLE_LAYOUT_BANDED, 1);
+    one_muscle_vs_rk4("glut_med1_r", GS_MUSCLE_LAYOUT_BANDED, 0);
 }
 
 TEST(one_muscle_matches_rk4_per_muscle)
 {
-    one_muscle_vs_rk4("vas_int_r", GS_MUSCLE_LAYOUT_PER_MUSCLE);
-    one_muscle_vs_rk4("tib_ant_r", GS_MUSCLE_LAYOUT_PER_MUSCLE);
+    one_muscle_vs_rk4("vas_int_r", GS_MUSCLE_LAYOUT_PER_MUSCLE, 1);
+    one_muscle_vs_rk4("tib_ant_r", GS_MUSCLE_LAYOUT_PER_MUSCLE, 0);
 }
 
 /* Runs all 92 muscles for nsteps with the prescribed histories; final states into x (2n). */
