@@ -49,7 +49,7 @@ void gs_sim_default_options(gs_sim_options *o)
     o->dt = 1e-3;
     o->solver_iterations = 0;
     o->contact_stiffness = 1e6;
-    o->contact_damping = 2e3;
+    o->contact_damping = 5e3;
     o->joint_erp = 0.2;
     o->joint_cfm = 1e-10;
     o->stop_erp = 0.2;

@@ -31,7 +31,7 @@ typedef struct {
     double dt;                /* fixed time step (s); 1e-3 */
     int solver_iterations;    /* 0: dWorldStep (direct LCP); > 0: dWorldQuickStep iterations */
     double contact_stiffness; /* normal spring per contact (N/m); 1e6 */
-    double contact_damping;   /* normal damper per contact (N s/m); 2e3 */
+    double contact_damping;   /* normal damper per contact (N s/m); 5e3 */
     double joint_erp;         /* joint error reduction per step; 0.2 */
     double joint_cfm;         /* joint constraint force mixing; 1e-10 */
     double stop_erp, stop_cfm;/* joint stops; 0.2 and 1e-8 */
