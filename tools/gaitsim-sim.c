@@ -1,0 +1,197 @@
+/* gaitsim-sim: a passive rigid-body run of a model on one of the paper's grounds.
+ *
+ *   gaitsim-sim MODEL [--duration S] [--dt DT] [--terrain flat|slippery:MU|uneven:H]
+ *               [--seed N] [--init REF.mot[@T]] [--fix-pelvis] [--out traj.mot] [--json]
+ *
+ * Starts from the model's default pose, or from the frame of REF.mot at time T (default
+ * 0; speeds by a central difference of the file over +-5 ms), lifted so that no contact
+ * sphere starts below the ground. No muscle or actuator forces: the skeleton falls.
+ * --out writes the coordinates every 10 ms as an OpenSim Storage file (radians and
+ * metres, inDegrees=no) that OpenSim opens with the same model. With --json the last
+ * line of stdout is one JSON object: sim_time, wall_time (s), realtime_factor,
+ * pelvis_height (final, m), non_foot_contact (any body other than a foot touched the
+ * ground during the run), non_finite (the state went non-finite or exploded, which
+ * ends the run early but cleanly), status. Exit status 1 on bad arguments or files. */
+#include "gaitsim/kinematics.h"
+#include "gaitsim/model.h"
+#include "gaitsim/sim.h"
+#include "gaitsim/storage.h"
+#include "gaitsim/terrain.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define PROG "gaitsim-sim"
+#define OUT_PERIOD 0.01 /* s between rows of --out */
+
+static void usage(void)
+{
+    fprintf(stderr, "usage: " PROG " MODEL [--duration S] [--dt DT] [--terrain flat|slippery:MU|uneven:H]\n"
+                    "       [--seed N] [--init REF.mot[@T]] [--fix-pelvis] [--out traj.mot] [--json]\n");
+}
+
+static int parse_number(const char *flag, const char *text, double lo, double hi, double *out)
+{
+    char *end;
+    double v = text ? strtod(text, &end) : 0.0;
+    if (!text || end == text || *end != '\0' || !isfinite(v) || v < lo || v > hi) {
+        fprintf(stderr, PROG ": %s '%s': expected a number in [%g, %g]\n", flag, text ? text : "", lo, hi);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* Coordinates (and speeds by central difference) of reference table `t` at time `at`;
+ * coordinates the file lacks keep their defaults. */
+static void state_from_table(const gs_model *m, const gs_table *t, double at, double *q, double *qd)
+{
+    const double h = 0.005;
+    for (int c = 0; c < m->ncoord; c++) {
+        int col = gs_table_column(t, m->coords[c].name);
+        if (col < 0) continue;
+        double scale = (t->in_degrees && m->coords[c].motion == GS_COORD_ROTATIONAL) ? M_PI / 180.0 : 1.0;
+        q[c] = scale * gs_table_interp(t, col, at);
+        qd[c] = scale * (gs_table_interp(t, col, at + h) - gs_table_interp(t, col, at - h)) / (2.0 * h);
+    }
+}
+
+/* Raises the pelvis (coordinate pelvis_ty, when the model has it) so that the lowest
+ * contact sphere starts on the ground rather than in it. */
+static void lift_onto_ground(const gs_model *m, const gs_terrain *terrain, double *q)
+{
+    int ty = gs_model_coord(m, "pelvis_ty");
+    if (ty < 0 || m->nsphere == 0) return;
+    gs_kin *k = gs_kin_alloc(m);
+    if (!k) return;
+    gs_kin_forward(m, k, q);
+    double below = 0.0;
+    for (int i = 0; i < m->nsphere; i++) {
+        double c[3];
+        gs_kin_point(k, m->spheres[i].body, m->spheres[i].location, c);
+        double gap = c[1] - m->spheres[i].radius - gs_terrain_height(terrain, c[0], c[2], NULL);
+        if (gap < below) below = gap;
+    }
+    q[ty] -= below;
+    gs_kin_free(k);
+}
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+int main(int argc, char **argv)
+{
+    const char *model_path = NULL, *terrain_spec = "flat", *init = NULL, *out = NULL;
+    double duration = 2.0, seed = 0.0;
+    int json = 0;
+    gs_sim_options opt;
+    gs_sim_default_options(&opt);
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "--duration")) { if (parse_number(a, v, 0.0, 1e6, &duration)) return 1; i++; }
+        else if (!strcmp(a, "--dt")) { if (parse_number(a, v, 1e-6, 0.1, &opt.dt)) return 1; i++; }
+        else if (!strcmp(a, "--seed")) { if (parse_number(a, v, 0.0, 4294967295.0, &seed)) return 1; i++; }
+        else if (!strcmp(a, "--terrain") && v) { terrain_spec = v; i++; }
+        else if (!strcmp(a, "--init") && v) { init = v; i++; }
+        else if (!strcmp(a, "--out") && v) { out = v; i++; }
+        else if (!strcmp(a, "--fix-pelvis")) opt.fix_pelvis = 1;
+        else if (!strcmp(a, "--json")) json = 1;
+        else if (a[0] != '-' && !model_path) model_path = a;
+        else {
+            fprintf(stderr, PROG ": unknown or incomplete argument '%s'\n", a);
+            usage();
+            return 1;
+        }
+    }
+    if (!model_path) { usage(); return 1; }
+
+    char err[1024];
+    gs_terrain terrain;
+    if (gs_terrain_parse(&terrain, terrain_spec, (uint64_t)seed, err, sizeof err)) {
+        fprintf(stderr, PROG ": --terrain: %s\n", err);
+        return 1;
+    }
+    gs_model *m = gs_model_load(model_path, NULL, err, sizeof err);
+    if (!m) { fprintf(stderr, PROG ": %s\n", err); return 1; }
+    int n = m->ncoord;
+    double *q = calloc((size_t)n + 1, sizeof *q), *qd = calloc((size_t)n + 1, sizeof *qd);
+    if (!q || !qd) { fprintf(stderr, PROG ": out of memory\n"); return 1; }
+    gs_model_default_q(m, q);
+    for (int c = 0; c < n; c++) qd[c] = m->coords[c].default_speed;
+    if (init) {
+        char path[1024];
+        double at = 0.0;
+        snprintf(path, sizeof path, "%s", init);
+        char *sep = strrchr(path, '@');
+        if (sep) {
+            *sep = '\0';
+            if (parse_number("--init time", sep + 1, -1e9, 1e9, &at)) return 1;
+        }
+        gs_table *t = gs_storage_read(path, err, sizeof err);
+        if (!t) { fprintf(stderr, PROG ": --init: %s\n", err); return 1; }
+        state_from_table(m, t, at, q, qd);
+        gs_table_free(t);
+    }
+    if (!opt.fix_pelvis) lift_onto_ground(m, &terrain, q);
+
+    gs_sim *s = gs_sim_create(m, &terrain, &opt, err, sizeof err);
+    if (!s) { fprintf(stderr, PROG ": %s\n", err); return 1; }
+    gs_sim_status status = gs_sim_reset(s, q, qd);
+
+    long steps = lround(duration / opt.dt), every = lround(OUT_PERIOD / opt.dt);
+    if (every < 1) every = 1;
+    gs_table *traj = out ? gs_table_alloc((int)(steps / every + 1), n) : NULL;
+    if (out && !traj) { fprintf(stderr, PROG ": out of memory\n"); return 1; }
+    int rows = 0, non_foot = 0;
+    double t0 = now();
+    for (long i = 0; i <= steps && status == GS_SIM_OK; i++) {
+        if (traj && i % every == 0) {
+            gs_sim_state(s, q, NULL);
+            traj->time[rows] = gs_sim_time(s);
+            memcpy(&traj->values[(size_t)rows * n], q, (size_t)n * sizeof *q);
+            rows++;
+        }
+        if (i == steps) break;
+        status = gs_sim_step(s);
+        non_foot |= gs_sim_non_foot_contacts(s) > 0;
+    }
+    double wall = now() - t0, sim_time = gs_sim_time(s);
+    gs_pose pelvis;
+    gs_sim_body_pose(s, 0, &pelvis);
+    const char *status_name = status == GS_SIM_OK ? "ok" : status == GS_SIM_NONFINITE ? "non_finite" : "exploded";
+    if (status != GS_SIM_OK)
+        fprintf(stderr, PROG ": the state %s at t = %.3f s; run ended\n",
+                status == GS_SIM_NONFINITE ? "went non-finite" : "exploded", sim_time);
+
+    int rc = 0;
+    if (traj) {
+        traj->nrow = rows;
+        traj->in_degrees = 0;
+        gs_table_set_name(traj, "Coordinates");
+        for (int c = 0; c < n; c++) gs_table_set_label(traj, c, m->coords[c].name);
+        if (gs_storage_write(out, traj, 10, err, sizeof err)) { fprintf(stderr, PROG ": %s\n", err); rc = 1; }
+        gs_table_free(traj);
+    }
+    double rtf = wall > 0.0 ? sim_time / wall : 0.0;
+    if (json)
+        printf("{\"sim_time\": %.6f, \"wall_time\": %.6f, \"realtime_factor\": %.3f, \"pelvis_height\": %.6f, "
+               "\"non_foot_contact\": %s, \"non_finite\": %s, \"status\": \"%s\"}\n",
+               sim_time, wall, rtf, pelvis.p[1], non_foot ? "true" : "false",
+               status != GS_SIM_OK ? "true" : "false", status_name);
+    else
+        printf("%s on %s: %.3f s simulated in %.3f s (%.1fx real time), pelvis height %.3f m, "
+               "non-foot contact: %s, status: %s\n", m->name, terrain_spec, sim_time, wall, rtf, pelvis.p[1],
+               non_foot ? "yes" : "no", status_name);
+    gs_sim_free(s);
+    gs_model_free(m);
+    free(q);
+    free(qd);
+    return rc;
+}
