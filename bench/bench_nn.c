@@ -139,37 +139,33 @@ int main(void)
     gs_ppo_config_default(&cfg);
     snprintf(cfg.env, sizeof cfg.env, "dummy");
     cfg.target_kl = 0.0; /* time all 4 epochs */
-    gs_env **envs = calloc((size_t)cfg.n_envs, sizeof *envs);
-    for (int e = 0; e < cfg.n_envs; e++) envs[e] = dummy_create();
-    char err[200];
-    gs_ppo *p = gs_ppo_create(&cfg, envs, 1, err, sizeof err);
-    free(envs);
-    if (!p) {
-        fprintf(stderr, "bench_nn: %s\n", err);
-        return 1;
-    }
-    gs_ppo_stats st;
-    double rt[2], lt[2];
-    for (int k = 0; k < 2; k++) {
-        gs_ppo_update(p, &st);
-        rt[k] = st.rollout_s;
-        lt[k] = st.learn_s;
-    }
     /* matrix-product flops of the learning phase: policy and value, forward + backward */
-    gs_mlp_arch va = p->agent.v_arch;
+    const gs_mlp_arch va = {.n_layers = 3, .sizes = {72, 512, 256, 1}, .hidden = GS_ACT_ELU};
     double mv = 0, mvx = 0;
     for (int l = 0; l < va.n_layers; l++) {
         mv += (double)va.sizes[l] * va.sizes[l + 1];
         if (l) mvx += (double)va.sizes[l] * va.sizes[l + 1];
     }
     double learn_flops = 2.0 * cfg.epochs * cfg.n_envs * cfg.n_steps * (2 * macs_fwd + macs_dx + 2 * mv + mvx);
-    double best_l = lt[0] < lt[1] ? lt[0] : lt[1], best_r = rt[0] < rt[1] ? rt[0] : rt[1];
-    printf("PPO update, %d samples (%d envs x %d steps), %d epochs of %d-sample minibatches, 512-256:\n",
-           cfg.n_envs * cfg.n_steps, cfg.n_envs, cfg.n_steps, cfg.epochs, cfg.minibatch);
-    printf("  learning phase:                 %6.2f s (best of 2; %.0f GFLOP, %.1f GFLOP/s; target <= 8 s)\n",
-           best_l, learn_flops * 1e-9, learn_flops / best_l * 1e-9);
-    printf("  rollout (dummy task, 1 thread): %6.2f s\n", best_r);
-    gs_ppo_destroy(p);
+    printf("PPO update, %d samples (%d envs x %d steps), %d epochs of %d-sample minibatches, 512-256 ELU,\n"
+           "%.0f GFLOP of matrix products in the learning phase (target <= 8 s on one core):\n",
+           cfg.n_envs * cfg.n_steps, cfg.n_envs, cfg.n_steps, cfg.epochs, cfg.minibatch, learn_flops * 1e-9);
+    for (int threads = 1; threads <= 2; threads++) {
+        gs_env **envs = calloc((size_t)cfg.n_envs, sizeof *envs);
+        for (int e = 0; e < cfg.n_envs; e++) envs[e] = dummy_create();
+        char err[200];
+        gs_ppo *p = gs_ppo_create(&cfg, envs, threads, err, sizeof err);
+        free(envs);
+        if (!p) {
+            fprintf(stderr, "bench_nn: %s\n", err);
+            return 1;
+        }
+        gs_ppo_stats st;
+        gs_ppo_update(p, &st);
+        printf("  %d thread%s: learning %6.2f s (%.1f GFLOP/s), rollout of the dummy task %.2f s\n", threads,
+               threads > 1 ? "s" : " ", st.learn_s, learn_flops / st.learn_s * 1e-9, st.rollout_s);
+        gs_ppo_destroy(p);
+    }
     gs_mlp_cache_free(&c);
     free(params), free(grads), free(x), free(dy);
     return 0;

@@ -11,6 +11,7 @@
 
 #include <stdlib.h>
 #include <math.h>
+#include <pthread.h>
 #include <string.h>
 
 #pragma GCC optimize("O3", "fp-contract=fast")
@@ -80,35 +81,56 @@ typedef struct {
     float *a, *b; /* packing buffers (MC x KC, KC x NC, padded) */
 } gemm_scratch;
 
-static _Thread_local gemm_scratch scratch;
+/* One scratch per thread, freed when the thread exits (pool workers come and go). */
+static pthread_key_t scratch_key;
+static pthread_once_t scratch_once = PTHREAD_ONCE_INIT;
 
-static int scratch_ready(void)
+static void scratch_free(void *p)
 {
-    if (scratch.a) return 1;
-    scratch.a = aligned_alloc(64, sizeof(float) * (size_t)(MC + MR) * KC);
-    scratch.b = aligned_alloc(64, sizeof(float) * (size_t)KC * (NC + NR));
-    return scratch.a && scratch.b;
+    gemm_scratch *s = p;
+    free(s->a);
+    free(s->b);
+    free(s);
+}
+
+static void scratch_key_create(void) { pthread_key_create(&scratch_key, scratch_free); }
+
+static gemm_scratch *scratch_get(void)
+{
+    pthread_once(&scratch_once, scratch_key_create);
+    gemm_scratch *s = pthread_getspecific(scratch_key);
+    if (s) return s;
+    s = calloc(1, sizeof *s);
+    if (!s) return NULL;
+    s->a = aligned_alloc(64, sizeof(float) * (size_t)(MC + MR) * KC);
+    s->b = aligned_alloc(64, sizeof(float) * (size_t)KC * (NC + NR));
+    if (!s->a || !s->b || pthread_setspecific(scratch_key, s)) {
+        scratch_free(s);
+        return NULL;
+    }
+    return s;
 }
 
 int gs_gemm(int m, int n, int k, const float *a, long a_rs, long a_cs, const float *b,
             long b_rs, long b_cs, float *c, long ldc)
 {
     if (m <= 0 || n <= 0 || k <= 0) return 0;
-    if (!scratch_ready()) return -1;
+    gemm_scratch *sc = scratch_get();
+    if (!sc) return -1;
     for (int jc = 0; jc < n; jc += NC) {
         int nc = n - jc < NC ? n - jc : NC;
         for (int pc = 0; pc < k; pc += KC) {
             int kc = k - pc < KC ? k - pc : KC;
-            pack_b(kc, nc, b + (long)pc * b_rs + (long)jc * b_cs, b_rs, b_cs, scratch.b);
+            pack_b(kc, nc, b + (long)pc * b_rs + (long)jc * b_cs, b_rs, b_cs, sc->b);
             for (int ic = 0; ic < m; ic += MC) {
                 int mc = m - ic < MC ? m - ic : MC;
-                pack_a(mc, kc, a + (long)ic * a_rs + (long)pc * a_cs, a_rs, a_cs, scratch.a);
+                pack_a(mc, kc, a + (long)ic * a_rs + (long)pc * a_cs, a_rs, a_cs, sc->a);
                 for (int jr = 0; jr < nc; jr += NR) {
                     int nr = nc - jr < NR ? nc - jr : NR;
-                    const float *bp = scratch.b + (long)jr * kc;
+                    const float *bp = sc->b + (long)jr * kc;
                     for (int ir = 0; ir < mc; ir += MR) {
                         int mr = mc - ir < MR ? mc - ir : MR;
-                        micro_kernel(kc, scratch.a + (long)ir * kc, bp,
+                        micro_kernel(kc, sc->a + (long)ir * kc, bp,
                                      c + (long)(ic + ir) * ldc + jc + jr, ldc, mr, nr);
                     }
                 }
@@ -116,4 +138,44 @@ int gs_gemm(int m, int n, int k, const float *a, long a_rs, long a_cs, const flo
         }
     }
     return 0;
+}
+
+/* Parallel form: C is cut into one slab of rows (or of columns, when C is wide and short)
+ * per thread, each a whole gs_gemm of its own. Every element is still summed over k in
+ * the same blocks and order, so the result is bitwise the serial one. */
+typedef struct {
+    int m, n, k, parts, by_rows;
+    const float *a, *b;
+    long a_rs, a_cs, b_rs, b_cs, ldc;
+    float *c;
+    int failed;
+} gemm_job;
+
+static void gemm_part(void *ctx, int t)
+{
+    gemm_job *j = ctx;
+    int total = j->by_rows ? j->m : j->n, unit = j->by_rows ? MR : NR;
+    int units = (total + unit - 1) / unit;
+    int lo = (int)((long)units * t / j->parts) * unit, hi = (int)((long)units * (t + 1) / j->parts) * unit;
+    if (hi > total) hi = total;
+    if (lo >= hi) return;
+    int rc;
+    if (j->by_rows)
+        rc = gs_gemm(hi - lo, j->n, j->k, j->a + (long)lo * j->a_rs, j->a_rs, j->a_cs, j->b, j->b_rs, j->b_cs,
+                     j->c + (long)lo * j->ldc, j->ldc);
+    else
+        rc = gs_gemm(j->m, hi - lo, j->k, j->a, j->a_rs, j->a_cs, j->b + (long)lo * j->b_cs, j->b_rs, j->b_cs,
+                     j->c + lo, j->ldc);
+    if (rc) j->failed = 1;
+}
+
+int gs_gemm_pool(gs_pool *pool, int m, int n, int k, const float *a, long a_rs, long a_cs,
+                 const float *b, long b_rs, long b_cs, float *c, long ldc)
+{
+    int threads = pool ? gs_pool_threads(pool) : 1;
+    /* below ~4 MFLOP a split costs more than it saves */
+    if (threads == 1 || (double)m * n * k < 2e6) return gs_gemm(m, n, k, a, a_rs, a_cs, b, b_rs, b_cs, c, ldc);
+    gemm_job j = {m, n, k, threads, m / MR >= n / NR, a, b, a_rs, a_cs, b_rs, b_cs, ldc, c, 0};
+    gs_pool_run(pool, threads, gemm_part, &j);
+    return j.failed ? -1 : 0;
 }

@@ -83,25 +83,25 @@ void gs_activation_backward(gs_activation a, float *dx, const float *dy, const f
     }
 }
 
-void gs_linear_forward(float *out, const float *inp, const float *w, const float *b, int B,
-                       int nin, int nout)
+void gs_linear_forward(gs_pool *pool, float *out, const float *inp, const float *w, const float *b,
+                       int B, int nin, int nout)
 {
     for (int r = 0; r < B; r++) memcpy(out + (size_t)r * nout, b, (size_t)nout * sizeof *out);
     /* out (B x nout) += inp (B x nin) W^T: W^T(k, j) = w[j * nin + k]. */
-    gs_gemm(B, nout, nin, inp, nin, 1, w, 1, nin, out, nout);
+    gs_gemm_pool(pool, B, nout, nin, inp, nin, 1, w, 1, nin, out, nout);
 }
 
-void gs_linear_backward(float *dinp, float *dw, float *db, const float *dout, const float *inp,
-                        const float *w, int B, int nin, int nout)
+void gs_linear_backward(gs_pool *pool, float *dinp, float *dw, float *db, const float *dout,
+                        const float *inp, const float *w, int B, int nin, int nout)
 {
     /* dW (nout x nin) += dout^T (nout x B) inp (B x nin). */
-    gs_gemm(nout, nin, B, dout, 1, nout, inp, nin, 1, dw, nin);
+    gs_gemm_pool(pool, nout, nin, B, dout, 1, nout, inp, nin, 1, dw, nin);
     for (int r = 0; r < B; r++) {
         const float *row = dout + (size_t)r * nout;
         for (int j = 0; j < nout; j++) db[j] += row[j];
     }
     /* dinp (B x nin) += dout (B x nout) W (nout x nin). */
-    if (dinp) gs_gemm(B, nin, nout, dout, nout, 1, w, nin, 1, dinp, nin);
+    if (dinp) gs_gemm_pool(pool, B, nin, nout, dout, nout, 1, w, nin, 1, dinp, nin);
 }
 
 int gs_mlp_arch_check(const gs_mlp_arch *a, char *err, size_t errsz)
@@ -192,7 +192,7 @@ const float *gs_mlp_forward(const gs_mlp *m, gs_mlp_cache *c, const float *x, in
     const float *in = x;
     for (int l = 0; l < a->n_layers; l++) {
         int nout = a->sizes[l + 1];
-        gs_linear_forward(c->out[l], in, m->w[l], m->b[l], B, a->sizes[l], nout);
+        gs_linear_forward(c->pool, c->out[l], in, m->w[l], m->b[l], B, a->sizes[l], nout);
         if (l < a->n_layers - 1)
             gs_activation_forward(a->hidden, c->out[l], c->out[l], (size_t)B * nout);
         in = c->out[l];
@@ -215,7 +215,7 @@ void gs_mlp_backward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B, co
         } else {
             din = dx;
         }
-        gs_linear_backward(din, m->dw[l], m->db[l], d, in, m->w[l], B, nin, nout);
+        gs_linear_backward(c->pool, din, m->dw[l], m->db[l], d, in, m->w[l], B, nin, nout);
         if (l) {
             gs_activation_backward(a->hidden, din, din, c->out[l - 1], (size_t)B * nin);
             d = din;

@@ -186,6 +186,7 @@ gs_ppo *gs_ppo_create(const gs_ppo_config *cfg, gs_env **envs, int n_threads, ch
         gs_ppo_destroy(p);
         return NULL;
     }
+    p->pi_cache.pool = p->v_cache.pool = p->pool;
     return p;
 
 oom:

@@ -77,6 +77,31 @@ TEST(gemm_matches_double_reference_for_all_transposes)
     }
 }
 
+TEST(threaded_gemm_is_bitwise_the_serial_one)
+{
+    gs_rng r;
+    gs_rng_seed(&r, 17, 0);
+    /* tall (split by rows), wide and short (split by columns), odd edges */
+    int shapes[][3] = {{300, 70, 129}, {5, 700, 300}, {97, 101, 257}};
+    gs_pool *pools[3] = {gs_pool_create(2), gs_pool_create(3), gs_pool_create(4)};
+    for (size_t s = 0; s < sizeof shapes / sizeof shapes[0]; s++) {
+        int m = shapes[s][0], n = shapes[s][1], k = shapes[s][2];
+        float *a = malloc(sizeof(float) * m * k), *b = malloc(sizeof(float) * k * n);
+        float *c0 = calloc((size_t)m * n, sizeof(float)), *c1 = malloc(sizeof(float) * m * n);
+        fill(&r, a, (size_t)m * k, 1.0);
+        fill(&r, b, (size_t)k * n, 1.0);
+        gs_gemm(m, n, k, a, 1, m, b, n, 1, c0, n);
+        for (int t = 0; t < 3; t++) {
+            memset(c1, 0, sizeof(float) * m * n);
+            CHECK(gs_gemm_pool(pools[t], m, n, k, a, 1, m, b, n, 1, c1, n) == 0, "threaded gemm ran");
+            CHECK(!memcmp(c0, c1, sizeof(float) * m * n), "m=%d n=%d k=%d with %d threads differs from serial",
+                  m, n, k, gs_pool_threads(pools[t]));
+        }
+        free(a), free(b), free(c0), free(c1);
+    }
+    for (int t = 0; t < 3; t++) gs_pool_destroy(pools[t]);
+}
+
 static double act_d(gs_activation a, double z)
 {
     switch (a) {
@@ -405,6 +430,7 @@ TEST(rng_streams_are_reproducible_and_distinct)
 int main(void)
 {
     RUN(gemm_matches_double_reference_for_all_transposes);
+    RUN(threaded_gemm_is_bitwise_the_serial_one);
     RUN(single_layer_backward_matches_finite_differences_for_each_activation);
     RUN(deep_mlp_backward_matches_finite_differences);
     RUN(backward_accumulates_into_gradients);

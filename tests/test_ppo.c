@@ -276,6 +276,7 @@ static gs_ppo *run_small(int threads, int updates)
     gs_ppo_config_pendulum(&c);
     c.n_envs = 12;
     c.n_steps = 100; /* shorter than an episode: partial episodes are bootstrapped */
+    c.hidden[0] = c.hidden[1] = 96; /* 256 x 96 x 96 products: large enough to be split over threads */
     c.epochs = 3;
     c.minibatch = 256; /* 1200 samples: a smaller last minibatch every epoch */
     c.target_kl = 0.05;

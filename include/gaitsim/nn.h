@@ -16,6 +16,7 @@
 #include <stddef.h>
 
 #include "gaitsim/rng.h"
+#include "gaitsim/threadpool.h"
 
 /* C (m x n, row stride ldc) += A (m x k) B (k x n). Element (i, j) of A is
  * a[i * a_rs + j * a_cs], of B b[i * b_rs + j * b_cs], so either operand may be a
@@ -23,6 +24,11 @@
  * Returns 0, or -1 when the packing scratch cannot be allocated. */
 int gs_gemm(int m, int n, int k, const float *a, long a_rs, long a_cs, const float *b,
             long b_rs, long b_cs, float *c, long ldc);
+
+/* The same product cut into one slab per thread of pool (NULL: serial). The result is
+ * bitwise that of gs_gemm for any thread count. */
+int gs_gemm_pool(gs_pool *pool, int m, int n, int k, const float *a, long a_rs, long a_cs,
+                 const float *b, long b_rs, long b_cs, float *c, long ldc);
 
 typedef enum { GS_ACT_TANH, GS_ACT_RELU, GS_ACT_ELU, GS_ACT_IDENTITY } gs_activation;
 
@@ -36,12 +42,12 @@ void gs_activation_backward(gs_activation a, float *dx, const float *dy, const f
                             size_t n);
 
 /* out (B x nout) = inp (B x nin) W^T + b, with W (nout x nin), b (nout). */
-void gs_linear_forward(float *out, const float *inp, const float *w, const float *b, int B,
-                       int nin, int nout);
+void gs_linear_forward(gs_pool *pool, float *out, const float *inp, const float *w, const float *b,
+                       int B, int nin, int nout);
 /* dw (nout x nin) += dout^T inp; db (nout) += column sums of dout; dinp (B x nin), when not
- * NULL, += dout W. */
-void gs_linear_backward(float *dinp, float *dw, float *db, const float *dout, const float *inp,
-                        const float *w, int B, int nin, int nout);
+ * NULL, += dout W. pool (NULL: serial) runs the matrix products; results do not depend on it. */
+void gs_linear_backward(gs_pool *pool, float *dinp, float *dw, float *db, const float *dout,
+                        const float *inp, const float *w, int B, int nin, int nout);
 
 #define GS_MLP_MAX_LAYERS 8
 
@@ -61,6 +67,7 @@ typedef struct {
     int max_batch;                       /* rows the buffers hold */
     float *out[GS_MLP_MAX_LAYERS];       /* layer outputs after activation (B x sizes[l+1]) */
     float *dout[GS_MLP_MAX_LAYERS];      /* gradient wrt those outputs (B x sizes[l+1]) */
+    gs_pool *pool;                       /* threads for the matrix products, NULL: serial */
 } gs_mlp_cache;
 
 /* Checks the architecture; writes a message and returns -1 when it is unusable. */
