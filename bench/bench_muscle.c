@@ -46,12 +46,15 @@ static double excitation_at(int i, double t)
     return phase < 0.3 ? 0.05 : (phase < 0.5 ? 0.8 : 0.2);
 }
 
-/* Median microseconds per physics step; counters of the last repeat into *st. */
-static double run(const gs_model *model, gs_muscle_layout layout, double rtol, int restart, gs_muscle_stats *st)
+/* Median microseconds per physics step; counters of the last repeat into *st. Tendon
+ * forces of every step into F (STEPS x n) when not NULL; when ref is not NULL, *err gets
+ * the worst |F - ref| / F_max over the run. */
+static double run(const gs_model *model, gs_muscle_layout layout, double rtol, int restart,
+                  gs_muscle_stats *st, double *F, const double *ref, double *err)
 {
     int n = model->nmuscle;
     double *L = malloc(sizeof(double) * STEPS * n), *V = malloc(sizeof(double) * STEPS * n);
-    double *u = malloc(sizeof(double) * STEPS * n), us[REPEATS];
+    double *u = malloc(sizeof(double) * STEPS * n), us[REPEATS], *Fk = malloc(sizeof(double) * n);
     for (int k = 0; k < STEPS; k++)
         for (int i = 0; i < n; i++) {
             double t = k * DT;
@@ -64,11 +67,12 @@ static double run(const gs_model *model, gs_muscle_layout layout, double rtol, i
     opt.layout = layout;
     opt.rtol = rtol;
     opt.restart_each_step = restart;
-    for (int r = 0; r < REPEATS; r++) {
-        char err[256];
-        gs_muscles *g = gs_muscles_create(model, &opt, err, sizeof err);
+    int repeats = F ? 1 : REPEATS;
+    for (int r = 0; r < repeats; r++) {
+        char why[256];
+        gs_muscles *g = gs_muscles_create(model, &opt, why, sizeof why);
         if (!g) {
-            fprintf(stderr, "bench_muscle: %s\n", err);
+            fprintf(stderr, "bench_muscle: %s\n", why);
             exit(1);
         }
         gs_muscles_init_equilibrium(g, L, NULL);
@@ -86,10 +90,26 @@ static double run(const gs_model *model, gs_muscle_layout layout, double rtol, i
         *st = gs_muscles_get_stats(g);
         gs_muscles_free(g);
     }
+    if (F || ref) { /* forces, outside the timed runs */
+        gs_muscles *g = gs_muscles_create(model, &opt, NULL, 0);
+        gs_muscles_init_equilibrium(g, L, NULL);
+        double worst = 0;
+        for (int k = 0; k < STEPS; k++) {
+            gs_muscles_step(g, L + k * n, V + k * n, u + k * n, DT);
+            gs_muscles_tendon_forces(g, Fk);
+            for (int i = 0; i < n; i++) {
+                if (F) F[k * n + i] = Fk[i];
+                if (ref) worst = fmax(worst, fabs(Fk[i] - ref[k * n + i]) / model->muscles[i].max_isometric_force);
+            }
+        }
+        if (err) *err = worst;
+        gs_muscles_free(g);
+    }
+    free(Fk);
     free(L);
     free(V);
     free(u);
-    return median(us, REPEATS);
+    return median(us, repeats);
 }
 
 /* Nanoseconds per muscle right-hand side (gs_thelen_derivative). */
@@ -129,22 +149,27 @@ int main(void)
     printf("muscle right-hand side (Thelen 2003, one muscle): %.1f ns (median of %d)\n", rhs, REPEATS);
     printf("92 muscles, 1 ms physics steps, %d steps x %d repeats, prescribed MTU lengths and excitations\n",
            STEPS, REPEATS);
-    printf("%-11s %-8s %-6s %10s %12s %14s %8s %10s\n", "layout", "restart", "rtol", "us/step",
-           "CVODE st/st", "muscle RHS/st", "Jac/st", "RHS share");
-    double tol[] = {1e-4, 1e-6};
-    for (int it = 0; it < 2; it++)
+    gs_muscle_stats st;
+    double *ref = malloc(sizeof(double) * STEPS * model.nmuscle);
+    run(&model, GS_MUSCLE_LAYOUT_BANDED, 1e-10, 1, &st, ref, NULL, NULL);
+    printf("force error: worst |F - F_ref| / F_max over the run, F_ref at rtol 1e-10\n");
+    printf("%-11s %-8s %-6s %10s %12s %14s %8s %10s %12s\n", "layout", "restart", "rtol", "us/step",
+           "CVODE st/st", "muscle RHS/st", "Jac/st", "RHS share", "force error");
+    double tol[] = {1e-4, 1e-5, 1e-6};
+    for (int it = 0; it < 3; it++)
         for (int restart = 1; restart >= 0; restart--)
             for (int lay = 0; lay < 2; lay++) {
-                gs_muscle_stats st;
                 gs_muscle_layout layout = lay ? GS_MUSCLE_LAYOUT_PER_MUSCLE : GS_MUSCLE_LAYOUT_BANDED;
-                double us = run(&model, layout, tol[it], restart, &st);
+                double ferr = 0;
+                double us = run(&model, layout, tol[it], restart, &st, NULL, ref, &ferr);
                 double per = (double)st.steps;
                 double rhs_us = st.rhs_evals / per * rhs * 1e-3;
-                printf("%-11s %-8s %-6.0e %10.1f %12.2f %14.1f %8.2f %9.0f%%\n", lay ? "per-muscle" : "banded",
-                       restart ? "ReInit" : "continue", tol[it], us, st.cv_steps / per, st.rhs_evals / per,
-                       st.jac_evals / per, 100 * rhs_us / us);
+                printf("%-11s %-8s %-6.0e %10.1f %12.2f %14.1f %8.2f %9.0f%% %12.2g\n",
+                       lay ? "per-muscle" : "banded", restart ? "ReInit" : "continue", tol[it], us,
+                       st.cv_steps / per, st.rhs_evals / per, st.jac_evals / per, 100 * rhs_us / us, ferr);
             }
     printf("(CVODE st/st and Jac/st for per-muscle are sums over the 92 systems.)\n");
+    free(ref);
     free(model.muscles);
     return 0;
 }

@@ -65,7 +65,7 @@ void gs_muscle_options_default(gs_muscle_options *o)
     o->hold_mtu = 0;
     o->layout = GS_MUSCLE_LAYOUT_BANDED;
     o->max_steps = 5000;
-    o->restart_each_step = 0;
+    o->restart_each_step = 1;
 }
 
 static double mtu_length_at(const struct gs_muscles *g, int i, double t)

@@ -116,10 +116,11 @@ typedef struct {
     int hold_mtu;             /* 1: MTU length held over a step; 0 (default): L + V (t - t0) */
     gs_muscle_layout layout;  /* default GS_MUSCLE_LAYOUT_BANDED (see docs/muscles.md) */
     long max_steps;           /* CVODE internal steps per physics step (default 5000) */
-    int restart_each_step;    /* 1: CVodeReInit at every physics step; 0 (default): only when a
+    int restart_each_step;    /* 1 (default): CVodeReInit at every physics step; 0: only when a
                                  system's excitation changed or the state was set, CVODE
                                  keeping its history otherwise, with one fresh retry of a
-                                 failed step (docs/muscles.md) */
+                                 failed step: cheaper but much less accurate for the same
+                                 rtol (docs/muscles.md) */
 } gs_muscle_options;
 
 void gs_muscle_options_default(gs_muscle_options *o);
