@@ -4,11 +4,26 @@
 
 #include <errno.h>
 #include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+
+/* Messages waiting for the sender thread. A full queue drops the new message (counted):
+ * the run never waits for the network. */
+#define GS_STREAM_QUEUE 64
+/* How long the sender thread sleeps when the queue is empty (ns): the publishing thread
+ * never signals it, so publishing costs no wake-up. */
+#define GS_STREAM_SENDER_NAP_NS 2000000L
+
+typedef struct {
+    gs_msg_kind kind;
+    int len, cap;          /* bytes used, allocated */
+    unsigned char *data;
+} queued_msg;
 
 struct gs_stream {
     lcm_t *lcm;
@@ -22,9 +37,25 @@ struct gs_stream {
     unsigned char *model;   /* encoded model_description, NULL until described */
     int model_len;          /* bytes */
     int request_pending;    /* a model_request arrived since the last answer */
+    double last_poll;       /* monotonic wall clock of the last automatic poll (s) */
+    lcm_t *ctl;             /* where model requests arrive: lcm, or a udpm twin on port + 1 */
     lcm_subscription_t *request_sub;
-    gs_stream_counts counts;
-    int warned;             /* the first publish failure was reported */
+
+    /* Sending. With a network provider a sender thread calls lcm_publish: the publishing
+     * thread encodes into queue[head % GS_STREAM_QUEUE] and advances head; the sender
+     * sends and advances tail (single producer, single consumer). memq:// sends inline. */
+    int async;
+    pthread_t sender;
+    int sender_running;
+    atomic_int stop;
+    atomic_uint head, tail;
+    queued_msg queue[GS_STREAM_QUEUE];
+    queued_msg inline_msg;   /* the buffer of inline sends */
+    atomic_long sent[GS_MSG_NKIND], failed, dropped;
+    atomic_int warned;       /* the first send failure was reported */
+    long requests, skipped_states;
+    gs_stream_counts counts; /* snapshot returned by gs_stream_get_counts */
+
     double *zeros;          /* nzeros zeros, sent for NULL arrays */
     size_t nzeros;
     double **rows;          /* 2 * nrows row pointers for the nfoot x 3 arrays */
@@ -55,6 +86,17 @@ static void set_err(char *err, size_t errsz, const char *fmt, ...)
     va_end(ap);
 }
 
+static double monotonic_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+/* Wall time between the polls the publish functions make (s): a request is answered
+ * within this, and a 50 Hz stream polls at most every few states. */
+#define GS_STREAM_POLL_S 0.05
+
 static int64_t wall_utime(void)
 {
     struct timespec ts;
@@ -84,6 +126,28 @@ int gs_stream_prefix_valid(const char *prefix)
         if (!ok) return 0;
     }
     return 1;
+}
+
+int gs_stream_request_url(const char *url, char *out, size_t n)
+{
+    if (!url || !*url) url = getenv("LCM_DEFAULT_URL");
+    if (!url || !*url) url = "udpm://";
+    if (strncmp(url, "udpm://", 7)) return 0;
+    const char *net = url + 7, *opts = strchr(net, '?');
+    size_t netlen = opts ? (size_t)(opts - net) : strlen(net);
+    char addr[128] = "239.255.76.67";
+    long port = 7667;
+    const char *colon = memchr(net, ':', netlen);
+    size_t addrlen = colon ? (size_t)(colon - net) : netlen;
+    if (addrlen >= sizeof addr) return -1;
+    if (addrlen) { memcpy(addr, net, addrlen); addr[addrlen] = 0; }
+    if (colon && colon + 1 < net + netlen) {
+        char *end;
+        port = strtol(colon + 1, &end, 10);
+        if (end != net + netlen || port <= 0 || port >= 65535) return -1;
+    }
+    int len = snprintf(out, n, "udpm://%s:%ld%s", addr, port + 1, opts ? opts : "");
+    return (len < 0 || (size_t)len >= n) ? -1 : 1;
 }
 
 /* ---- flags ---- */
@@ -139,6 +203,137 @@ int gs_stream_parse_flag(gs_stream_flags *f, int argc, char **argv, int *i, char
     return 1;
 }
 
+/* ---- sending ---- */
+
+/* Counts the outcome of one lcm_publish (rc 0: sent); either thread may call it. */
+static void note_sent(gs_stream *s, gs_msg_kind kind, int rc)
+{
+    if (rc == 0) { atomic_fetch_add(&s->sent[kind], 1); return; }
+    atomic_fetch_add(&s->failed, 1);
+    if (!atomic_exchange(&s->warned, 1))
+        fprintf(stderr, "gaitsim: warning: LCM: sending on %s failed (%s); the run goes on, "
+                "failures are counted\n", s->channel[kind], errno ? strerror(errno) : "unknown error");
+}
+
+static void *sender_main(void *arg)
+{
+    gs_stream *s = arg;
+    for (;;) {
+        unsigned tail = atomic_load_explicit(&s->tail, memory_order_relaxed);
+        if (tail == atomic_load_explicit(&s->head, memory_order_acquire)) {
+            if (atomic_load(&s->stop)) break;
+            struct timespec nap = { 0, GS_STREAM_SENDER_NAP_NS };
+            nanosleep(&nap, NULL);
+            continue;
+        }
+        queued_msg *q = &s->queue[tail % GS_STREAM_QUEUE];
+        note_sent(s, q->kind, lcm_publish(s->lcm, s->channel[q->kind], q->data, (unsigned)q->len));
+        atomic_store_explicit(&s->tail, tail + 1, memory_order_release);
+    }
+    return NULL;
+}
+
+/* A buffer of len bytes for the next message: a free queue slot, or the inline buffer.
+ * NULL when the queue is full (the message is dropped) or memory is short (failed). */
+static queued_msg *reserve(gs_stream *s, int len)
+{
+    queued_msg *q = &s->inline_msg;
+    if (s->async) {
+        unsigned head = atomic_load_explicit(&s->head, memory_order_relaxed);
+        if (head - atomic_load_explicit(&s->tail, memory_order_acquire) >= GS_STREAM_QUEUE) {
+            atomic_fetch_add(&s->dropped, 1);
+            return NULL;
+        }
+        q = &s->queue[head % GS_STREAM_QUEUE];
+    }
+    if (len > q->cap) {
+        unsigned char *d = realloc(q->data, (size_t)len);
+        if (!d) { atomic_fetch_add(&s->failed, 1); return NULL; }
+        q->data = d;
+        q->cap = len;
+    }
+    q->len = len;
+    return q;
+}
+
+/* Sends the message written into q (from reserve): hands it to the sender thread, or
+ * publishes it now. Returns 0, -1 when an inline send failed. */
+static int commit(gs_stream *s, queued_msg *q, gs_msg_kind kind)
+{
+    q->kind = kind;
+    if (s->async) {
+        atomic_fetch_add_explicit(&s->head, 1, memory_order_release);
+        return 0;
+    }
+    int rc = lcm_publish(s->lcm, s->channel[kind], q->data, (unsigned)q->len);
+    note_sent(s, kind, rc);
+    return rc == 0 ? 0 : -1;
+}
+
+static int send_bytes(gs_stream *s, gs_msg_kind kind, const void *data, int len)
+{
+    queued_msg *q = reserve(s, len);
+    if (!q) return -1;
+    memcpy(q->data, data, (size_t)len);
+    return commit(s, q, kind);
+}
+
+/* Encodes a message of the generated type for `kind` and sends it. */
+static int send_msg(gs_stream *s, gs_msg_kind kind, const void *msg)
+{
+    int len = kind == GS_MSG_SIM_STATE ? gaitsim_sim_state_encoded_size(msg)
+            : kind == GS_MSG_EVENT ? gaitsim_episode_event_encoded_size(msg)
+            : kind == GS_MSG_TRAIN ? gaitsim_train_progress_encoded_size(msg)
+            : gaitsim_eval_progress_encoded_size(msg);
+    queued_msg *q = reserve(s, len);
+    if (!q) return -1;
+    int n = kind == GS_MSG_SIM_STATE ? gaitsim_sim_state_encode(q->data, 0, len, msg)
+          : kind == GS_MSG_EVENT ? gaitsim_episode_event_encode(q->data, 0, len, msg)
+          : kind == GS_MSG_TRAIN ? gaitsim_train_progress_encode(q->data, 0, len, msg)
+          : gaitsim_eval_progress_encode(q->data, 0, len, msg);
+    if (n != len) { atomic_fetch_add(&s->failed, 1); return -1; }
+    return commit(s, q, kind);
+}
+
+void gs_stream_close(gs_stream *s)
+{
+    if (!s) return;
+    if (s->sender_running) {
+        atomic_store(&s->stop, 1);
+        pthread_join(s->sender, NULL);
+    }
+    const gs_stream_counts *c = gs_stream_get_counts(s);
+    long total = c->failed + c->dropped;
+    for (int k = 0; k < GS_MSG_NKIND; k++) total += c->published[k];
+    if (c->failed || c->dropped)
+        fprintf(stderr, "gaitsim: warning: LCM: of %ld messages on %s/*, %ld could not be sent and %ld "
+                "were dropped (queue full)\n", total, s->prefix, c->failed, c->dropped);
+    if (s->ctl && s->request_sub) lcm_unsubscribe(s->ctl, s->request_sub);
+    if (s->ctl && s->ctl != s->lcm) lcm_destroy(s->ctl);
+    if (s->lcm) lcm_destroy(s->lcm);
+    for (int i = 0; i < GS_STREAM_QUEUE; i++) free(s->queue[i].data);
+    free(s->inline_msg.data);
+    free(s->model);
+    free(s->zeros);
+    free(s->rows);
+    free(s);
+}
+
+void gs_stream_set_env(gs_stream *s, int env) { if (s) s->env = env; }
+lcm_t *gs_stream_lcm(gs_stream *s) { return s ? s->lcm : NULL; }
+const char *gs_stream_prefix(const gs_stream *s) { return s ? s->prefix : NULL; }
+
+const gs_stream_counts *gs_stream_get_counts(gs_stream *s)
+{
+    if (!s) return NULL;
+    for (int k = 0; k < GS_MSG_NKIND; k++) s->counts.published[k] = atomic_load(&s->sent[k]);
+    s->counts.failed = atomic_load(&s->failed);
+    s->counts.dropped = atomic_load(&s->dropped);
+    s->counts.requests = s->requests;
+    s->counts.skipped_states = s->skipped_states;
+    return &s->counts;
+}
+
 /* ---- open, close ---- */
 
 static void on_model_request(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
@@ -158,8 +353,9 @@ gs_stream *gs_stream_open(const char *url, const char *prefix, double state_hz, 
     if (!err || !errsz) { err = local; errsz = sizeof local; }
     err[0] = 0;
     if (!prefix) prefix = GS_STREAM_DEFAULT_PREFIX;
-    const char *shown = (url && *url) ? url : getenv("LCM_DEFAULT_URL");
-    if (!shown || !*shown) shown = "LCM's default udpm://239.255.76.67:7667";
+    const char *effective = (url && *url) ? url : getenv("LCM_DEFAULT_URL");
+    if (!effective || !*effective) effective = "udpm://";
+    const char *shown = strcmp(effective, "udpm://") ? effective : "LCM's default udpm://239.255.76.67:7667";
     gs_stream *s = NULL;
     if (!gs_stream_prefix_valid(prefix)) {
         set_err(err, errsz, "LCM prefix \"%s\": expected 1 to %d characters of A-Z a-z 0-9 _ . -",
@@ -183,10 +379,33 @@ gs_stream *gs_stream_open(const char *url, const char *prefix, double state_hz, 
     strcpy(s->prefix, prefix);
     for (int k = 0; k < GS_MSG_NKIND; k++) gs_stream_channel(s->channel[k], GS_STREAM_CHANNEL_MAX, prefix, k);
     s->period = state_hz > 0 ? 1.0 / state_hz : 0;
-    s->request_sub = lcm_subscribe(s->lcm, s->channel[GS_MSG_MODEL_REQUEST], on_model_request, s);
-    if (!s->request_sub) {
-        set_err(err, errsz, "LCM: cannot subscribe to %s on %s", s->channel[GS_MSG_MODEL_REQUEST], shown);
+    /* Listening on the stream's own udpm port would deliver every state we send back to
+     * us (a copy and a thread wake-up per message, doubling the cost of publishing), so
+     * requests come on a twin URL with the port one higher. */
+    char ctl_url[256];
+    int twin = gs_stream_request_url(url, ctl_url, sizeof ctl_url);
+    if (twin < 0) {
+        set_err(err, errsz, "LCM URL %s: expected udpm://ADDRESS:PORT[?options]", shown);
         goto fail;
+    }
+    s->ctl = twin ? lcm_create(ctl_url) : s->lcm;
+    if (!s->ctl) {
+        set_err(err, errsz, "LCM: cannot listen for model requests on %s", ctl_url);
+        goto fail;
+    }
+    s->request_sub = lcm_subscribe(s->ctl, s->channel[GS_MSG_MODEL_REQUEST], on_model_request, s);
+    if (!s->request_sub) {
+        set_err(err, errsz, "LCM: cannot subscribe to %s on %s", s->channel[GS_MSG_MODEL_REQUEST],
+                twin ? ctl_url : shown);
+        goto fail;
+    }
+    s->async = strncmp(effective, "memq://", 7) != 0;
+    if (s->async) {
+        if (pthread_create(&s->sender, NULL, sender_main, s) != 0) {
+            set_err(err, errsz, "LCM: cannot start the sender thread");
+            goto fail;
+        }
+        s->sender_running = 1;
     }
     return s;
 fail:
@@ -203,48 +422,11 @@ gs_stream *gs_stream_open_flags(const gs_stream_flags *f, char *err, size_t errs
     return s;
 }
 
-void gs_stream_close(gs_stream *s)
-{
-    if (!s) return;
-    if (s->counts.failed) {
-        long total = s->counts.failed;
-        for (int k = 0; k < GS_MSG_NKIND; k++) total += s->counts.published[k];
-        fprintf(stderr, "gaitsim: warning: LCM: %ld of %ld messages on %s/* could not be sent\n",
-                s->counts.failed, total, s->prefix);
-    }
-    if (s->lcm) {
-        if (s->request_sub) lcm_unsubscribe(s->lcm, s->request_sub);
-        lcm_destroy(s->lcm);
-    }
-    free(s->model);
-    free(s->zeros);
-    free(s->rows);
-    free(s);
-}
-
-void gs_stream_set_env(gs_stream *s, int env) { if (s) s->env = env; }
-const gs_stream_counts *gs_stream_get_counts(const gs_stream *s) { return s ? &s->counts : NULL; }
-lcm_t *gs_stream_lcm(gs_stream *s) { return s ? s->lcm : NULL; }
-const char *gs_stream_prefix(const gs_stream *s) { return s ? s->prefix : NULL; }
-
 /* ---- publishing ---- */
-
-/* Counts the outcome of one lcm_publish (rc 0: sent). */
-static int count_sent(gs_stream *s, gs_msg_kind kind, int rc)
-{
-    if (rc == 0) { s->counts.published[kind]++; return 0; }
-    s->counts.failed++;
-    if (!s->warned) {
-        s->warned = 1;
-        fprintf(stderr, "gaitsim: warning: LCM: sending on %s failed (%s); the run goes on, "
-                "failures are counted\n", s->channel[kind], errno ? strerror(errno) : "unknown error");
-    }
-    return -1;
-}
 
 static int send_model(gs_stream *s)
 {
-    return count_sent(s, GS_MSG_MODEL, lcm_publish(s->lcm, s->channel[GS_MSG_MODEL], s->model, s->model_len));
+    return send_bytes(s, GS_MSG_MODEL, s->model, s->model_len);
 }
 
 int gs_stream_poll(gs_stream *s)
@@ -252,12 +434,21 @@ int gs_stream_poll(gs_stream *s)
     if (!s) return 0;
     int handled = 0;
     /* A bounded number per call: a flood of requests cannot hold the run. */
-    while (handled < 16 && lcm_handle_timeout(s->lcm, 0) > 0) handled++;
+    while (handled < 16 && lcm_handle_timeout(s->ctl, 0) > 0) handled++;
     if (s->request_pending && s->model) {
         s->request_pending = 0;
-        if (send_model(s) == 0) s->counts.requests++;
+        if (send_model(s) == 0) s->requests++;
     }
     return handled;
+}
+
+/* The publish functions' poll: at most every GS_STREAM_POLL_S of wall time. */
+static void poll_now_and_then(gs_stream *s)
+{
+    double t = monotonic_s();
+    if (t - s->last_poll < GS_STREAM_POLL_S) return;
+    s->last_poll = t;
+    gs_stream_poll(s);
 }
 
 int gs_stream_describe(gs_stream *s, const gs_model *m, int nfoot, const char *const *foot_names,
@@ -324,7 +515,7 @@ static double *zeros(gs_stream *s, size_t n)
 int gs_stream_publish_state(gs_stream *s, const gs_stream_sim_state *st)
 {
     if (!gs_stream_state_due(s, st->env, st->time)) {
-        if (s) s->counts.skipped_states++;
+        if (s) s->skipped_states++;
         return 0;
     }
     int nc = st->ncoord > 0 ? st->ncoord : 0, nm = st->nmuscle > 0 ? st->nmuscle : 0;
@@ -337,7 +528,7 @@ int gs_stream_publish_state(gs_stream *s, const gs_stream_sim_state *st)
         double **r = realloc(s->rows, 2 * (size_t)nf * sizeof *r);
         if (!r) z = NULL; else { s->rows = r; s->nrows = nf; }
     }
-    if (!z) return count_sent(s, GS_MSG_SIM_STATE, -1);
+    if (!z) { atomic_fetch_add(&s->failed, 1); return -1; }
     for (int f = 0; f < nf; f++) {
         s->rows[f] = (double *)(st->grf ? st->grf + 3 * f : z);
         s->rows[nf + f] = (double *)(st->cop ? st->cop + 3 * f : z);
@@ -359,8 +550,8 @@ int gs_stream_publish_state(gs_stream *s, const gs_stream_sim_state *st)
     s->have_last = 1;
     s->last_t = st->time;
     s->next_due = s->period > 0 ? (floor((st->time + GS_STREAM_TIME_EPS) / s->period) + 1) * s->period : 0;
-    int rc = count_sent(s, GS_MSG_SIM_STATE, gaitsim_sim_state_publish(s->lcm, s->channel[GS_MSG_SIM_STATE], &msg));
-    gs_stream_poll(s);
+    int rc = send_msg(s, GS_MSG_SIM_STATE, &msg);
+    poll_now_and_then(s);
     return rc == 0 ? 1 : -1;
 }
 
@@ -373,8 +564,8 @@ int gs_stream_event(gs_stream *s, const gs_stream_event_info *e)
         .controller = (char *)(e->controller ? e->controller : ""),
         .condition = (char *)(e->condition ? e->condition : ""),
     };
-    int rc = count_sent(s, GS_MSG_EVENT, gaitsim_episode_event_publish(s->lcm, s->channel[GS_MSG_EVENT], &msg));
-    gs_stream_poll(s);
+    int rc = send_msg(s, GS_MSG_EVENT, &msg);
+    poll_now_and_then(s);
     return rc;
 }
 
@@ -402,7 +593,7 @@ int gs_stream_train(gs_stream *s, const gs_stream_train_info *p)
 {
     if (!s) return 0;
     double *z = zeros(s, (size_t)(p->nreward > p->nloss ? p->nreward : p->nloss) + 1);
-    if (!z) return count_sent(s, GS_MSG_TRAIN, -1);
+    if (!z) { atomic_fetch_add(&s->failed, 1); return -1; }
     gaitsim_train_progress msg = {
         .utime = wall_utime(), .update = p->update, .samples = p->samples,
         .samples_per_second = p->samples_per_second, .wall_time = p->wall_time,
@@ -412,8 +603,8 @@ int gs_stream_train(gs_stream *s, const gs_stream_train_info *p)
         .loss = (double *)(p->losses ? p->losses : z),
         .kl = p->kl, .entropy = p->entropy, .mean_episode_length = p->mean_episode_length,
     };
-    int rc = count_sent(s, GS_MSG_TRAIN, gaitsim_train_progress_publish(s->lcm, s->channel[GS_MSG_TRAIN], &msg));
-    gs_stream_poll(s);
+    int rc = send_msg(s, GS_MSG_TRAIN, &msg);
+    poll_now_and_then(s);
     return rc;
 }
 
@@ -439,11 +630,12 @@ int gs_stream_eval(gs_stream *s, const gs_stream_eval_info *p)
             .ncondition = nc, .condition = (char **)p->conditions,
             .done = rows, .survived = rows + nr,
         };
-        rc = gaitsim_eval_progress_publish(s->lcm, s->channel[GS_MSG_EVAL], &msg);
+        rc = send_msg(s, GS_MSG_EVAL, &msg);
+    } else {
+        atomic_fetch_add(&s->failed, 1);
     }
     free(rows);
     free(cells);
-    rc = count_sent(s, GS_MSG_EVAL, rc);
-    gs_stream_poll(s);
+    poll_now_and_then(s);
     return rc;
 }

@@ -603,6 +603,25 @@ TEST(flags)
     CHECK(gs_stream_parse_flag(&g, 2, last, &i, err, sizeof err) == -1 && strstr(err, "expected a value"), "missing");
 }
 
+TEST(request_url_is_the_port_above)
+{
+    char out[256];
+    CHECK(gs_stream_request_url("udpm://239.255.76.67:7667?ttl=0", out, sizeof out) == 1 &&
+          !strcmp(out, "udpm://239.255.76.67:7668?ttl=0"), "%s", out);
+    CHECK(gs_stream_request_url("udpm://239.1.2.3", out, sizeof out) == 1 && !strcmp(out, "udpm://239.1.2.3:7668"),
+          "%s", out);
+    CHECK(gs_stream_request_url("udpm://:9000?ttl=1&recv_buf_size=1000", out, sizeof out) == 1 &&
+          !strcmp(out, "udpm://239.255.76.67:9001?ttl=1&recv_buf_size=1000"), "%s", out);
+    CHECK(gs_stream_request_url("memq://", out, sizeof out) == 0, "memq: same instance");
+    CHECK(gs_stream_request_url("udpm://1.2.3.4:notaport", out, sizeof out) == -1, "bad port");
+    setenv("LCM_DEFAULT_URL", "udpm://239.9.9.9:1000", 1);
+    CHECK(gs_stream_request_url(NULL, out, sizeof out) == 1 && !strcmp(out, "udpm://239.9.9.9:1001"),
+          "LCM_DEFAULT_URL honoured: %s", out);
+    unsetenv("LCM_DEFAULT_URL");
+    CHECK(gs_stream_request_url("", out, sizeof out) == 1 && !strcmp(out, "udpm://239.255.76.67:7668"),
+          "LCM's default: %s", out);
+}
+
 /* ---- UDP multicast in a private network namespace ---- */
 
 /* The publisher side of tests/lcm_netns.sh: waits for gaitsim-monitor's model request,
@@ -669,14 +688,16 @@ TEST(udp_multicast_in_network_namespace)
         printf("  %s", why ? why : "skipped: network namespaces are not permitted here\n");
     } else {
         CHECK(rc == 0, "tests/lcm_netns.sh exit %d, output:\n%s", rc, out);
-        /* The monitor's summary: every message of the run, the bad packets counted. */
+        /* The monitor's summary: every message of the run, the bad packets counted; one
+         * model description, the answer to its request (which went to port 7668, so the
+         * monitor does not hear it on 7667). */
         const char *sum = strstr(out, "received SIM_STATE=");
         CHECK(sum != NULL, "no monitor summary in:\n%s", out);
         if (sum) {
             long n[7];
             int got = sscanf(sum, "received SIM_STATE=%ld EVENT=%ld TRAIN=%ld EVAL=%ld MODEL=%ld MODEL_REQUEST=%ld "
                              "foreign=%*d malformed=%ld", &n[0], &n[1], &n[2], &n[3], &n[4], &n[5], &n[6]);
-            CHECK(got == 7 && n[0] == 50 && n[1] == 2 && n[2] == 3 && n[3] == 1 && n[4] >= 1 && n[5] >= 1 && n[6] == 5,
+            CHECK(got == 7 && n[0] == 50 && n[1] == 2 && n[2] == 3 && n[3] == 1 && n[4] == 1 && n[5] == 0 && n[6] == 5,
                   "summary: %.*s", 120, sum);
         }
         /* Both logs (gaitsim-monitor --log and lcm-logger) replay to the run's motion. */
@@ -718,6 +739,7 @@ int main(int argc, char **argv)
     RUN(log_and_replay_to_mot);
     RUN(open_failures_are_clear);
     RUN(flags);
+    RUN(request_url_is_the_port_above);
     RUN(udp_multicast_in_network_namespace);
     return TEST_SUMMARY();
 }

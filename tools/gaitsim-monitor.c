@@ -35,6 +35,7 @@ typedef struct {
 typedef struct {
     options opt;
     lcm_t *lcm;
+    lcm_t *ctl;             /* where model requests go (gs_stream_request_url) */
     gs_log *log;
     gs_msg_counts counts;
     int utf8;               /* sparklines with Unicode blocks */
@@ -271,11 +272,12 @@ static void draw(monitor *m)
 
 static void request_model(monitor *m)
 {
+    if (!m->ctl) return;
     char channel[GS_STREAM_CHANNEL_MAX], who[64];
     gs_stream_channel(channel, sizeof channel, m->opt.prefix, GS_MSG_MODEL_REQUEST);
     snprintf(who, sizeof who, "gaitsim-monitor pid %ld", (long)getpid());
     gaitsim_model_request req = { .utime = wall_utime(), .requester = who };
-    gaitsim_model_request_publish(m->lcm, channel, &req);
+    gaitsim_model_request_publish(m->ctl, channel, &req);
 }
 
 /* "A/B" as an LCM channel regex matching PREFIX/anything, with the prefix's dots escaped. */
@@ -298,8 +300,16 @@ static int run_monitor(monitor *m)
                 "multicast route; see docs/lcm.md)\n", m->opt.url ? m->opt.url : "LCM's default URL");
         return 1;
     }
+    char ctl_url[256];
+    int twin = gs_stream_request_url(m->opt.url, ctl_url, sizeof ctl_url);
+    m->ctl = twin > 0 ? lcm_create(ctl_url) : twin == 0 ? m->lcm : NULL;
+    if (!m->ctl) {
+        fprintf(stderr, "gaitsim-monitor: cannot send model requests (%s); the view fills in once the "
+                "run describes its model\n", twin > 0 ? ctl_url : "unparsable udpm URL");
+    }
     if (m->opt.log_path && !(m->log = gs_log_create(m->opt.log_path, err, sizeof err))) {
         fprintf(stderr, "gaitsim-monitor: %s\n", err);
+        if (m->ctl && m->ctl != m->lcm) lcm_destroy(m->ctl);
         lcm_destroy(m->lcm);
         return 1;
     }
@@ -338,6 +348,7 @@ static int run_monitor(monitor *m)
     for (int k = 1; k < GS_MSG_NKIND; k++) printf(" %s=%ld", gs_msg_suffix(k), c->count[k]);
     printf(" foreign=%ld malformed=%ld\n", c->count[GS_MSG_FOREIGN], c->malformed);
     lcm_unsubscribe(m->lcm, sub);
+    if (m->ctl && m->ctl != m->lcm) lcm_destroy(m->ctl);
     lcm_destroy(m->lcm);
     return rc;
 }

@@ -19,9 +19,10 @@
  * PREFIX/MODEL_REQUEST (one prefix per run, default "GAITSIM"); the message types are
  * lcm/<name>.lcm, generated into build/gen/gaitsim_<name>.h.
  *
- * Publishing never blocks: LCM's UDP multicast send is one non-blocking-in-practice
- * sendmsg per message, model requests are polled with lcm_handle_timeout(0), and a failed
- * send is counted (one warning on stderr) while the run goes on. */
+ * Publishing never blocks: LCM's UDP multicast send is one sendmsg per message, model
+ * requests are polled with lcm_handle_timeout(0) (on udpm they arrive on the port one
+ * above the stream's, gs_stream_request_url), and a failed send is counted (one warning
+ * on stderr) while the run goes on. */
 #ifndef GAITSIM_STREAM_H
 #define GAITSIM_STREAM_H
 
@@ -55,6 +56,13 @@ int gs_stream_channel(char *out, size_t n, const char *prefix, gs_msg_kind kind)
 /* A prefix is 1..63 characters of [A-Za-z0-9_.-]. Returns 1 when valid. */
 int gs_stream_prefix_valid(const char *prefix);
 
+/* Where model requests go for a stream on `url` (NULL or "": LCM_DEFAULT_URL, else LCM's
+ * default): for udpm://ADDRESS:PORT?opts the same group on PORT + 1, written into out, and
+ * 1 is returned; 0 for other providers (memq://, file://, ...: requests travel on the
+ * stream's own instance); -1 for a udpm URL that cannot be parsed. The publisher listens
+ * there so that it does not receive its own state stream. */
+int gs_stream_request_url(const char *url, char *out, size_t n);
+
 /* ---- command-line flags shared by gaitsim-sim, gaitsim-train, gaitsim-eval ---- */
 typedef struct {
     int enabled;          /* --lcm given */
@@ -82,6 +90,7 @@ typedef struct gs_stream gs_stream;
 typedef struct {
     long published[GS_MSG_NKIND]; /* messages sent, by kind */
     long failed;                  /* lcm_publish failures (counted, not retried) */
+    long dropped;                 /* messages dropped because the send queue was full */
     long requests;                /* model requests answered */
     long skipped_states;          /* gs_stream_publish_state calls that were not due */
 } gs_stream_counts;
@@ -103,7 +112,9 @@ gs_stream *gs_stream_open_flags(const gs_stream_flags *f, char *err, size_t errs
 void gs_stream_close(gs_stream *s);
 
 void gs_stream_set_env(gs_stream *s, int env);
-const gs_stream_counts *gs_stream_get_counts(const gs_stream *s); /* NULL when s is NULL */
+/* Counts so far (a snapshot, valid until the next call); NULL when s is NULL. Messages
+ * still queued for the sender thread are in none of the counts. */
+const gs_stream_counts *gs_stream_get_counts(gs_stream *s);
 lcm_t *gs_stream_lcm(gs_stream *s);         /* the underlying LCM instance (tests, tools) */
 const char *gs_stream_prefix(const gs_stream *s);
 
@@ -113,9 +124,9 @@ const char *gs_stream_prefix(const gs_stream *s);
 int gs_stream_describe(gs_stream *s, const gs_model *m, int nfoot, const char *const *foot_names,
                        int nreward, const char *const *reward_names);
 
-/* Answers pending model requests without blocking (lcm_handle_timeout(0)); the publish
- * functions below call it, a tool that publishes rarely may call it itself. Returns the
- * number of messages handled. */
+/* Answers pending model requests without blocking (lcm_handle_timeout(0)). The publish
+ * functions below call it at most every 50 ms of wall time; a tool that publishes rarely
+ * may call it itself. Returns the number of messages handled. */
 int gs_stream_poll(gs_stream *s);
 
 /* One environment's state, pointing at the caller's arrays (nothing is kept after the
