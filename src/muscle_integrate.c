@@ -59,7 +59,7 @@ struct gs_muscles {
 
 void gs_muscle_options_default(gs_muscle_options *o)
 {
-    o->rtol = 1e-6;
+    o->rtol = 1e-5;
     o->atol_activation = 1e-8;
     o->atol_fiber_length = 1e-9;
     o->hold_mtu = 0;

@@ -110,7 +110,7 @@ typedef enum {
 } gs_muscle_layout;
 
 typedef struct {
-    double rtol;              /* CVODE relative tolerance (default 1e-6) */
+    double rtol;              /* CVODE relative tolerance (default 1e-5: about 1e-3 F_max) */
     double atol_activation;   /* absolute tolerance on activation (default 1e-8) */
     double atol_fiber_length; /* absolute tolerance on fiber length (m, default 1e-9) */
     int hold_mtu;             /* 1: MTU length held over a step; 0 (default): L + V (t - t0) */
