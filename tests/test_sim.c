@@ -8,6 +8,7 @@
 #include "gaitsim/rng.h"
 #include "gaitsim/sim.h"
 
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -79,8 +80,206 @@ TEST(round_trip_fullbody92) { round_trip("models/fullbody92.osim"); }
 TEST(round_trip_planar18) { round_trip("models/planar18.osim"); }
 TEST(round_trip_gait2392) { round_trip("models/opensim/gait2392_thelen2003muscle.osim"); }
 
+/* Complete elliptic integral of the first kind by the arithmetic-geometric mean. */
+static double ellip_k(double k)
+{
+    double a = 1.0, b = sqrt(1.0 - k * k);
+    for (int i = 0; i < 30; i++) { double t = 0.5 * (a + b); b = sqrt(a * b); a = t; }
+    return M_PI / (2.0 * a);
+}
+
+/* tests/models/pendulum.osim: m = 2 kg, L = 1 m, I_O = 2.002 kg m^2. Released from rest
+ * at 0.5 rad, the exact period is 4 sqrt(I_O / (m g L)) K(sin(0.25)). */
+TEST(pendulum_period_and_energy)
+{
+    gs_model *m = load("tests/models/pendulum.osim");
+    CHECK(m != NULL, "load");
+    if (!m) return;
+    char err[512];
+    gs_sim *s = gs_sim_create(m, NULL, NULL, err, sizeof err);
+    CHECK(s != NULL, "%s", err);
+    if (!s) { gs_model_free(m); return; }
+    CHECK(strcmp(gs_sim_joint_kind(s, 0), "hinge") == 0, "pin joint is a hinge");
+    const double th0 = 0.5, g = 9.80665, IO = 2.002, mgl = 2.0 * g * 1.0;
+    double q = th0, qd = 0.0, prev_q = th0, crossings[16];
+    int ncross = 0;
+    gs_sim_reset(s, &q, &qd);
+    double e0 = gs_sim_energy(s), emax_dev = 0.0;
+    CHECK_NEAR(e0, 2.0 * g * (2.0 - cos(th0)), 1e-9, "potential energy at release (bob 2 - cos th0 m up)");
+    for (int i = 0; i < 12000 && ncross < 16; i++) {
+        gs_sim_step(s);
+        gs_sim_state(s, &q, &qd);
+        emax_dev = fmax(emax_dev, fabs(gs_sim_energy(s) - e0));
+        if (prev_q > 0.0 && q <= 0.0) /* downward zero crossing, linearly interpolated */
+            crossings[ncross++] = gs_sim_time(s) - 1e-3 * q / (q - prev_q);
+        prev_q = q;
+    }
+    double period = (crossings[ncross - 1] - crossings[0]) / (ncross - 1);
+    double exact = 4.0 * sqrt(IO / mgl) * ellip_k(sin(th0 / 2.0));
+    double swing = mgl * (1.0 - cos(th0));
+    printf("  period %.5f s (exact %.5f), energy deviation %.2e J of %.3f J\n", period, exact, emax_dev, swing);
+    CHECK(ncross >= 5, "%d periods", ncross);
+    CHECK_NEAR(period, exact, 1e-3 * exact, "period");
+    CHECK(emax_dev < 5e-3 * swing, "energy conserved within 0.5 %% of the swing energy: %g J", emax_dev);
+    gs_sim_free(s);
+    gs_model_free(m);
+}
+
+/* A generalised force holds the pendulum where gravity's moment m g L sin(th) balances it. */
+TEST(coordinate_force_balances_gravity)
+{
+    gs_model *m = load("tests/models/pendulum.osim");
+    if (!m) { CHECK(0, "load"); return; }
+    char err[512];
+    gs_sim *s = gs_sim_create(m, NULL, NULL, err, sizeof err);
+    double th = 0.7, qd = 0.0, tau = 2.0 * 9.80665 * sin(0.7);
+    gs_sim_reset(s, &th, &qd);
+    for (int i = 0; i < 500; i++) { gs_sim_add_coord_force(s, 0, tau); gs_sim_step(s); }
+    gs_sim_state(s, &th, &qd);
+    CHECK_NEAR(th, 0.7, 1e-6, "held at 0.7 rad");
+    gs_sim_reset(s, NULL, NULL);
+    for (int i = 0; i < 500; i++) { gs_sim_add_coord_force(s, 0, 0.5 * tau); gs_sim_step(s); }
+    gs_sim_state(s, &th, &qd);
+    CHECK(th > 0.1, "half the torque lifts it too: %g", th);
+    gs_sim_free(s);
+    gs_model_free(m);
+}
+
+/* fullbody92 on a fixed pelvis, without gravity: a generalised force drives a hinge
+ * coordinate (knee) or a ball-joint one (hip flexion) into its range's end, where the
+ * stop holds; reaching the stop it pushes towards also shows the force's sign. */
+static void drive_to_stop(const char *coord, double tau, const char *kind)
+{
+    gs_model *m = load("models/fullbody92.osim");
+    if (!m) { CHECK(0, "load"); return; }
+    m->gravity[1] = 0.0;
+    gs_sim_options o;
+    gs_sim_default_options(&o);
+    o.fix_pelvis = 1;
+    char err[512];
+    gs_sim *s = gs_sim_create(m, NULL, &o, err, sizeof err);
+    CHECK(s != NULL, "%s", err);
+    if (!s) { gs_model_free(m); return; }
+    int c = gs_model_coord(m, coord);
+    CHECK(strcmp(gs_sim_joint_kind(s, m->coords[c].joint), kind) == 0, "%s is a %s", coord, kind);
+    double *q = calloc(m->ncoord, sizeof *q), stop = tau > 0 ? m->coords[c].range[1] : m->coords[c].range[0];
+    gs_model_default_q(m, q);
+    q[gs_model_coord(m, "pelvis_ty")] = 2.0;
+    gs_sim_reset(s, q, NULL);
+    double worst = 0.0;
+    for (int i = 0; i < 1000; i++) {
+        gs_sim_add_coord_force(s, c, tau);
+        gs_sim_step(s);
+        gs_sim_state(s, q, NULL);
+        if (i >= 600) worst = fmax(worst, fabs(q[c] - stop));
+    }
+    printf("  %s: within %.4f rad of its stop %.4f over the last 0.4 s\n", coord, worst, stop);
+    CHECK(worst < 0.02, "%s held at its stop", coord);
+    CHECK(gs_sim_status_now(s) == GS_SIM_OK, "status");
+    free(q);
+    gs_sim_free(s);
+    gs_model_free(m);
+}
+
+TEST(joint_stops_hold)
+{
+    drive_to_stop("knee_angle_r", -10.0, "hinge");
+    drive_to_stop("hip_flexion_r", -40.0, "ball");
+}
+
+/* planar18 falls and stays in its plane: pelvis z and its out-of-plane rotation stay 0. */
+TEST(planar_model_stays_in_plane)
+{
+    gs_model *m = load("models/planar18.osim");
+    if (!m) { CHECK(0, "load"); return; }
+    char err[512];
+    gs_sim *s = gs_sim_create(m, NULL, NULL, err, sizeof err);
+    CHECK(s != NULL, "%s", err);
+    if (!s) { gs_model_free(m); return; }
+    CHECK(strcmp(gs_sim_joint_kind(s, 0), "planar") == 0, "planar root");
+    double worst = 0.0;
+    for (int i = 0; i < 1500; i++) {
+        gs_sim_step(s);
+        for (int b = 0; b < m->nbody; b++) {
+            gs_pose P;
+            gs_sim_body_pose(s, b, &P);
+            /* body z axes stay along ground z: every joint turns about z */
+            worst = fmax(worst, fabs(P.R[8] - 1.0));
+        }
+        gs_pose P;
+        gs_sim_body_pose(s, 0, &P);
+        worst = fmax(worst, fabs(P.p[2]));
+    }
+    CHECK(worst < 1e-6, "out-of-plane motion %g", worst);
+    CHECK(gs_sim_status_now(s) == GS_SIM_OK, "status");
+    gs_sim_free(s);
+    gs_model_free(m);
+}
+
+/* A NaN load ends the run cleanly; an absurd one is reported as an explosion; reset recovers. */
+TEST(non_finite_and_explosion)
+{
+    gs_model *m = load("tests/models/pendulum.osim");
+    if (!m) { CHECK(0, "load"); return; }
+    char err[512];
+    gs_sim *s = gs_sim_create(m, NULL, NULL, err, sizeof err);
+    gs_sim_add_coord_force(s, 0, NAN);
+    CHECK(gs_sim_step(s) == GS_SIM_NONFINITE, "NaN load");
+    CHECK(gs_sim_step(s) == GS_SIM_NONFINITE, "stays stopped");
+    CHECK(gs_sim_reset(s, NULL, NULL) == GS_SIM_OK, "reset recovers");
+    double huge[3] = { 0, 0, 1e9 };
+    gs_sim_add_torque(s, 0, huge);
+    CHECK(gs_sim_step(s) == GS_SIM_EXPLODED, "absurd torque explodes");
+    double qnan = NAN;
+    CHECK(gs_sim_reset(s, &qnan, NULL) == GS_SIM_NONFINITE, "NaN pose rejected");
+    gs_sim_free(s);
+    gs_model_free(m);
+}
+
+/* Simulations in two threads, side by side, give the same trajectory as one alone. */
+typedef struct { const gs_model *m; double q_end[64]; int ok; } thread_job;
+
+static void *thread_run(void *arg)
+{
+    thread_job *job = arg;
+    char err[512];
+    gs_sim *s = gs_sim_create(job->m, NULL, NULL, err, sizeof err);
+    if (!s) return NULL;
+    for (int i = 0; i < 400; i++) gs_sim_step(s);
+    gs_sim_state(s, job->q_end, NULL);
+    job->ok = gs_sim_status_now(s) == GS_SIM_OK;
+    gs_sim_free(s);
+    return NULL;
+}
+
+TEST(threads_side_by_side)
+{
+    gs_model *m = load("models/planar18.osim");
+    if (!m) { CHECK(0, "load"); return; }
+    thread_job alone = { m, { 0 }, 0 }, jobs[2] = { { m, { 0 }, 0 }, { m, { 0 }, 0 } };
+    thread_run(&alone);
+    pthread_t t[2];
+    for (int i = 0; i < 2; i++) pthread_create(&t[i], NULL, thread_run, &jobs[i]);
+    for (int i = 0; i < 2; i++) pthread_join(t[i], NULL);
+    double diff = 0.0, moved = 0.0;
+    for (int c = 0; c < m->ncoord; c++) {
+        moved = fmax(moved, fabs(alone.q_end[c] - m->coords[c].default_value));
+        for (int i = 0; i < 2; i++) diff = fmax(diff, fabs(jobs[i].q_end[c] - alone.q_end[c]));
+    }
+    CHECK(alone.ok && jobs[0].ok && jobs[1].ok, "all ran");
+    CHECK(moved > 1e-3, "the model moved: %g", moved);
+    CHECK_NEAR(diff, 0.0, 0.0, "threads reproduce the lone run");
+    gs_model_free(m);
+}
+
 int main(void)
 {
+    RUN(pendulum_period_and_energy);
+    RUN(coordinate_force_balances_gravity);
+    RUN(joint_stops_hold);
+    RUN(planar_model_stays_in_plane);
+    RUN(non_finite_and_explosion);
+    RUN(threads_side_by_side);
     RUN(round_trip_fullbody92);
     RUN(round_trip_planar18);
     RUN(round_trip_gait2392);
