@@ -123,3 +123,7 @@ void sim_contact_forces(gs_sim *s)
 const gs_foot_contact *gs_sim_foot(const gs_sim *s, int foot) { return &s->foot[foot]; }
 int gs_sim_non_foot_contacts(const gs_sim *s) { return s->non_foot_contacts; }
 int gs_sim_body_touches(const gs_sim *s, int b) { return s->body_touch[b] != 0; }
+
+void gs_sim_set_terrain(gs_sim *s, const gs_terrain *t) { s->terrain = *t; }
+
+double gs_sim_ground_height(const gs_sim *s, double x, double z) { return gs_terrain_height(&s->terrain, x, z, NULL); }

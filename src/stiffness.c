@@ -20,49 +20,19 @@ double gs_joint_stiffness(int nmuscle, const double *moment_arm, const double *m
     return K;
 }
 
-/* Moment arms about coordinate c of every muscle at coordinates q (k is scratch). */
-static void moment_arms_about(const gs_model *m, gs_kin *k, const double *q, int c, double *r)
-{
-    gs_kin_forward(m, k, q);
-    gs_kin_partials(m, k);
-    gs_path_lengths(m, k);
-    gs_path_moment_arms(m, k);
-    for (int i = 0; i < m->nmuscle; i++) r[i] = k->moment_arm[(size_t)i * m->ncoord + c];
-}
-
 int gs_joint_stiffness_at(const gs_model *m, gs_kin *k, const double *q, const double *force,
                           const double *k_mtu, const int *coords, int ncoords, double *K)
 {
-    double qq[STIFFNESS_MAX], r0[STIFFNESS_MAX], rp[STIFFNESS_MAX], rm[STIFFNESS_MAX];
-    if (m->ncoord > STIFFNESS_MAX || m->nmuscle > STIFFNESS_MAX) {
+    double r[STIFFNESS_MAX], dr[STIFFNESS_MAX];
+    if (m->nmuscle > STIFFNESS_MAX) {
         for (int j = 0; j < ncoords; j++) K[j] = NAN;
         return -1;
     }
-    double r_at_q[8][STIFFNESS_MAX];
-    int batch = 8; /* coordinates whose moment arms at q are kept while k moves */
-    memcpy(qq, q, (size_t)m->ncoord * sizeof *q);
-    for (int j0 = 0; j0 < ncoords; j0 += batch) {
-        int nb = ncoords - j0 < batch ? ncoords - j0 : batch;
-        for (int b = 0; b < nb; b++)
-            for (int i = 0; i < m->nmuscle; i++)
-                r_at_q[b][i] = k->moment_arm[(size_t)i * m->ncoord + coords[j0 + b]];
-        for (int b = 0; b < nb; b++) {
-            int c = coords[j0 + b];
-            qq[c] = q[c] + MOMENT_ARM_STEP;
-            moment_arms_about(m, k, qq, c, rp);
-            qq[c] = q[c] - MOMENT_ARM_STEP;
-            moment_arms_about(m, k, qq, c, rm);
-            qq[c] = q[c];
-            for (int i = 0; i < m->nmuscle; i++) {
-                r0[i] = r_at_q[b][i];
-                rp[i] = (rp[i] - rm[i]) / (2.0 * MOMENT_ARM_STEP);
-            }
-            K[j0 + b] = gs_joint_stiffness(m->nmuscle, r0, rp, force, k_mtu);
-        }
-        gs_kin_forward(m, k, q);
-        gs_kin_partials(m, k);
-        gs_path_lengths(m, k);
-        gs_path_moment_arms(m, k);
+    for (int j = 0; j < ncoords; j++) {
+        int c = coords[j];
+        gs_path_moment_arm_derivs(m, k, q, c, MOMENT_ARM_STEP, dr);
+        for (int i = 0; i < m->nmuscle; i++) r[i] = k->moment_arm[(size_t)i * m->ncoord + c];
+        K[j] = gs_joint_stiffness(m->nmuscle, r, dr, force, k_mtu);
     }
     return 0;
 }

@@ -101,6 +101,11 @@ const gs_foot_contact *gs_sim_foot(const gs_sim *s, int foot);
 int gs_sim_non_foot_contacts(const gs_sim *s); /* model bodies other than feet touching the ground */
 int gs_sim_body_touches(const gs_sim *s, int b);  /* 1 when body b's geometry touched */
 
+/* Replaces the terrain (copied), e.g. a new friction per episode; takes effect at the
+ * next step. Ground height h(x, z) of the current terrain (m). */
+void gs_sim_set_terrain(gs_sim *s, const gs_terrain *t);
+double gs_sim_ground_height(const gs_sim *s, double x, double z);
+
 /* Kinetic plus gravitational potential energy of all bodies (J), zero height at y = 0. */
 double gs_sim_energy(const gs_sim *s);
 
