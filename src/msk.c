@@ -22,7 +22,8 @@ struct gs_msk {
     double *tendon_force;    /* nmuscle (N) */
     double *excitation;      /* nmuscle, in [0, 1] */
     double *pd_target;       /* nactuator (rad) */
-    double *pd_inertia;      /* nactuator: the mass matrix's diagonal entry (kg m^2) */
+    double *pd_matrix;       /* nactuator^2: LU of M + dt kd over the actuated coordinates */
+    double *pd_rhs, *pd_x;   /* nactuator: stable-PD scratch */
     double *pd_torque;       /* nactuator (N m) */
     double *point_vel;       /* npoint x 3: path point velocities (m/s) */
     double *k_mtu;           /* nmuscle: muscle-tendon stiffness scratch (N/m) */
@@ -55,7 +56,7 @@ void gs_msk_free(gs_msk *s)
     gs_muscles_free(s->mus);
     gs_kin_free(s->kin);
     free(s->q); free(s->qdot); free(s->mtu_length); free(s->mtu_speed); free(s->tendon_force);
-    free(s->excitation); free(s->pd_target); free(s->pd_inertia); free(s->pd_torque); free(s->point_vel);
+    free(s->excitation); free(s->pd_target); free(s->pd_matrix); free(s->pd_rhs); free(s->pd_x); free(s->pd_torque); free(s->point_vel);
     free(s->k_mtu);
     free(s);
 }
@@ -74,13 +75,15 @@ gs_msk *gs_msk_create(const gs_model *m, const gs_terrain *t, const gs_msk_optio
     s->tendon_force = calloc(nm, sizeof(double));
     s->excitation = calloc(nm, sizeof(double));
     s->pd_target = calloc(na, sizeof(double));
-    s->pd_inertia = calloc(na, sizeof(double));
+    s->pd_matrix = calloc(na * na, sizeof(double));
+    s->pd_rhs = calloc(na, sizeof(double));
+    s->pd_x = calloc(na, sizeof(double));
     s->pd_torque = calloc(na, sizeof(double));
     s->point_vel = calloc(3 * (size_t)m->npoint + 1, sizeof(double));
     s->k_mtu = calloc(nm, sizeof(double));
     s->kin = gs_kin_alloc(m);
     if (!s->q || !s->qdot || !s->mtu_length || !s->mtu_speed || !s->tendon_force || !s->excitation || !s->pd_target ||
-        !s->pd_inertia || !s->pd_torque || !s->point_vel || !s->k_mtu || !s->kin) {
+        !s->pd_matrix || !s->pd_rhs || !s->pd_x || !s->pd_torque || !s->point_vel || !s->k_mtu || !s->kin) {
         snprintf(err, errsz, "out of memory");
         gs_msk_free(s);
         return NULL;
@@ -136,6 +139,43 @@ static void measure_paths(gs_msk *s)
     }
 }
 
+/* A moving path point also slides in its body as its coordinates change; the tension
+ * does work on that motion too, which no point force carries. Its share of -F dL/dq goes
+ * to the coordinates directly (as OpenSim's GeometryPath does for MovingPathPoints):
+ * Q_c = F (u_out - u_in) . R_B dloc/dq_c, u_in and u_out the unit vectors of the segments
+ * arriving at and leaving the point. */
+static void apply_moving_point_forces(gs_msk *s, int mus, double F)
+{
+    const gs_model *m = s->m;
+    const gs_kin *k = s->kin;
+    const gs_muscle *mu = &m->muscles[mus];
+    int idx[256], n = 0;
+    for (int p = mu->point_begin; p < mu->point_begin + mu->npoint && n < 256; p++)
+        if (k->point_active[p]) idx[n++] = p;
+    for (int a = 0; a < n; a++) {
+        const gs_path_point *pt = &m->points[idx[a]];
+        if (pt->type != GS_POINT_MOVING) continue;
+        const double *pos = &k->point_pos[3 * idx[a]];
+        double pull[3] = {0, 0, 0}; /* u_out - u_in: the direction the tension pulls the point */
+        for (int side = -1; side <= 1; side += 2) {
+            int b = a + side;
+            if (b < 0 || b >= n) continue;
+            const double *o = &k->point_pos[3 * idx[b]];
+            double d[3] = {o[0] - pos[0], o[1] - pos[1], o[2] - pos[2]};
+            double len = sqrt(gs_v3_dot(d, d));
+            if (len > 0)
+                for (int i = 0; i < 3; i++) pull[i] += d[i] / len;
+        }
+        double pull_local[3];
+        gs_m3_tapply(k->body[pt->body].R, pull, pull_local);
+        for (int i = 0; i < 3; i++) {
+            int c = pt->loc_coord[i];
+            if (c < 0) continue;
+            gs_sim_add_coord_force(s->sim, c, F * pull_local[i] * gs_function_deriv(&pt->loc_fn[i], s->q[c]));
+        }
+    }
+}
+
 /* Tendon force F_i along each path segment that joins two bodies. */
 static void apply_muscle_forces(gs_msk *s)
 {
@@ -145,6 +185,7 @@ static void apply_muscle_forces(gs_msk *s)
         const gs_muscle *mu = &m->muscles[i];
         double F = s->tendon_force[i];
         if (!(F > 0)) continue;
+        apply_moving_point_forces(s, i, F);
         int prev = -1;
         for (int p = mu->point_begin; p < mu->point_begin + mu->npoint; p++) {
             if (!k->point_active[p]) continue;
@@ -164,54 +205,84 @@ static void apply_muscle_forces(gs_msk *s)
     }
 }
 
-/* Diagonal entry of the mass matrix for coordinate c: the kinetic energy per unit
- * squared speed of every body c moves (mass centre velocity w x c + v0, spin w). */
-static double coordinate_inertia(const gs_model *m, const gs_kin *k, int c)
+/* Mass-matrix entry M_ij of coordinates ci, cj: the kinetic energy cross term of every
+ * body both move (mass centre velocities w x c + v0, spins w). */
+static double mass_matrix_entry(const gs_model *m, const gs_kin *k, int ci, int cj)
 {
-    const double *w = &k->coord_w[3 * c], *v0 = &k->coord_v0[3 * c];
-    double I = 0.0;
+    double M = 0.0;
     for (int b = 0; b < m->nbody; b++) {
-        if (!m->coord_moves_body[(size_t)c * m->nbody + b]) continue;
+        if (!m->coord_moves_body[(size_t)ci * m->nbody + b] || !m->coord_moves_body[(size_t)cj * m->nbody + b]) continue;
         const gs_body *body = &m->bodies[b];
-        double com[3], v[3], wl[3];
+        double com[3], vi[3], vj[3], wi[3], wj[3];
         gs_kin_point(k, b, body->com, com);
-        gs_v3_cross(w, com, v);
-        for (int d = 0; d < 3; d++) v[d] += v0[d];
-        gs_m3_tapply(k->body[b].R, w, wl); /* spin in body axes */
-        const double *J = body->inertia;   /* xx yy zz xy xz yz */
-        double Jw[3] = {J[0] * wl[0] + J[3] * wl[1] + J[4] * wl[2], J[3] * wl[0] + J[1] * wl[1] + J[5] * wl[2],
-                        J[4] * wl[0] + J[5] * wl[1] + J[2] * wl[2]};
-        I += body->mass * gs_v3_dot(v, v) + gs_v3_dot(wl, Jw);
+        gs_v3_cross(&k->coord_w[3 * ci], com, vi);
+        gs_v3_cross(&k->coord_w[3 * cj], com, vj);
+        for (int d = 0; d < 3; d++) { vi[d] += k->coord_v0[3 * ci + d]; vj[d] += k->coord_v0[3 * cj + d]; }
+        gs_m3_tapply(k->body[b].R, &k->coord_w[3 * ci], wi); /* spins in body axes */
+        gs_m3_tapply(k->body[b].R, &k->coord_w[3 * cj], wj);
+        const double *J = body->inertia; /* xx yy zz xy xz yz */
+        double Jwj[3] = {J[0] * wj[0] + J[3] * wj[1] + J[4] * wj[2], J[3] * wj[0] + J[1] * wj[1] + J[5] * wj[2],
+                         J[4] * wj[0] + J[5] * wj[1] + J[2] * wj[2]};
+        M += body->mass * gs_v3_dot(vi, vj) + gs_v3_dot(wi, Jwj);
     }
-    return I;
+    return M;
 }
 
-static void update_pd_inertia(gs_msk *s)
+/* The mass-matrix block of the actuated coordinates at the current coordinates, plus
+ * dt kd on its diagonal, factorised (LU without pivoting: it is symmetric positive definite). */
+static void update_pd_matrix(gs_msk *s)
 {
     const gs_model *m = s->m;
-    if (!m->nactuator) return;
+    int n = m->nactuator;
+    if (!n) return;
     gs_kin_forward(m, s->kin, s->q);
     gs_kin_partials(m, s->kin);
-    for (int a = 0; a < m->nactuator; a++) s->pd_inertia[a] = coordinate_inertia(m, s->kin, m->actuators[a].coord);
+    double dtkd = s->opt.sim.dt * s->opt.pd_kd, *A = s->pd_matrix;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++)
+            A[i * n + j] = mass_matrix_entry(m, s->kin, m->actuators[i].coord, m->actuators[j].coord) + (i == j ? dtkd : 0.0);
+    for (int p = 0; p < n; p++) {
+        if (!(A[p * n + p] > 1e-12)) A[p * n + p] = 1e-12;
+        for (int i = p + 1; i < n; i++) {
+            double f = A[i * n + p] /= A[p * n + p];
+            for (int j = p + 1; j < n; j++) A[i * n + j] -= f * A[p * n + j];
+        }
+    }
 }
 
-/* Stable PD (Tan et al. 2011): the torque that the gains would give one step ahead,
- * tau = -kp (q + dt qdot - target) - kd (qdot + dt qddot), with qddot = tau / I from the
- * coordinate's own inertia, solved for tau. */
+/* Stable PD (Tan et al. 2011, eq. 8-9): the gains act on the state one step ahead,
+ *   tau = -kp (q + dt qdot - target) - kd (qdot + dt qddot),
+ *   qddot = (M + dt kd)^-1 (-kp (q + dt qdot - target) - kd qdot),
+ * with M the mass-matrix block of the actuated coordinates (the other forces left out of
+ * the prediction); each torque then bounded by its actuator. */
 static void apply_pd_torques(gs_msk *s)
 {
     const gs_model *m = s->m;
+    int n = m->nactuator;
+    if (!n) return;
     double dt = s->opt.sim.dt, kp = s->opt.pd_kp, kd = s->opt.pd_kd;
-    for (int a = 0; a < m->nactuator; a++) {
+    double *rhs = s->pd_rhs, *x = s->pd_x;
+    const double *A = s->pd_matrix;
+    for (int a = 0; a < n; a++) {
+        int c = m->actuators[a].coord;
+        rhs[a] = -kp * (s->q[c] + dt * s->qdot[c] - s->pd_target[a]) - kd * s->qdot[c];
+    }
+    for (int i = 0; i < n; i++) { /* forward substitution (unit lower) */
+        x[i] = rhs[i];
+        for (int j = 0; j < i; j++) x[i] -= A[i * n + j] * x[j];
+    }
+    for (int i = n - 1; i >= 0; i--) { /* back substitution */
+        for (int j = i + 1; j < n; j++) x[i] -= A[i * n + j] * x[j];
+        x[i] /= A[i * n + i];
+    }
+    for (int a = 0; a < n; a++) {
         const gs_coord_actuator *act = &m->actuators[a];
-        int c = act->coord;
-        double I = s->pd_inertia[a] > 1e-9 ? s->pd_inertia[a] : 1e-9;
-        double tau = (-kp * (s->q[c] + dt * s->qdot[c] - s->pd_target[a]) - kd * s->qdot[c]) / (1.0 + dt * kd / I);
+        double tau = rhs[a] - kd * dt * x[a];
         double hi = act->optimal_force * (isfinite(act->max_control) ? act->max_control : 1.0);
         double lo = act->optimal_force * (isfinite(act->min_control) ? act->min_control : -1.0);
         tau = tau > hi ? hi : tau < lo ? lo : tau;
         s->pd_torque[a] = tau;
-        gs_sim_add_coord_force(s->sim, c, tau);
+        gs_sim_add_coord_force(s->sim, act->coord, tau);
     }
 }
 
@@ -236,7 +307,7 @@ gs_msk_status gs_msk_reset(gs_msk *s, const double *q, const double *qdot, const
         s->pd_target[a] = s->q[m->actuators[a].coord];
         s->pd_torque[a] = 0.0;
     }
-    update_pd_inertia(s);
+    update_pd_matrix(s);
     return s->status;
 }
 
@@ -251,7 +322,7 @@ void gs_msk_set_excitation(gs_msk *s, const double *u)
 void gs_msk_set_pd_targets(gs_msk *s, const double *target)
 {
     for (int a = 0; a < s->m->nactuator; a++) s->pd_target[a] = isfinite(target[a]) ? target[a] : s->pd_target[a];
-    update_pd_inertia(s);
+    update_pd_matrix(s);
 }
 
 gs_msk_status gs_msk_step(gs_msk *s)

@@ -8,7 +8,8 @@
  *   3. the tendon force F of each muscle pulls along its path: at each segment between
  *      points on different bodies, F u on the first body and -F u on the second (u the
  *      unit vector from the first point to the second), which is the generalised force
- *      -F dL/dq;
+ *      -F dL/dq (with the share of moving path points, which slide in their body, given
+ *      to their coordinates as generalised forces);
  *   4. each actuated coordinate gets its stable-PD torque (Tan, Liu & Turk 2011, "Stable
  *      proportional-derivative controllers", IEEE CG&A 31(4):34-44) with the coordinate's
  *      own inertia as the mass matrix (its diagonal entry), velocity target 0, bounded by
