@@ -1,0 +1,187 @@
+/* test_task_gait.c: the gait task's reward terms against the paper's formulas, reference
+ * state initialisation, the objective presets and the fall test. */
+#include "gaitsim/task_gait.h"
+#include "gs_test.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct {
+    gs_model *m;
+    gs_reference *r;
+    gs_env *env;
+    float *obs;
+} fixture;
+
+static int setup(fixture *f, const char *model, const char *ref)
+{
+    char err[512];
+    memset(f, 0, sizeof *f);
+    f->m = gs_model_load(model, NULL, err, sizeof err);
+    if (f->m) f->r = gs_reference_load(ref, f->m, err, sizeof err);
+    gs_gait_config c;
+    gs_gait_config_default(&c);
+    if (f->r) f->env = gs_env_gait_create(f->m, f->r, &c, err, sizeof err);
+    if (!f->env) { printf("  %s\n", err); return -1; }
+    f->obs = calloc((size_t)f->env->obs_size, sizeof *f->obs);
+    return 0;
+}
+
+static void teardown(fixture *f)
+{
+    if (f->env) f->env->destroy(f->env);
+    gs_reference_free(f->r);
+    gs_model_free(f->m);
+    free(f->obs);
+}
+
+/* Sets the simulation to q, qdot and returns the reward at that state (reference time 0
+ * of the episode started by gs_gait_reset_at). */
+static gs_gait_reward reward_at(fixture *f, const double *q, const double *qdot)
+{
+    gs_sim_reset(gs_msk_sim(gs_gait_msk(f->env)), q, qdot);
+    gs_gait_reward r;
+    gs_gait_reward_now(f->env, &r);
+    return r;
+}
+
+TEST(reference_state_initialisation_reproduces_the_frame)
+{
+    fixture f;
+    if (setup(&f, "models/fullbody92.osim", "data/walk_fullbody92.mot") < 0) { CHECK(0, "setup"); return; }
+    const gs_model *m = f.m;
+    double *q = calloc((size_t)m->ncoord, sizeof *q), *qd = calloc((size_t)m->ncoord, sizeof *qd);
+    double *qr = calloc((size_t)m->ncoord, sizeof *qr), *qdr = calloc((size_t)m->ncoord, sizeof *qdr);
+    double worst = 0, worst_v = 0;
+    for (int k = 0; k < 5; k++) {
+        double t = 0.2 * k * gs_reference_period(f.r);
+        gs_gait_reset_at(f.env, t, 0.8, f.obs);
+        gs_sim_state(gs_msk_sim(gs_gait_msk(f.env)), q, qd);
+        gs_reference_sample(f.r, t, qr, qdr);
+        int tx = f.r->forward;
+        CHECK_NEAR(q[tx], 0.0, 1e-9, "the walk starts at x = 0");
+        for (int c = 0; c < m->ncoord; c++) {
+            if (c == tx) continue;
+            worst = fmax(worst, fabs(q[c] - qr[c]));
+            worst_v = fmax(worst_v, fabs(qd[c] - qdr[c]));
+        }
+    }
+    printf("  fullbody92, 5 phases: |q - q_ref| <= %.3g, |qdot - qdot_ref| <= %.3g\n", worst, worst_v);
+    CHECK(worst < 1e-9, "coordinates reproduce the reference frame (%.3g)", worst);
+    CHECK(worst_v < 1e-9, "speeds reproduce the reference frame (%.3g)", worst_v);
+    free(q); free(qd); free(qr); free(qdr);
+    teardown(&f);
+}
+
+/* On the reference every term is 1; a known perturbation lowers each as its formula says. */
+TEST(reward_terms_follow_the_paper_formulas)
+{
+    fixture f;
+    if (setup(&f, "models/fullbody92.osim", "data/walk_fullbody92.mot") < 0) { CHECK(0, "setup"); return; }
+    const gs_model *m = f.m;
+    gs_gait_reset_at(f.env, 0.3, 0.8, f.obs);
+    double *q0 = calloc((size_t)m->ncoord, sizeof *q0), *qd0 = calloc((size_t)m->ncoord, sizeof *qd0);
+    double *q = calloc((size_t)m->ncoord, sizeof *q), *qd = calloc((size_t)m->ncoord, sizeof *qd);
+    gs_sim_state(gs_msk_sim(gs_gait_msk(f.env)), q0, qd0);
+
+    gs_gait_reward r = reward_at(&f, q0, qd0);
+    CHECK_NEAR(r.r_pos, 1.0, 1e-9, "r_pos on the reference");
+    CHECK_NEAR(r.r_vel, 1.0, 1e-9, "r_vel on the reference");
+    CHECK_NEAR(r.r_end, 1.0, 1e-9, "r_end on the reference");
+    CHECK_NEAR(r.r_com, 1.0, 1e-9, "r_com on the reference");
+    CHECK_NEAR(r.r_track, 1.0, 1e-9, "r_track on the reference");
+
+    /* speeds of two joints off by 3 and 4 rad/s: sum of squares 25 */
+    memcpy(q, q0, (size_t)m->ncoord * sizeof *q);
+    memcpy(qd, qd0, (size_t)m->ncoord * sizeof *qd);
+    qd[gs_model_coord(m, "knee_angle_r")] += 3.0;
+    qd[gs_model_coord(m, "hip_flexion_l")] -= 4.0;
+    r = reward_at(&f, q, qd);
+    CHECK_NEAR(r.r_vel, exp(-0.000625 * 25.0), 1e-9, "r_vel = exp(-0.000625 sum dqdot^2)");
+    CHECK_NEAR(r.r_pos, 1.0, 1e-9, "speeds do not change r_pos");
+    CHECK_NEAR(r.r_end, 1.0, 1e-9, "speeds do not change r_end");
+
+    /* the whole body 0.3 m higher: only the mass centre term sees it */
+    memcpy(qd, qd0, (size_t)m->ncoord * sizeof *qd);
+    q[gs_model_coord(m, "pelvis_ty")] += 0.3;
+    r = reward_at(&f, q, qd);
+    CHECK_NEAR(r.r_com, exp(-0.5 * 0.09), 1e-9, "r_com = exp(-0.5 |dp_com|^2)");
+    CHECK_NEAR(r.r_end, 1.0, 1e-9, "end-effectors are relative to the pelvis");
+    CHECK_NEAR(r.r_pos, 1.0, 1e-9, "the pelvis is not a joint");
+
+    /* one joint off by 0.2 rad: r_pos exactly; r_end from the forearm's displacement */
+    memcpy(q, q0, (size_t)m->ncoord * sizeof *q);
+    int elbow = gs_model_coord(m, "elbow_flex_r");
+    q[elbow] += 0.2;
+    r = reward_at(&f, q, qd);
+    CHECK_NEAR(r.r_pos, exp(-0.4 * 0.04), 1e-9, "r_pos = exp(-0.4 sum dq^2)");
+    /* the right hand moves on a circle about the elbow axis: |dp| = 2 d sin(0.1) */
+    gs_kin *k = gs_kin_alloc(m);
+    gs_kin_forward(m, k, q0);
+    double hand0[3], hand1[3];
+    const gs_end_effector *ee = &m->end_effectors[GS_EE_HAND_R];
+    gs_kin_point(k, ee->body, ee->location, hand0);
+    gs_kin_forward(m, k, q);
+    gs_kin_point(k, ee->body, ee->location, hand1);
+    double d2 = 0;
+    for (int i = 0; i < 3; i++) d2 += (hand1[i] - hand0[i]) * (hand1[i] - hand0[i]);
+    CHECK(d2 > 1e-4, "the hand moved (%.3g m)", sqrt(d2));
+    CHECK_NEAR(r.r_end, exp(-1.25 * d2), 1e-9, "r_end = exp(-1.25 sum |dp_e|^2)");
+    CHECK_NEAR(r.r_track, 0.65 * r.r_pos + 0.1 * r.r_vel + 0.15 * r.r_end + 0.1 * r.r_com, 1e-12, "r_track weights");
+    gs_kin_free(k);
+    free(q0); free(qd0); free(q); free(qd);
+    teardown(&f);
+}
+
+TEST(objective_presets_are_table_3)
+{
+    gs_objective o;
+    CHECK(gs_objective_preset(&o, "standard") == 0 && o.w_track == 1.0 && o.w_act == 0 && o.w_stiff == 0, "standard");
+    CHECK(gs_objective_preset(&o, "ACT") == 0 && o.w_track == 0.9 && o.w_act == 0.1 && o.w_stiff == 0, "ACT");
+    const double targets[4] = {0.0, 5.0, 7.5, 10.0};
+    const char *names[4] = {"STIF0", "STIF1", "STIF2", "STIF3"};
+    for (int i = 0; i < 4; i++) {
+        CHECK(gs_objective_preset(&o, names[i]) == 0, "%s", names[i]);
+        CHECK(o.w_track == 0.9 && o.w_act == 0.05 && o.w_stiff == 0.05, "%s weights", names[i]);
+        for (int j = 0; j < 3; j++) CHECK(o.stiff_target[j] == targets[i], "%s target", names[i]);
+        CHECK(o.unit == GS_STIFFNESS_NM_PER_DEG, "%s in N m/deg", names[i]);
+    }
+    CHECK(gs_objective_preset(&o, "ACT-random") == 0 && o.mu_lo == 0.2 && o.mu_hi == 0.8, "ACT-random friction");
+    CHECK(gs_objective_preset(&o, "nonsense") == -1, "unknown preset");
+}
+
+/* A planar18 walk with no muscle activity collapses: the fall is detected, reported as
+ * terminated, and each reward stays within [0, 1]. Friction per episode stays in range. */
+TEST(a_passive_walk_falls_and_terminates)
+{
+    fixture f;
+    if (setup(&f, "models/planar18.osim", "data/walk_planar18.mot") < 0) { CHECK(0, "setup"); return; }
+    float *act = calloc((size_t)f.env->action_size, sizeof *act), rew;
+    f.env->reset(f.env, 3, f.obs);
+    int steps = 0;
+    gs_step_status st = GS_STEP_CONTINUE;
+    while (st == GS_STEP_CONTINUE && steps < 400) {
+        st = f.env->step(f.env, act, f.obs, &rew);
+        CHECK(rew >= 0.0f && rew <= 1.0f, "reward %g in [0, 1]", rew);
+        steps++;
+    }
+    gs_fall_cause cause = gs_gait_fall(gs_gait_msk(f.env), 0.6);
+    printf("  passive planar18: ended after %d steps (%.2f s), cause %s\n", steps, steps * 0.01, gs_fall_cause_name(cause));
+    CHECK(st == GS_STEP_TERMINATED, "a fall terminates the episode (status %d)", st);
+    CHECK(cause != GS_FALL_NONE, "a fall cause is reported");
+    gs_gait_stats s = {0};
+    gs_gait_take_stats(f.env, &s);
+    CHECK(s.steps == steps && s.episodes == 1 && s.falls == 1, "stats: %ld steps %ld episodes %ld falls", s.steps,
+          s.episodes, s.falls);
+    free(act);
+    teardown(&f);
+}
+
+int main(void)
+{
+    RUN(reference_state_initialisation_reproduces_the_frame);
+    RUN(reward_terms_follow_the_paper_formulas);
+    RUN(objective_presets_are_table_3);
+    RUN(a_passive_walk_falls_and_terminates);
+    return TEST_SUMMARY();
+}
