@@ -1,42 +1,25 @@
-/* gaitsim-train: train a controller with PPO.
+/* gaitsim-train: train a gait controller (or the pendulum) with PPO; docs/training.md.
  *
- *   gaitsim-train --env pendulum [--updates N] [--seed S] [--threads T] [--envs N]
- *                 [--steps N] [--checkpoint-every K] --out DIR
- *   gaitsim-train --resume DIR [--updates N] [--threads T]
+ *   gaitsim-train --model models/fullbody92.osim --out RUN_DIR [--reference FILE.mot]
+ *                 [--objective standard|ACT|STIF0|STIF1|STIF2|STIF3|ACT-random] [--init CHECKPOINT]
+ *                 [--envs 200] [--steps-per-env 200] [--updates N] [--threads T] [--seed S]
+ *                 [--config FILE] [--checkpoint-every K] [--stiffness-unit deg|rad]
+ *                 [--weights wt,wa,ws] [--stiffness-target S] [--KEY VALUE for any config key]
+ *   gaitsim-train --env pendulum --out RUN_DIR [...]
+ *   gaitsim-train --resume RUN_DIR [--updates N] [--threads T] [--checkpoint-every K]
  *
- * Writes DIR/progress.csv (one row per update) and DIR/checkpoint.bin (every K updates,
- * at the end, and when SIGINT or SIGTERM arrive: the running update is finished, the
- * checkpoint written, and the program exits 0). A task is a row of the table below: its
- * name, how to make one environment, and its default configuration. */
-#include "gaitsim/checkpoint.h"
-#include "gaitsim/ppo.h"
+ * Settings: defaults, then the config file, then the flags. The run itself (RUN_DIR files,
+ * resume, fine-tuning) is gaitsim/train.h; this file parses flags and shows progress.
+ * SIGINT/SIGTERM: the running update finishes, a checkpoint is written, exit 0. */
+#include "gaitsim/train.h"
 
-#include <errno.h>
 #include <limits.h>
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 #include <unistd.h>
-
-typedef struct {
-    const char *name;
-    gs_env *(*create)(void);
-    void (*defaults)(gs_ppo_config *c);
-} task;
-
-static const task tasks[] = {
-    {"pendulum", gs_env_pendulum_create, gs_ppo_config_pendulum},
-};
-
-static const task *find_task(const char *name)
-{
-    for (size_t i = 0; i < sizeof tasks / sizeof tasks[0]; i++)
-        if (!strcmp(tasks[i].name, name)) return &tasks[i];
-    return NULL;
-}
 
 static volatile sig_atomic_t stop_requested;
 static void on_signal(int sig) { stop_requested = sig; }
@@ -44,204 +27,159 @@ static void on_signal(int sig) { stop_requested = sig; }
 static void usage(FILE *f)
 {
     fprintf(f,
-            "usage: gaitsim-train --env pendulum [--updates N] [--seed S] [--threads T]\n"
-            "                     [--envs N] [--steps N] [--checkpoint-every K] --out DIR\n"
-            "       gaitsim-train --resume DIR [--updates N] [--threads T] [--checkpoint-every K]\n"
-            "  --updates N           total updates of the run (default: the task's)\n"
-            "  --seed S              random seed (default 1)\n"
-            "  --threads T           threads stepping environments (default 1; results do not depend on it)\n"
-            "  --envs N, --steps N   environments and control steps per update\n"
-            "  --checkpoint-every K  write DIR/checkpoint.bin every K updates (default 10)\n"
-            "tasks: pendulum\n");
+            "usage: gaitsim-train --model FILE.osim --out RUN_DIR [options]\n"
+            "       gaitsim-train --env pendulum --out RUN_DIR [options]\n"
+            "       gaitsim-train --resume RUN_DIR [--updates N] [--threads T] [--checkpoint-every K]\n"
+            "  --reference FILE.mot     reference walk (default data/walk_<model name>.mot)\n"
+            "  --objective NAME         standard, ACT, STIF0, STIF1, STIF2, STIF3, ACT-random (Table 3)\n"
+            "  --weights wt,wa,ws       reward weights of r_track, r_A, r_S (refine the objective)\n"
+            "  --stiffness-target S     target of r_S, one value or hip,knee,ankle\n"
+            "  --stiffness-unit deg|rad unit of the targets (default deg: N m/deg)\n"
+            "  --init CHECKPOINT        fine-tune: start from that controller's parameters and normaliser\n"
+            "  --envs N                 parallel environments (default 200)\n"
+            "  --steps-per-env N        control steps per environment per update (default 200)\n"
+            "  --updates N              total updates of the run (default 65000)\n"
+            "  --threads T              threads stepping environments (default 1; results do not depend on it)\n"
+            "  --seed S                 random seed (default 1)\n"
+            "  --checkpoint-every K     checkpoint every K updates (default 10) and at the end\n"
+            "  --config FILE            `key = value` lines; flags override them\n"
+            "  --KEY VALUE              any other config key (docs/training.md), dashes for underscores\n");
 }
 
-/* Parses a whole decimal integer in [lo, hi]; 0 or -1 with a message. */
-static int parse_long(const char *flag, const char *s, long lo, long hi, long *out)
+/* "--steps-per-env" -> "steps_per_env"; the old spellings --env and --steps are kept. */
+static void flag_key(const char *flag, char *key, size_t n)
 {
-    char *end;
-    errno = 0;
-    long v = strtol(s, &end, 10);
-    if (errno || end == s || *end || v < lo || v > hi) {
-        fprintf(stderr, "gaitsim-train: %s expects an integer from %ld to %ld, got \"%s\"\n", flag, lo, hi, s);
-        return -1;
+    if (!strcmp(flag, "--env")) snprintf(key, n, "task");
+    else if (!strcmp(flag, "--steps")) snprintf(key, n, "steps_per_env");
+    else {
+        snprintf(key, n, "%s", flag + 2);
+        for (char *c = key; *c; c++)
+            if (*c == '-') *c = '_';
     }
-    *out = v;
-    return 0;
 }
 
 typedef struct {
-    const char *env, *out, *resume;
-    long updates, seed, threads, envs, steps, every;
+    const char *out, *resume, *config;
+    gs_train_conf flags; /* settings given as flags */
 } options;
 
-static int parse_args(int argc, char **argv, options *o)
+static int parse_args(int argc, char **argv, options *o, char *err, size_t errsz)
 {
-    *o = (options){.updates = -1, .seed = -1, .threads = 1, .envs = -1, .steps = -1, .every = 10};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
             usage(stdout);
             exit(0);
         }
-        if (strncmp(a, "--", 2)) {
-            fprintf(stderr, "gaitsim-train: unexpected argument \"%s\"\n", a);
+        if (strncmp(a, "--", 2) || !a[2]) {
+            snprintf(err, errsz, "unexpected argument \"%s\"", a);
             return -1;
         }
         if (i + 1 >= argc) {
-            fprintf(stderr, "gaitsim-train: %s needs a value\n", a);
+            snprintf(err, errsz, "%s needs a value", a);
             return -1;
         }
         const char *v = argv[++i];
-        int rc = 0;
-        if (!strcmp(a, "--env")) o->env = v;
-        else if (!strcmp(a, "--out")) o->out = v;
+        if (!strcmp(a, "--out")) o->out = v;
         else if (!strcmp(a, "--resume")) o->resume = v;
-        else if (!strcmp(a, "--updates")) rc = parse_long(a, v, 1, INT_MAX, &o->updates);
-        else if (!strcmp(a, "--seed")) rc = parse_long(a, v, 0, LONG_MAX, &o->seed);
-        else if (!strcmp(a, "--threads")) rc = parse_long(a, v, 1, 256, &o->threads);
-        else if (!strcmp(a, "--envs")) rc = parse_long(a, v, 1, 100000, &o->envs);
-        else if (!strcmp(a, "--steps")) rc = parse_long(a, v, 1, 1000000, &o->steps);
-        else if (!strcmp(a, "--checkpoint-every")) rc = parse_long(a, v, 1, INT_MAX, &o->every);
+        else if (!strcmp(a, "--config")) o->config = v;
         else {
-            fprintf(stderr, "gaitsim-train: unknown option \"%s\" (see --help)\n", a);
-            return -1;
+            char key[64];
+            flag_key(a, key, sizeof key);
+            if (gs_train_conf_set(&o->flags, key, v, a, err, errsz)) {
+                snprintf(err, errsz, "unknown option \"%s\" (see --help)", a);
+                return -1;
+            }
         }
-        if (rc) return -1;
     }
     if (o->resume) {
-        if (o->env || o->seed >= 0 || o->envs >= 0 || o->steps >= 0) {
-            fprintf(stderr, "gaitsim-train: --resume continues a run as configured; "
-                            "--env, --seed, --envs and --steps cannot be given with it\n");
+        for (int i = 0; i < o->flags.n; i++) {
+            const char *k = o->flags.e[i].key;
+            if (strcmp(k, "updates") && strcmp(k, "threads") && strcmp(k, "checkpoint_every")) {
+                snprintf(err, errsz, "--resume continues a run as configured in its config.txt; %s cannot be "
+                                     "given with it (only --updates, --threads, --checkpoint-every)",
+                         o->flags.e[i].origin);
+                return -1;
+            }
+        }
+        if (o->config) {
+            snprintf(err, errsz, "--resume reads RUN_DIR/config.txt; leave out --config");
             return -1;
         }
         if (o->out && strcmp(o->out, o->resume)) {
-            fprintf(stderr, "gaitsim-train: --resume DIR writes into DIR; leave out --out\n");
+            snprintf(err, errsz, "--resume DIR writes into DIR; leave out --out");
             return -1;
         }
         o->out = o->resume;
-        return 0;
-    }
-    if (!o->env) {
-        fprintf(stderr, "gaitsim-train: --env is required (tasks: pendulum)\n");
-        return -1;
-    }
-    if (!find_task(o->env)) {
-        fprintf(stderr, "gaitsim-train: unknown task \"%s\" for --env (tasks: pendulum)\n", o->env);
-        return -1;
-    }
-    if (!o->out) {
-        fprintf(stderr, "gaitsim-train: --out DIR is required\n");
+    } else if (!o->out) {
+        snprintf(err, errsz, "--out RUN_DIR is required");
         return -1;
     }
     return 0;
 }
 
-static const char CSV_HEADER[] = "update,samples,mean_return,episodes,policy_loss,value_loss,entropy,"
-                                 "approx_kl,clip_frac,grad_norm,lr,minibatches,samples_per_s,rollout_s,learn_s\n";
-
-/* On resume: keeps the header and the rows of updates <= last (those after the checkpoint
- * are redone), rewriting the file atomically. */
-static int trim_progress(const char *csv, long last)
+static void format_eta(double s, char *buf, size_t n)
 {
-    FILE *in = fopen(csv, "r");
-    if (!in) return 0; /* none yet: started fresh below */
-    char tmp[PATH_MAX + 8];
-    snprintf(tmp, sizeof tmp, "%s.tmp", csv);
-    FILE *out = fopen(tmp, "w");
-    if (!out) {
-        fclose(in);
-        fprintf(stderr, "gaitsim-train: cannot write %s: %s\n", tmp, strerror(errno));
-        return -1;
-    }
-    char line[4096];
-    int lineno = 0;
-    while (fgets(line, sizeof line, in)) {
-        lineno++;
-        if (lineno == 1) {
-            fputs(line, out);
-            continue;
-        }
-        char *end;
-        long u = strtol(line, &end, 10);
-        if (end != line && *end == ',' && u <= last) fputs(line, out);
-    }
-    fclose(in);
-    int ok = !fflush(out) && !fsync(fileno(out));
-    ok = !fclose(out) && ok;
-    if (!ok || rename(tmp, csv)) {
-        fprintf(stderr, "gaitsim-train: cannot replace %s: %s\n", csv, strerror(errno));
-        return -1;
-    }
-    return 0;
+    if (!isfinite(s)) snprintf(buf, n, "?");
+    else if (s >= 86400) snprintf(buf, n, "%.0fd%02.0fh", floor(s / 86400), floor(fmod(s, 86400) / 3600));
+    else if (s >= 3600) snprintf(buf, n, "%.0fh%02.0fm", floor(s / 3600), floor(fmod(s, 3600) / 60));
+    else snprintf(buf, n, "%.0fm%02.0fs", floor(s / 60), fmod(s, 60));
+}
+
+static void show(const gs_train_progress *g, int total, int gait, int tty)
+{
+    char eta[32];
+    format_eta(g->eta_s, eta, sizeof eta);
+    const gs_gait_reward *r = &g->mean;
+    fprintf(stderr, "%supdate %ld/%d  samples %ld  %.0f samples/s  ep %.1f  ", tty ? "\r\033[K" : "",
+            g->ppo.update, total, g->ppo.samples, g->samples_per_s, g->mean_episode_length);
+    if (gait)
+        fprintf(stderr, "r_track %.3f (pos %.3f vel %.3f end %.3f com %.3f)  r_A %.3f  r_S %.3f  falls %ld  ",
+                r->r_track, r->r_pos, r->r_vel, r->r_end, r->r_com, r->r_act, r->r_stiff, g->falls);
+    else fprintf(stderr, "return %.2f  ", g->ppo.mean_return);
+    fprintf(stderr, "kl %.4f  ETA %s%s", g->ppo.approx_kl, eta, tty ? "" : "\n");
 }
 
 int main(int argc, char **argv)
 {
-    options o;
-    if (parse_args(argc, argv, &o)) {
-        fprintf(stderr, "gaitsim-train: see gaitsim-train --help\n");
+    static options o;
+    static gs_train_conf conf;
+    char err[2048];
+    if (parse_args(argc, argv, &o, err, sizeof err)) {
+        fprintf(stderr, "gaitsim-train: %s\ngaitsim-train: see gaitsim-train --help\n", err);
         return 2;
     }
-    char ckpt[PATH_MAX], csv[PATH_MAX], err[512];
-    if (strlen(o.out) > PATH_MAX - 32) {
-        fprintf(stderr, "gaitsim-train: output folder name is too long\n");
-        return 2;
-    }
-    snprintf(ckpt, sizeof ckpt, "%s/checkpoint.bin", o.out);
-    snprintf(csv, sizeof csv, "%s/progress.csv", o.out);
-
-    gs_ppo_config cfg;
-    const task *t;
+    char config_txt[PATH_MAX];
     if (o.resume) {
-        if (gs_checkpoint_read_config(ckpt, &cfg, err, sizeof err)) {
+        snprintf(config_txt, sizeof config_txt, "%.*s/config.txt", PATH_MAX - 16, o.resume);
+        if (gs_train_conf_read(&conf, config_txt, err, sizeof err)) {
             fprintf(stderr, "gaitsim-train: cannot resume: %s\n", err);
             return 1;
         }
-        t = find_task(cfg.env);
-        if (!t) {
-            fprintf(stderr, "gaitsim-train: %s: task \"%s\" is not built into this program\n", ckpt, cfg.env);
-            return 1;
-        }
-    } else {
-        t = find_task(o.env);
-        t->defaults(&cfg);
-        if (o.seed >= 0) cfg.seed = (uint64_t)o.seed;
-        if (o.envs > 0) cfg.n_envs = (int)o.envs;
-        if (o.steps > 0) cfg.n_steps = (int)o.steps;
-        if (cfg.minibatch > cfg.n_envs * cfg.n_steps) cfg.minibatch = cfg.n_envs * cfg.n_steps;
-        if (mkdir(o.out, 0755) && errno != EEXIST) {
-            fprintf(stderr, "gaitsim-train: cannot create %s: %s\n", o.out, strerror(errno));
-            return 1;
+    } else if (o.config && gs_train_conf_read(&conf, o.config, err, sizeof err)) {
+        fprintf(stderr, "gaitsim-train: %s\n", err);
+        return 2;
+    }
+    for (int i = 0; i < o.flags.n; i++) {
+        const gs_train_entry *e = &o.flags.e[i];
+        if (gs_train_conf_set(&conf, e->key, e->value, e->origin, err, sizeof err)) {
+            fprintf(stderr, "gaitsim-train: %s\n", err);
+            return 2;
         }
     }
-    if (o.updates > 0) cfg.total_updates = (int)o.updates;
-
-    gs_env **envs = calloc((size_t)cfg.n_envs, sizeof *envs);
-    if (!envs) {
-        fprintf(stderr, "gaitsim-train: out of memory\n");
-        return 1;
+    static gs_train_settings s;
+    if (gs_train_resolve(&conf, &s, err, sizeof err)) {
+        fprintf(stderr, "gaitsim-train: %s\n", err);
+        return 2;
     }
-    for (int e = 0; e < cfg.n_envs; e++) envs[e] = t->create();
-    gs_ppo *p = gs_ppo_create(&cfg, envs, (int)o.threads, err, sizeof err);
-    free(envs);
-    if (!p) {
+    gs_train *t = gs_train_open(&s, o.out, o.resume != NULL, err, sizeof err);
+    if (!t) {
         fprintf(stderr, "gaitsim-train: %s\n", err);
         return 1;
     }
-    if (o.resume) {
-        if (gs_checkpoint_load(p, ckpt, err, sizeof err) || trim_progress(csv, p->update)) {
-            if (*err) fprintf(stderr, "gaitsim-train: cannot resume: %s\n", err);
-            gs_ppo_destroy(p);
-            return 1;
-        }
-    }
-    FILE *log = fopen(csv, o.resume ? "a" : "w");
-    if (!log) {
-        fprintf(stderr, "gaitsim-train: cannot write %s: %s\n", csv, strerror(errno));
-        gs_ppo_destroy(p);
-        return 1;
-    }
-    if (ftell(log) == 0) fputs(CSV_HEADER, log);
+    const gs_ppo *p = gs_train_ppo(t);
+    const gs_train_settings *rs = gs_train_settings_of(t);
+    int gait = gs_train_model(t) != NULL;
 
     struct sigaction sa = {0};
     sa.sa_handler = on_signal;
@@ -251,49 +189,30 @@ int main(int argc, char **argv)
     sigaction(SIGTERM, &sa, NULL);
 
     int tty = isatty(fileno(stderr));
-    fprintf(stderr, "gaitsim-train: %s, %d envs x %d steps, %d threads, updates %ld..%d -> %s\n", cfg.env,
-            cfg.n_envs, cfg.n_steps, (int)o.threads, p->update + 1, cfg.total_updates, o.out);
+    fprintf(stderr, "gaitsim-train: %s%s%s%s%s, %d envs x %d steps, %d threads, updates %ld..%d -> %s\n",
+            rs->task, gait ? " " : "", gait ? rs->model : "", gait ? " objective " : "",
+            gait ? rs->gait.objective.name : "", p->cfg.n_envs, p->cfg.n_steps, rs->threads, p->update + 1,
+            p->cfg.total_updates, o.out);
     int rc = 0;
-    long since_ckpt = 0;
-    while (p->update < cfg.total_updates && !stop_requested) {
-        gs_ppo_stats s;
-        if (gs_ppo_update(p, &s)) {
-            fprintf(stderr, "\ngaitsim-train: update %ld produced non-finite parameters; stopping "
-                            "(the last checkpoint is kept)\n", s.update);
+    while (!gs_train_done(t) && !stop_requested) {
+        gs_train_progress g;
+        if (gs_train_update(t, &g, err, sizeof err)) {
+            fprintf(stderr, "%sgaitsim-train: %s\n", tty ? "\n" : "", err);
             rc = 1;
             break;
         }
-        double sps = (double)cfg.n_envs * cfg.n_steps / (s.rollout_s + s.learn_s);
-        fprintf(log, "%ld,%ld,%.6g,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%.6g,%.6g,%.6g\n", s.update,
-                s.samples, s.mean_return, s.episodes, s.policy_loss, s.value_loss, s.entropy, s.approx_kl,
-                s.clip_frac, s.grad_norm, s.lr, s.minibatches, sps, s.rollout_s, s.learn_s);
-        fflush(log);
-        fprintf(stderr, "%supdate %ld/%d  samples %ld  return %9.2f  kl %.4f  %.0f samples/s%s",
-                tty ? "\r\033[K" : "", s.update, cfg.total_updates, s.samples, s.mean_return, s.approx_kl, sps,
-                tty ? "" : "\n");
-        if (++since_ckpt >= o.every || p->update >= cfg.total_updates || stop_requested) {
-            if (gs_checkpoint_save(p, ckpt, err, sizeof err)) {
-                fprintf(stderr, "\ngaitsim-train: %s\n", err);
-                rc = 1;
-                break;
-            }
-            since_ckpt = 0;
-        }
+        show(&g, p->cfg.total_updates, gait, tty);
     }
     if (tty) fputc('\n', stderr);
-    if (rc == 0 && since_ckpt && gs_checkpoint_save(p, ckpt, err, sizeof err)) {
+    if (rc == 0 && gs_train_checkpoint(t, err, sizeof err)) {
         fprintf(stderr, "gaitsim-train: %s\n", err);
         rc = 1;
     }
-    if (fsync(fileno(log)) || fclose(log)) {
-        fprintf(stderr, "gaitsim-train: cannot finish %s: %s\n", csv, strerror(errno));
-        rc = 1;
-    }
     if (stop_requested)
-        fprintf(stderr, "gaitsim-train: stopped by signal %d after update %ld; resume with --resume %s\n",
+        fprintf(stderr, "gaitsim-train: stopped by signal %d after update %ld; continue with --resume %s\n",
                 (int)stop_requested, p->update, o.out);
     else if (rc == 0)
-        fprintf(stderr, "gaitsim-train: done, %ld updates, checkpoint %s\n", p->update, ckpt);
-    gs_ppo_destroy(p);
+        fprintf(stderr, "gaitsim-train: done, %ld updates, checkpoint %s/checkpoint.bin\n", p->update, o.out);
+    gs_train_close(t);
     return rc;
 }
