@@ -457,3 +457,119 @@ out:
     free(d);
     return rc;
 }
+
+/* ---- the policy alone, for evaluation ---- */
+
+void gs_policy_checkpoint_free(gs_policy_checkpoint *p)
+{
+    if (!p) return;
+    free(p->params);
+    free(p->log_std);
+    gs_normaliser_free(&p->norm);
+    memset(p, 0, sizeof *p);
+}
+
+int gs_checkpoint_load_policy(const char *path, const char *expect_task, int expect_obs,
+                              int expect_action, gs_policy_checkpoint *out, char *err, size_t errsz)
+{
+    memset(out, 0, sizeof *out);
+    unsigned char *d;
+    rbuf b;
+    if (read_verified(path, &d, &b, err, errsz)) return -1;
+    gs_ppo_config cfg;
+    gs_mlp_arch pa, va;
+    get_config(&b, &cfg);
+    int obs = get_i32(&b), act = get_i32(&b);
+    get_arch(&b, &pa);
+    get_arch(&b, &va);
+    int rc = -1;
+    char have[160], check[160];
+    if (b.bad) {
+        snprintf(err, errsz, "%s: corrupted: payload too short", path);
+        goto out;
+    }
+    if (expect_task && strcmp(cfg.env, expect_task)) {
+        snprintf(err, errsz, "%s: wrong task: the file is for \"%s\", expected \"%s\"", path, cfg.env,
+                 expect_task);
+        goto out;
+    }
+    if (gs_mlp_arch_check(&pa, check, sizeof check) || gs_mlp_arch_check(&va, check, sizeof check) ||
+        pa.sizes[0] != obs || pa.sizes[pa.n_layers] != act || va.sizes[0] != obs ||
+        va.sizes[va.n_layers] != 1) {
+        snprintf(err, errsz, "%s: corrupted: the stored networks do not fit obs %d, action %d", path,
+                 obs, act);
+        goto out;
+    }
+    if ((expect_obs > 0 && obs != expect_obs) || (expect_action > 0 && act != expect_action)) {
+        arch_text(&pa, have, sizeof have);
+        snprintf(err, errsz, "%s: wrong architecture: the file has policy %s (obs %d, action %d), "
+                 "the task here has obs %d, action %d", path, have, obs, act, expect_obs, expect_action);
+        goto out;
+    }
+    int64_t update = get_i64(&b), samples = get_i64(&b);
+    get_i64(&b); /* Adam steps */
+    b.pos += sizeof(gs_rng);
+    if (b.pos > b.len) b.bad = 1;
+    int n_envs = get_i32(&b);
+    if (b.bad || n_envs < 1 || (size_t)n_envs > (b.len - b.pos) / sizeof(gs_rng)) {
+        snprintf(err, errsz, "%s: corrupted: %d environment streams", path, n_envs);
+        goto out;
+    }
+    b.pos += (size_t)n_envs * sizeof(gs_rng);
+    int nn = get_i32(&b);
+    double count = get_f64(&b);
+    if (b.bad || nn != obs) {
+        snprintf(err, errsz, "%s: corrupted: normaliser of %d values for observations of %d", path, nn, obs);
+        goto out;
+    }
+    size_t mean_at = b.pos;
+    b.pos += 2 * (size_t)nn * sizeof(double);
+    if (b.pos > b.len) b.bad = 1;
+    float nclip = get_f32(&b);
+    get_i32(&b); /* frozen during training: evaluation freezes it anyway */
+    int64_t np = get_i64(&b);
+    size_t npi = gs_mlp_param_count(&pa), nv = gs_mlp_param_count(&va);
+    size_t want = npi + (size_t)act + nv;
+    if (!b.bad && (size_t)np != want) {
+        snprintf(err, errsz, "%s: corrupted: %lld parameters, its networks need %zu", path,
+                 (long long)np, want);
+        goto out;
+    }
+    size_t params_at = b.pos;
+    if (b.bad || b.len - b.pos != 3 * want * sizeof(float)) {
+        snprintf(err, errsz, "%s: corrupted: payload of %zu bytes does not match its fields", path, b.len);
+        goto out;
+    }
+    snprintf(out->task, sizeof out->task, "%s", cfg.env);
+    out->obs_size = obs;
+    out->action_size = act;
+    out->update = (long)update;
+    out->samples = (long)samples;
+    out->arch = pa;
+    out->params = malloc(npi * sizeof(float));
+    out->log_std = malloc((size_t)act * sizeof(float));
+    if (!out->params || !out->log_std || gs_normaliser_init(&out->norm, nn, nclip)) {
+        snprintf(err, errsz, "%s: out of memory for the policy", path);
+        gs_policy_checkpoint_free(out);
+        goto out;
+    }
+    memcpy(out->params, b.data + params_at, npi * sizeof(float));
+    memcpy(out->log_std, b.data + params_at + npi * sizeof(float), (size_t)act * sizeof(float));
+    gs_mlp_bind(&out->mlp, &out->arch, out->params, NULL);
+    out->norm.count = count;
+    memcpy(out->norm.mean, b.data + mean_at, (size_t)nn * sizeof(double));
+    memcpy(out->norm.m2, b.data + mean_at + (size_t)nn * sizeof(double), (size_t)nn * sizeof(double));
+    out->norm.frozen = 1;
+    rc = 0;
+out:
+    free(d);
+    return rc;
+}
+
+void gs_policy_checkpoint_act(const gs_policy_checkpoint *p, gs_mlp_cache *cache,
+                              const float *obs, int n, float *scratch, float *action)
+{
+    gs_normaliser_apply(&p->norm, obs, scratch, n);
+    const float *mean = gs_mlp_forward(&p->mlp, cache, scratch, n);
+    memcpy(action, mean, (size_t)n * (size_t)p->action_size * sizeof(float));
+}

@@ -1,0 +1,102 @@
+/* gaitsim/eval.h: one evaluation trial of a controller on one of the paper's grounds
+ * (Koo, Hwangbo & Koo, Sci Rep 2023, Methods "Evaluation"), and the measures of that
+ * trial (docs/evaluation.md has the definitions and their sources).
+ *
+ * A trial is a pure function of its spec: the start phase of the reference and (uneven)
+ * the terrain come from the seed alone, the controller acts deterministically (the policy
+ * mean), so any trial can be rerun from its seed, on any thread.
+ *
+ * Sampling: every measure is taken after each control step (100 Hz with the task's
+ * defaults); joint stiffness every `stiffness_every` control steps (held between). */
+#ifndef GAITSIM_EVAL_H
+#define GAITSIM_EVAL_H
+
+#include <stdint.h>
+
+#include "gaitsim/checkpoint.h"
+#include "gaitsim/measures.h"
+#include "gaitsim/model.h"
+#include "gaitsim/reference.h"
+#include "gaitsim/storage.h"
+#include "gaitsim/task_gait.h"
+
+typedef enum { GS_SCENARIO_FLAT = 0, GS_SCENARIO_SLIPPERY = 1, GS_SCENARIO_UNEVEN = 2 } gs_scenario;
+
+const char *gs_scenario_name(gs_scenario s);                 /* "flat", "slippery", "uneven" */
+int gs_scenario_parse(const char *name, gs_scenario *out);   /* 0, or -1 when unknown */
+
+#define GS_EVAL_RUN_IN_MU 0.8 /* friction of flat ground and of every run-in (the paper) */
+
+typedef struct {
+    const gs_model *model;               /* outlives the trial */
+    const gs_reference *ref;             /* in the model's coordinates */
+    const gs_policy_checkpoint *policy;  /* task "gait", the model's sizes */
+    gs_scenario scenario;
+    double condition;    /* flat: mu; slippery: mu after the 5 m run-in; uneven: height scale H (m) */
+    double duration;     /* s of simulated walking (a trial without a fall survives) */
+    uint64_t seed;       /* everything random in the trial comes from it */
+    int stiffness_every; /* control steps between joint-stiffness samples (>= 1) */
+    int record;          /* 1: keep the coordinate and muscle-state tables */
+} gs_trial_spec;
+
+/* Joint stiffness coordinates, the paper's three (both legs are averaged). */
+enum { GS_EVAL_HIP = 0, GS_EVAL_KNEE = 1, GS_EVAL_ANKLE = 2, GS_EVAL_NSTIFF = 3 };
+
+/* Measures of one trial. NaN where a measure has nothing to stand on (no complete gait
+ * cycle, a model without the paper's muscles). Cycle curves are GS_CYCLE_POINTS phases
+ * from one right heel strike to the next. */
+typedef struct {
+    uint64_t seed;
+    double t_ref0;             /* reference time the trial started at (s) */
+    int survived;              /* 1: no fall over the duration */
+    double fall_time;          /* s since the start; NaN when survived */
+    gs_fall_cause cause;       /* GS_FALL_NONE when survived */
+    double fall_pelvis_height; /* pelvis origin above the ground under it at the fall (m) */
+    double fall_mu;            /* friction under the most loaded foot at the fall (pelvis when none) */
+    double walked;             /* forward distance of the pelvis (m) */
+    double r_track_mean;       /* mean r_track over the control steps */
+    int njoint;                /* joint coordinates (outside the root joint, unlocked) */
+    int *joint;                /* (njoint) model coordinate indices */
+    double *rms_deg;           /* (njoint) RMS difference vs the reference (deg for angles, m x 180/pi otherwise) */
+    int nhs[2], nto[2];        /* heel strikes and toe offs, right then left */
+    int ncycle;                /* complete right gait cycles */
+    double cycle_time;         /* mean right cycle duration (s) */
+    double ci_thigh[3], ci_shank[3]; /* region coactivation index (%): right, left, both sides */
+    double ci_group[GS_CI_GROUP_COUNT]; /* group CI over both sides (%) */
+    double temporal_ci[GS_CI_GROUP_COUNT][GS_CYCLE_POINTS]; /* right-side min(a_ag, a_ant) over the cycle */
+    double stiffness_mean[GS_EVAL_NSTIFF];                    /* N m/deg, over the walk, both legs */
+    double stiffness_cycle[GS_EVAL_NSTIFF][GS_CYCLE_POINTS]; /* right leg, N m/deg */
+    double foot_angle_hs;      /* mean sagittal foot angle at heel strike (deg, toes up +) */
+    double margin_hs;          /* mean horizontal COM to leading-foot COP distance at heel strike (m) */
+    double mos_hs;             /* mean Hof margin of stability at heel strike, forward (m) */
+    int nmuscle;
+    double *act_cycle;         /* (nmuscle x GS_CYCLE_POINTS) mean activation over own-side cycles */
+    double *q_cycle;           /* (njoint x GS_CYCLE_POINTS) simulated, deg */
+    gs_table *coords;          /* record: time + every coordinate (deg / m), inDegrees=yes */
+    gs_table *states;          /* record: /forceset/<muscle>/activation and fiber_length */
+} gs_trial_result;
+
+/* Runs one trial. Returns 0, or -1 with a message in err when the trial cannot be set up
+ * (a fall or a numeric failure is an outcome, not an error). Free r with
+ * gs_trial_result_free even after a failure. */
+int gs_eval_trial(const gs_trial_spec *s, gs_trial_result *r, char *err, size_t errsz);
+void gs_trial_result_free(gs_trial_result *r);
+
+/* Seed of trial `trial` of condition `condition` from the run's seed; the same for every
+ * controller, so controllers meet the same starts and terrains. */
+uint64_t gs_eval_trial_seed(uint64_t run_seed, int condition, int trial);
+
+/* Sagittal angle (deg) of the foot body's long axis above the ground plane, relative to
+ * the angle it has with every coordinate at zero; k holds a pose (gs_kin_forward). */
+double gs_eval_foot_angle(const gs_model *m, const gs_kin *k, int foot, double neutral_deg);
+double gs_eval_foot_neutral(const gs_model *m, int foot);
+
+/* Leg length l (m): the hip joint centre (femur_r origin) above the lowest contact sphere
+ * bottom with every coordinate at zero; 0 when the model has no femur_r. */
+double gs_eval_leg_length(const gs_model *m);
+
+/* Hof, Gazendam & Sinke 2005 (J Biomech 38:1-8, eq. 4-5): extrapolated centre of mass
+ * x + v / omega0, omega0 = sqrt(g / l); margin b = u_max - XcoM. */
+double gs_eval_mos(double com_x, double com_v, double g, double leg_length, double u_max);
+
+#endif
