@@ -1,13 +1,18 @@
 /* gaitsim-info: what a model holds, and its geometry at a pose.
  *
  *   gaitsim-info MODEL [--json]
- *   gaitsim-info MODEL --pose FILE.mot [--time T] [--muscles] [--json]
+ *   gaitsim-info MODEL --pose FILE.mot [--time T] [--muscles [--activation A]] [--json]
  *   options: --scale HEIGHT_M MASS_KG   scale the model uniformly to a subject
  *
  * At a pose: body origins in ground, the whole-body mass centre, and with --muscles each
  * muscle's muscle-tendon length and moment arms about the rotational coordinates (as
- * OpenSim's MuscleAnalysis reports them: r = -dL/dq). Errors go to stderr, exit 1. */
+ * OpenSim's MuscleAnalysis reports them: r = -dL/dq). With --activation A, every muscle
+ * at activation A in static equilibrium with zero speeds (as OpenSim's equilibrateMuscles):
+ * its tendon force, and the joint stiffness of every rotational coordinate (the paper's
+ * Methods, gaitsim/stiffness.h). Errors go to stderr, exit 1. */
 #include "gaitsim/kinematics.h"
+#include "gaitsim/muscle.h"
+#include "gaitsim/stiffness.h"
 #include "gaitsim/storage.h"
 
 #include <math.h>
@@ -17,7 +22,7 @@
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: gaitsim-info MODEL.osim [--json] [--pose FILE.mot [--time T]] [--muscles]\n"
+    fprintf(f, "usage: gaitsim-info MODEL.osim [--json] [--pose FILE.mot [--time T]] [--muscles [--activation A]]\n"
                "                    [--scale HEIGHT_M MASS_KG]\n");
 }
 
@@ -143,7 +148,34 @@ static int read_pose(const gs_model *m, const char *path, double t, int have_tim
     return 0;
 }
 
-static void print_pose(const gs_model *m, gs_kin *k, int muscles, int json)
+/* Muscle state of --activation: equilibrium tendon forces and joint stiffness. */
+typedef struct {
+    double *force;     /* nmuscle (N) */
+    double *stiffness; /* ncoord (N m/rad), rotational free coordinates */
+} equilibrium;
+
+static void compute_equilibrium(const gs_model *m, gs_kin *k, double a, equilibrium *eq)
+{
+    double *kmtu = calloc((size_t)m->nmuscle + 1, sizeof *kmtu);
+    int *coords = calloc((size_t)m->ncoord + 1, sizeof *coords), n = 0;
+    for (int i = 0; i < m->nmuscle; i++) {
+        gs_thelen p;
+        gs_thelen_eval ev;
+        double lM;
+        gs_thelen_init(&p, &m->muscles[i]);
+        gs_thelen_equilibrium(&p, a, k->mtu_length[i], &lM, &eq->force[i]);
+        gs_thelen_evaluate(&p, a, lM, a, k->mtu_length[i], &ev);
+        kmtu[i] = ev.mtu_stiffness;
+    }
+    for (int c = 0; c < m->ncoord; c++)
+        if (m->coords[c].motion == GS_COORD_ROTATIONAL && !m->coords[c].locked) coords[n++] = c;
+    double *K = calloc((size_t)n + 1, sizeof *K);
+    gs_joint_stiffness_at(m, k, k->q, eq->force, kmtu, coords, n, K);
+    for (int j = 0; j < n; j++) eq->stiffness[coords[j]] = K[j];
+    free(K); free(kmtu); free(coords);
+}
+
+static void print_pose(const gs_model *m, gs_kin *k, int muscles, int json, const equilibrium *eq)
 {
     double com[3];
     gs_kin_com(m, k, com);
@@ -153,7 +185,15 @@ static void print_pose(const gs_model *m, gs_kin *k, int muscles, int json)
             printf("  %-16s origin (%.6f, %.6f, %.6f)\n", m->bodies[b].name, k->body[b].p[0], k->body[b].p[1],
                    k->body[b].p[2]);
         if (muscles)
-            for (int i = 0; i < m->nmuscle; i++) printf("  %-14s MTU length %.6f m\n", m->muscles[i].name, k->mtu_length[i]);
+            for (int i = 0; i < m->nmuscle; i++) {
+                printf("  %-14s MTU length %.6f m", m->muscles[i].name, k->mtu_length[i]);
+                if (eq) printf("  tendon force %9.3f N", eq->force[i]);
+                printf("\n");
+            }
+        if (eq)
+            for (int c = 0; c < m->ncoord; c++)
+                if (m->coords[c].motion == GS_COORD_ROTATIONAL && !m->coords[c].locked)
+                    printf("  stiffness %-20s %10.3f N m/rad\n", m->coords[c].name, eq->stiffness[c]);
         return;
     }
     printf("{\n  \"mass\": %.10g,\n  \"com\": [%.12g, %.12g, %.12g],\n  \"bodies\": [\n", m->total_mass, com[0], com[1],
@@ -170,7 +210,9 @@ static void print_pose(const gs_model *m, gs_kin *k, int muscles, int json)
         for (int i = 0; i < m->nmuscle; i++) {
             printf("    {\"name\": ");
             json_str(m->muscles[i].name);
-            printf(", \"mtu_length\": %.12g, \"moment_arms\": {", k->mtu_length[i]);
+            printf(", \"mtu_length\": %.12g, ", k->mtu_length[i]);
+            if (eq) printf("\"tendon_force\": %.12g, ", eq->force[i]);
+            printf("\"moment_arms\": {");
             int first = 1;
             for (int c = 0; c < m->ncoord; c++) {
                 if (m->coords[c].motion != GS_COORD_ROTATIONAL || m->coords[c].locked) continue;
@@ -182,6 +224,18 @@ static void print_pose(const gs_model *m, gs_kin *k, int muscles, int json)
             printf("}}%s\n", i + 1 < m->nmuscle ? "," : "");
         }
         printf("  ]");
+    }
+    if (eq) {
+        printf(",\n  \"joint_stiffness\": {");
+        int first = 1;
+        for (int c = 0; c < m->ncoord; c++) {
+            if (m->coords[c].motion != GS_COORD_ROTATIONAL || m->coords[c].locked) continue;
+            printf("%s", first ? "" : ", ");
+            json_str(m->coords[c].name);
+            printf(": %.12g", eq->stiffness[c]);
+            first = 0;
+        }
+        printf("}");
     }
     printf("\n}\n");
 }
@@ -200,8 +254,8 @@ static int parse_double(const char *flag, const char *s, double *out)
 int main(int argc, char **argv)
 {
     const char *model_path = NULL, *pose_path = NULL;
-    int json = 0, muscles = 0, have_time = 0;
-    double t = 0;
+    int json = 0, muscles = 0, have_time = 0, have_activation = 0;
+    double t = 0, activation = 0;
     gs_load_options opt = {0};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -211,6 +265,13 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--time")) {
             if (parse_double(a, i + 1 < argc ? argv[++i] : NULL, &t) < 0) return 1;
             have_time = 1;
+        } else if (!strcmp(a, "--activation")) {
+            if (parse_double(a, i + 1 < argc ? argv[++i] : NULL, &activation) < 0) return 1;
+            if (activation < 0 || activation > 1) {
+                fprintf(stderr, "gaitsim-info: --activation expects a value in [0, 1], got %g\n", activation);
+                return 1;
+            }
+            have_activation = 1;
         } else if (!strcmp(a, "--scale")) {
             opt.scale = 1;
             if (parse_double(a, i + 1 < argc ? argv[++i] : NULL, &opt.height) < 0 ||
@@ -234,6 +295,10 @@ int main(int argc, char **argv)
         fprintf(stderr, "gaitsim-info: --muscles and --time need --pose FILE.mot\n");
         return 1;
     }
+    if (have_activation && !muscles) {
+        fprintf(stderr, "gaitsim-info: --activation needs --pose FILE.mot --muscles\n");
+        return 1;
+    }
     char err[1024];
     gs_model *m = gs_model_load(model_path, &opt, err, sizeof err);
     if (!m) { fprintf(stderr, "gaitsim-info: %s\n", err); return 1; }
@@ -249,7 +314,11 @@ int main(int argc, char **argv)
             gs_kin_partials(m, k);
             gs_path_lengths(m, k);
             gs_path_moment_arms(m, k);
-            print_pose(m, k, muscles, json);
+            equilibrium eq = {calloc((size_t)m->nmuscle + 1, sizeof(double)), calloc((size_t)m->ncoord + 1, sizeof(double))};
+            if (have_activation) compute_equilibrium(m, k, activation, &eq);
+            print_pose(m, k, muscles, json, have_activation ? &eq : NULL);
+            free(eq.force);
+            free(eq.stiffness);
         }
         free(q);
         gs_kin_free(k);
