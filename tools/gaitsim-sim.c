@@ -1,7 +1,15 @@
-/* gaitsim-sim: a passive rigid-body run of a model on one of the paper's grounds.
+/* gaitsim-sim: a run of a model on one of the paper's grounds, passive or muscle-driven.
  *
  *   gaitsim-sim MODEL [--duration S] [--dt DT] [--terrain flat|slippery:MU|uneven:H]
  *               [--seed N] [--init REF.mot[@T]] [--fix-pelvis] [--out traj.mot] [--json]
+ *               [--excitation VALUE|FILE.sto] [--pd-target NAME=RAD,...] [--out-states FILE.sto]
+ *
+ * Without --excitation the skeleton is passive (no muscle or actuator forces). With it,
+ * the muscles (Thelen 2003, CVODE) are driven by a constant excitation or by a file of
+ * excitations (columns named by muscle, interpolated in time; muscles without a column get
+ * 0), and the coordinate actuators hold their starting angles, or the --pd-target angles,
+ * by stable PD (gaitsim/msk.h). --out-states writes activations, fiber lengths, tendon
+ * forces and the joint stiffness of hip flexion, knee and ankle every 10 ms.
  *
  * Starts from the model's default pose, or from the frame of REF.mot at time T (default
  * 0; speeds by a central difference of the file over +-5 ms), lifted so that no contact
@@ -14,6 +22,7 @@
  * ends the run early but cleanly), status. Exit status 1 on bad arguments or files. */
 #include "gaitsim/kinematics.h"
 #include "gaitsim/model.h"
+#include "gaitsim/msk.h"
 #include "gaitsim/sim.h"
 #include "gaitsim/storage.h"
 #include "gaitsim/terrain.h"
@@ -30,7 +39,8 @@
 static void usage(void)
 {
     fprintf(stderr, "usage: " PROG " MODEL [--duration S] [--dt DT] [--terrain flat|slippery:MU|uneven:H]\n"
-                    "       [--seed N] [--init REF.mot[@T]] [--fix-pelvis] [--out traj.mot] [--json]\n");
+                    "       [--seed N] [--init REF.mot[@T]] [--fix-pelvis] [--out traj.mot] [--json]\n"
+                    "       [--excitation VALUE|FILE.sto] [--pd-target NAME=RAD,...] [--out-states FILE.sto]\n");
 }
 
 static int parse_number(const char *flag, const char *text, double lo, double hi, double *out)
@@ -43,6 +53,80 @@ static int parse_number(const char *flag, const char *text, double lo, double hi
     }
     *out = v;
     return 0;
+}
+
+/* Muscle drive of a run: a constant or a table of excitations by muscle name. */
+typedef struct {
+    double constant;  /* used when table is NULL */
+    gs_table *table;
+    int *column;      /* nmuscle: the table column of each muscle, -1 for none */
+} excitation_source;
+
+static int excitation_open(const gs_model *m, const char *spec, excitation_source *x, char *err, size_t errsz)
+{
+    memset(x, 0, sizeof *x);
+    char *end;
+    double v = strtod(spec, &end);
+    if (end != spec && *end == '\0') {
+        if (!(v >= 0.0 && v <= 1.0)) { snprintf(err, errsz, "--excitation %s: expected a value in [0, 1]", spec); return -1; }
+        x->constant = v;
+        return 0;
+    }
+    x->table = gs_storage_read(spec, err, errsz);
+    if (!x->table) return -1;
+    x->column = calloc((size_t)m->nmuscle + 1, sizeof *x->column);
+    int found = 0;
+    for (int i = 0; i < m->nmuscle; i++) {
+        x->column[i] = gs_table_column(x->table, m->muscles[i].name);
+        found += x->column[i] >= 0;
+    }
+    if (!found) { snprintf(err, errsz, "%s: no column is named like a muscle of the model", spec); return -1; }
+    if (found < m->nmuscle)
+        fprintf(stderr, PROG ": %s: %d of %d muscles have no column and get excitation 0\n", spec, m->nmuscle - found,
+                m->nmuscle);
+    return 0;
+}
+
+static void excitation_at(const gs_model *m, const excitation_source *x, double t, double *u)
+{
+    for (int i = 0; i < m->nmuscle; i++)
+        u[i] = !x->table ? x->constant : x->column[i] < 0 ? 0.0 : gs_table_interp(x->table, x->column[i], t);
+}
+
+/* "name=rad,name=rad": PD targets for the model's coordinate actuators. */
+static int parse_pd_targets(const gs_model *m, const char *spec, double *target)
+{
+    char buf[1024];
+    snprintf(buf, sizeof buf, "%s", spec);
+    for (char *tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) {
+        char *eq = strchr(tok, '=');
+        if (!eq) { fprintf(stderr, PROG ": --pd-target '%s': expected NAME=RADIANS\n", tok); return -1; }
+        *eq = '\0';
+        int c = gs_model_coord(m, tok), a = -1;
+        for (int k = 0; k < m->nactuator; k++)
+            if (m->actuators[k].coord == c) a = k;
+        if (a < 0) { fprintf(stderr, PROG ": --pd-target: '%s' is not a coordinate with an actuator\n", tok); return -1; }
+        if (parse_number("--pd-target", eq + 1, -10.0, 10.0, &target[a])) return -1;
+    }
+    return 0;
+}
+
+/* Column labels of --out-states: per muscle activation, fiber length, tendon force
+ * (OpenSim's state and output names), then the joint stiffness of STIFFNESS_COORDS. */
+static const char *const STIFFNESS_COORDS[6] = {"hip_flexion_r", "knee_angle_r", "ankle_angle_r",
+                                                "hip_flexion_l", "knee_angle_l", "ankle_angle_l"};
+
+static void states_row(gs_msk *s, const int *stiff, int nstiff, double *row)
+{
+    const gs_model *m = gs_msk_model(s);
+    gs_muscles *g = gs_msk_muscles(s);
+    const double *F = gs_msk_tendon_force(s);
+    for (int i = 0; i < m->nmuscle; i++) {
+        row[3 * i] = gs_muscles_activation(g, i);
+        row[3 * i + 1] = gs_muscles_fiber_length(g, i);
+        row[3 * i + 2] = F[i];
+    }
+    gs_msk_joint_stiffness(s, stiff, nstiff, &row[3 * m->nmuscle]);
 }
 
 /* Coordinates (and speeds by central difference) of reference table `t` at time `at`;
@@ -89,6 +173,7 @@ static double now(void)
 int main(int argc, char **argv)
 {
     const char *model_path = NULL, *terrain_spec = "flat", *init = NULL, *out = NULL;
+    const char *excitation = NULL, *pd_spec = NULL, *out_states = NULL;
     double duration = 2.0, seed = 0.0;
     int json = 0;
     gs_sim_options opt;
@@ -101,6 +186,9 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--terrain") && v) { terrain_spec = v; i++; }
         else if (!strcmp(a, "--init") && v) { init = v; i++; }
         else if (!strcmp(a, "--out") && v) { out = v; i++; }
+        else if (!strcmp(a, "--excitation") && v) { excitation = v; i++; }
+        else if (!strcmp(a, "--pd-target") && v) { pd_spec = v; i++; }
+        else if (!strcmp(a, "--out-states") && v) { out_states = v; i++; }
         else if (!strcmp(a, "--fix-pelvis")) opt.fix_pelvis = 1;
         else if (!strcmp(a, "--json")) json = 1;
         else if (a[0] != '-' && !model_path) model_path = a;
@@ -111,6 +199,10 @@ int main(int argc, char **argv)
         }
     }
     if (!model_path) { usage(); return 1; }
+    if ((pd_spec || out_states) && !excitation) {
+        fprintf(stderr, PROG ": --pd-target and --out-states need --excitation (a muscle-driven run)\n");
+        return 1;
+    }
 
     char err[1024];
     gs_terrain terrain;
@@ -141,34 +233,79 @@ int main(int argc, char **argv)
     }
     if (!opt.fix_pelvis) lift_onto_ground(m, &terrain, q);
 
-    gs_sim *s = gs_sim_create(m, &terrain, &opt, err, sizeof err);
-    if (!s) { fprintf(stderr, PROG ": %s\n", err); return 1; }
-    gs_sim_status status = gs_sim_reset(s, q, qd);
+    excitation_source xs;
+    gs_msk *ms = NULL;
+    gs_sim *s = NULL;
+    double *u = calloc((size_t)m->nmuscle + 1, sizeof *u), *target = calloc((size_t)m->nactuator + 1, sizeof *target);
+    if (excitation) {
+        if (excitation_open(m, excitation, &xs, err, sizeof err)) { fprintf(stderr, PROG ": %s\n", err); return 1; }
+        gs_msk_options mo;
+        gs_msk_default_options(&mo);
+        mo.sim = opt;
+        ms = gs_msk_create(m, &terrain, &mo, err, sizeof err);
+        if (!ms) { fprintf(stderr, PROG ": %s\n", err); return 1; }
+        s = gs_msk_sim(ms);
+        excitation_at(m, &xs, 0.0, u);
+        gs_msk_reset(ms, q, qd, u); /* activations start at the first excitations */
+        for (int a = 0; a < m->nactuator; a++) target[a] = q[m->actuators[a].coord];
+        if (pd_spec && parse_pd_targets(m, pd_spec, target)) return 1;
+        gs_msk_set_pd_targets(ms, target);
+    } else {
+        s = gs_sim_create(m, &terrain, &opt, err, sizeof err);
+        if (!s) { fprintf(stderr, PROG ": %s\n", err); return 1; }
+        gs_sim_reset(s, q, qd);
+    }
+    gs_sim_status status = gs_sim_status_now(s);
+    gs_msk_status mstatus = GS_MSK_OK;
 
     long steps = lround(duration / opt.dt), every = lround(OUT_PERIOD / opt.dt);
     if (every < 1) every = 1;
     gs_table *traj = out ? gs_table_alloc((int)(steps / every + 1), n) : NULL;
     if (out && !traj) { fprintf(stderr, PROG ": out of memory\n"); return 1; }
+    int stiff[6], nstiff = 0;
+    for (int k = 0; k < 6; k++)
+        if (gs_model_coord(m, STIFFNESS_COORDS[k]) >= 0) stiff[nstiff++] = gs_model_coord(m, STIFFNESS_COORDS[k]);
+    int nstate_col = 3 * m->nmuscle + nstiff;
+    gs_table *states = out_states ? gs_table_alloc((int)(steps / every + 1), nstate_col) : NULL;
+    if (out_states && !states) { fprintf(stderr, PROG ": out of memory\n"); return 1; }
     int rows = 0, non_foot = 0;
     double t0 = now();
-    for (long i = 0; i <= steps && status == GS_SIM_OK; i++) {
-        if (traj && i % every == 0) {
-            gs_sim_state(s, q, NULL);
-            traj->time[rows] = gs_sim_time(s);
-            memcpy(&traj->values[(size_t)rows * n], q, (size_t)n * sizeof *q);
+    for (long i = 0; i <= steps && status == GS_SIM_OK && mstatus == GS_MSK_OK; i++) {
+        if (i % every == 0) {
+            if (traj) {
+                gs_sim_state(s, q, NULL);
+                traj->time[rows] = gs_sim_time(s);
+                memcpy(&traj->values[(size_t)rows * n], q, (size_t)n * sizeof *q);
+            }
+            if (states) {
+                states->time[rows] = gs_sim_time(s);
+                states_row(ms, stiff, nstiff, &states->values[(size_t)rows * nstate_col]);
+            }
             rows++;
         }
         if (i == steps) break;
-        status = gs_sim_step(s);
+        if (ms) {
+            if (xs.table) {
+                excitation_at(m, &xs, gs_sim_time(s), u);
+                gs_msk_set_excitation(ms, u);
+            }
+            mstatus = gs_msk_step(ms);
+            status = gs_sim_status_now(s);
+        } else {
+            status = gs_sim_step(s);
+        }
         non_foot |= gs_sim_non_foot_contacts(s) > 0;
     }
     double wall = now() - t0, sim_time = gs_sim_time(s);
     gs_pose pelvis;
     gs_sim_body_pose(s, 0, &pelvis);
-    const char *status_name = status == GS_SIM_OK ? "ok" : status == GS_SIM_NONFINITE ? "non_finite" : "exploded";
-    if (status != GS_SIM_OK)
-        fprintf(stderr, PROG ": the state %s at t = %.3f s; run ended\n",
-                status == GS_SIM_NONFINITE ? "went non-finite" : "exploded", sim_time);
+    const char *status_name = status == GS_SIM_NONFINITE ? "non_finite" : status == GS_SIM_EXPLODED ? "exploded"
+                              : mstatus == GS_MSK_MUSCLE_FAILED ? "muscle_failed" : "ok";
+    if (status != GS_SIM_OK || mstatus != GS_MSK_OK)
+        fprintf(stderr, PROG ": %s at t = %.3f s; run ended\n",
+                mstatus != GS_MSK_OK ? gs_msk_status_text(mstatus) : status == GS_SIM_NONFINITE ? "the state went non-finite"
+                                                                                               : "the state exploded",
+                sim_time);
 
     int rc = 0;
     if (traj) {
@@ -178,6 +315,25 @@ int main(int argc, char **argv)
         for (int c = 0; c < n; c++) gs_table_set_label(traj, c, m->coords[c].name);
         if (gs_storage_write(out, traj, 10, err, sizeof err)) { fprintf(stderr, PROG ": %s\n", err); rc = 1; }
         gs_table_free(traj);
+    }
+    if (states) {
+        states->nrow = rows;
+        states->in_degrees = 0;
+        gs_table_set_name(states, "MuscleStates");
+        char label[160];
+        for (int i = 0; i < m->nmuscle; i++) {
+            static const char *what[3] = {"activation", "fiber_length", "tendon_force"};
+            for (int k = 0; k < 3; k++) {
+                snprintf(label, sizeof label, k < 2 ? "/forceset/%s/%s" : "/forceset/%s|%s", m->muscles[i].name, what[k]);
+                gs_table_set_label(states, 3 * i + k, label);
+            }
+        }
+        for (int j = 0; j < nstiff; j++) {
+            snprintf(label, sizeof label, "joint_stiffness_%s", m->coords[stiff[j]].name);
+            gs_table_set_label(states, 3 * m->nmuscle + j, label);
+        }
+        if (gs_storage_write(out_states, states, 10, err, sizeof err)) { fprintf(stderr, PROG ": %s\n", err); rc = 1; }
+        gs_table_free(states);
     }
     double rtf = wall > 0.0 ? sim_time / wall : 0.0;
     if (json)
@@ -189,9 +345,12 @@ int main(int argc, char **argv)
         printf("%s on %s: %.3f s simulated in %.3f s (%.1fx real time), pelvis height %.3f m, "
                "non-foot contact: %s, status: %s\n", m->name, terrain_spec, sim_time, wall, rtf, pelvis.p[1],
                non_foot ? "yes" : "no", status_name);
-    gs_sim_free(s);
+    if (ms) gs_msk_free(ms); else gs_sim_free(s);
+    if (excitation) { gs_table_free(xs.table); free(xs.column); }
     gs_model_free(m);
     free(q);
     free(qd);
+    free(u);
+    free(target);
     return rc;
 }
