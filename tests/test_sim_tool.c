@@ -1,0 +1,90 @@
+/* test_sim_tool.c: gaitsim-sim with muscles, end to end: a step of excitation read from a
+ * .sto file moves every activation as Thelen's activation dynamics say (integrated here by
+ * RK4 with the time constants of the model file), the outputs are OpenSim Storage files
+ * with the documented columns, and bad arguments fail with a message. */
+#include "gaitsim/storage.h"
+#include "gs_test.h"
+
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define TOOL "build/gaitsim-sim"
+
+/* Thelen 2003 / OpenSim activation dynamics: tau = tau_a (0.5 + 1.5 a) when rising,
+ * tau_d / (0.5 + 1.5 a) when falling. */
+static double activation_rk4(double a, double u, double ta, double td, double t_end)
+{
+    const int n = 20000;
+    double h = t_end / n;
+    for (int i = 0; i < n; i++) {
+        double k[4], x = a;
+        for (int s = 0; s < 4; s++) {
+            double tau = u > x ? ta * (0.5 + 1.5 * x) : td / (0.5 + 1.5 * x);
+            k[s] = (u - x) / tau;
+            x = a + (s < 2 ? 0.5 : 1.0) * h * k[s];
+        }
+        a += h / 6 * (k[0] + 2 * k[1] + 2 * k[2] + k[3]);
+    }
+    return a;
+}
+
+TEST(excitation_file_drives_activation_dynamics)
+{
+    if (access(TOOL, X_OK) != 0) { CHECK(0, TOOL " not built"); return; }
+    char exc[128], states[128], mot[128], cmd[600];
+    snprintf(exc, sizeof exc, "/tmp/gaitsim_simtool_%d_exc.sto", (int)getpid());
+    snprintf(states, sizeof states, "/tmp/gaitsim_simtool_%d_states.sto", (int)getpid());
+    snprintf(mot, sizeof mot, "/tmp/gaitsim_simtool_%d.mot", (int)getpid());
+    /* soleus_r and tib_ant_r: 0.05 until 0.1 s, then 0.8 (the step is a 1 us ramp) */
+    FILE *f = fopen(exc, "w");
+    fprintf(f, "excitations\nversion=1\nnRows=4\nnColumns=3\ninDegrees=no\nendheader\n"
+               "time\tsoleus_r\ttib_ant_r\n0\t0.05\t0.05\n0.1\t0.05\t0.05\n0.100001\t0.8\t0.8\n1\t0.8\t0.8\n");
+    fclose(f);
+    snprintf(cmd, sizeof cmd,
+             TOOL " models/planar18.osim --fix-pelvis --duration 0.16 --excitation %s --out %s --out-states %s --json "
+                  "> /dev/null 2>&1",
+             exc, mot, states);
+    CHECK(system(cmd) == 0, "%s", cmd);
+    char err[256];
+    gs_table *t = gs_storage_read(states, err, sizeof err);
+    CHECK(t != NULL, "%s", err);
+    if (!t) return;
+    int sol = gs_table_column(t, "/forceset/soleus_r/activation");
+    int fib = gs_table_column(t, "/forceset/soleus_r/fiber_length");
+    int ten = gs_table_column(t, "/forceset/soleus_r|tendon_force");
+    int kne = gs_table_column(t, "joint_stiffness_knee_angle_r");
+    CHECK(sol >= 0 && fib >= 0 && ten >= 0 && kne >= 0, "documented columns");
+    CHECK(t->nrow == 17, "a row every 10 ms (%d rows)", t->nrow);
+    /* planar18's soleus: activation time constant 0.01 s, deactivation 0.04 s (its .osim).
+     * The excitation is held over each 1 ms step from its value at the step's start, so
+     * the step first acts in [0.101, 0.102]: 59 ms of rise by 0.16 s. */
+    double a_exp = activation_rk4(0.05, 0.8, 0.01, 0.04, 0.059);
+    double a_sim = t->values[(size_t)16 * t->ncol + sol], a_pre = t->values[(size_t)10 * t->ncol + sol];
+    printf("  soleus_r activation: %.5f at 0.10 s, %.5f at 0.16 s (RK4 of the activation ODE: %.5f)\n", a_pre, a_sim, a_exp);
+    CHECK_NEAR(a_pre, 0.05, 1e-6, "activation holds the first excitation until the step");
+    CHECK_NEAR(a_sim, a_exp, 5e-4, "activation 59 ms after the step (CVODE rtol 1e-5)");
+    double F = t->values[(size_t)16 * t->ncol + ten];
+    CHECK(F > 10.0 && isfinite(F), "the excited soleus pulls (%.1f N)", F);
+    gs_table_free(t);
+    gs_table *m = gs_storage_read(mot, err, sizeof err);
+    CHECK(m && m->ncol == 10 && gs_table_column(m, "knee_angle_r") >= 0, "the motion has the 10 coordinates");
+    gs_table_free(m);
+    remove(exc); remove(states); remove(mot);
+}
+
+TEST(bad_arguments_fail_with_a_message)
+{
+    CHECK(system(TOOL " models/planar18.osim --excitation 1.5 > /dev/null 2>&1") != 0, "excitation above 1");
+    CHECK(system(TOOL " models/planar18.osim --excitation /nonexistent.sto > /dev/null 2>&1") != 0, "missing file");
+    CHECK(system(TOOL " models/planar18.osim --out-states /tmp/x.sto > /dev/null 2>&1") != 0, "states need muscles");
+    CHECK(system(TOOL " models/fullbody92.osim --excitation 0.1 --pd-target knee_angle_r=0.2 > /dev/null 2>&1") != 0,
+          "a PD target on a coordinate without an actuator");
+}
+
+int main(void)
+{
+    RUN(excitation_file_drives_activation_dynamics);
+    RUN(bad_arguments_fail_with_a_message);
+    return TEST_SUMMARY();
+}
