@@ -22,6 +22,9 @@ if [ "${GS_NETNS_INSIDE:-}" != 1 ]; then
 fi
 
 ip link set lo up || { echo "cannot bring lo up in the namespace"; exit 1; }
+"$pub" --open-without-route 2>/dev/null || exit 1
+ip route add 224.0.0.0/4 dev lo || { echo "cannot add the multicast route on lo"; exit 1; }
+"$pub" --lose-route "$url" 2>/dev/null || exit 1      # deletes the route: add it again
 ip route add 224.0.0.0/4 dev lo || { echo "cannot add the multicast route on lo"; exit 1; }
 
 logger_pid=

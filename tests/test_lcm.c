@@ -688,6 +688,8 @@ TEST(udp_multicast_in_network_namespace)
         printf("  %s", why ? why : "skipped: network namespaces are not permitted here\n");
     } else {
         CHECK(rc == 0, "tests/lcm_netns.sh exit %d, output:\n%s", rc, out);
+        CHECK(strstr(out, "no-route open: clear failure") != NULL, "no route: opening must fail clearly");
+        CHECK(strstr(out, "lose-route: 10 sent, 10 failed") != NULL, "route lost mid-run: failures counted");
         /* The monitor's summary: every message of the run, the bad packets counted; one
          * model description, the answer to its request (which went to port 7668, so the
          * monitor does not hear it on 7667). */
@@ -728,9 +730,53 @@ TEST(udp_multicast_in_network_namespace)
     CHECK(system(cmd) == 0, "cleanup");
 }
 
+/* tests/lcm_netns.sh, before the multicast route exists: opening LCM's default URL
+ * fails with a clear message, and without --lcm-required the run goes on. */
+static int open_without_route(void)
+{
+    char err[512] = "";
+    gs_stream *s = gs_stream_open(NULL, PREFIX, 50, 1, err, sizeof err);
+    int ok = s == NULL && strstr(err, "cannot start") && strstr(err, "multicast route");
+    gs_stream_close(s);
+    s = gs_stream_open(NULL, PREFIX, 50, 0, err, sizeof err);
+    ok = ok && s == NULL && gs_stream_episode_start(s, 0, 0) == 0;
+    printf("no-route open: %s\n", ok ? "clear failure" : err);
+    return !ok;
+}
+
+/* tests/lcm_netns.sh: the multicast route disappears during a run; the sends that fail
+ * are counted and the run finishes. */
+static int lose_route(const char *url)
+{
+    char err[512];
+    gs_stream *s = gs_stream_open(url, PREFIX, 50, 1, err, sizeof err);
+    if (!s) { printf("lose-route: %s\n", err); return 1; }
+    long sent = 0, failed = 0;
+    for (int round = 0; round < 2; round++) {
+        if (round == 1 && system("ip route del 224.0.0.0/4 dev lo") != 0) { printf("lose-route: ip route del failed\n"); return 1; }
+        for (int i = 0; i < 10; i++) gs_stream_episode_start(s, 0, i);
+        for (int w = 0; w < 200; w++) {
+            const gs_stream_counts *c = gs_stream_get_counts(s);
+            sent = c->published[GS_MSG_EVENT];
+            failed = c->failed;
+            if (sent + failed == 10 * (round + 1)) break;
+            usleep(5000);
+        }
+    }
+    gs_stream_close(s);
+    printf("lose-route: %ld sent, %ld failed\n", sent, failed);
+    return !(sent == 10 && failed == 10);
+}
+
 int main(int argc, char **argv)
 {
     if (argc == 4 && !strcmp(argv[1], "--publish")) return publish_run(argv[2], argv[3]);
+    if (argc == 2 && !strcmp(argv[1], "--open-without-route")) return open_without_route();
+    if (argc == 3 && !strcmp(argv[1], "--lose-route")) return lose_route(argv[2]);
+    if (argc > 1) {
+        fprintf(stderr, "usage: %s [--publish URL PREFIX | --open-without-route | --lose-route URL]\n", argv[0]);
+        return 2;
+    }
     RUN(round_trip_every_type);
     RUN(state_rate_limit_by_simulated_time);
     RUN(model_requests_answered);
