@@ -2,6 +2,7 @@
  * (gaitsim/stream_msg.h). Logs are written by liblcm's lcm_eventlog API, the same code
  * lcm-logger uses, so lcm-logplayer and lcm-spy read them. */
 #include "gaitsim/stream_msg.h"
+#include "gaitsim/storage.h"
 
 #include <errno.h>
 #include <lcm/eventlog.h>
@@ -125,43 +126,31 @@ static int rows_push(state_rows *r, double t, const double *q)
     return 0;
 }
 
-/* Writes the .mot through a temporary file in the same directory: fsync, rename. */
+/* The rows as an OpenSim Storage table: rotational coordinates in degrees, written
+ * atomically by gs_storage_write. */
 static int write_mot(const char *path, const gaitsim_model_description *d, const state_rows *r,
                      char *err, size_t errsz)
 {
-    char *tmp = join(path, ".XXXXXX");
-    if (!tmp) { set_err(err, errsz, "%s: out of memory", path); return -1; }
-    int fd = mkstemp(tmp);
-    FILE *f = fd >= 0 ? fdopen(fd, "w") : NULL;
-    if (!f) {
-        set_err(err, errsz, "%s: cannot create a temporary file next to it (%s)", path, strerror(errno));
-        if (fd >= 0) { close(fd); unlink(tmp); }
-        free(tmp);
-        return -1;
+    gs_table *t = gs_table_alloc(r->nrow, r->ncoord);
+    int rc = t ? 0 : -1;
+    if (t) {
+        t->in_degrees = 1;
+        for (int c = 0; c < r->ncoord && rc == 0; c++) rc = gs_table_set_label(t, c, d->coord_name[c]);
     }
-    fprintf(f, "Coordinates\nversion=1\nnRows=%d\nnColumns=%d\ninDegrees=yes\n"
-               "# replayed by gaitsim from model %s\nendheader\ntime",
-            r->nrow, r->ncoord + 1, d->model_name);
-    for (int c = 0; c < r->ncoord; c++) fprintf(f, "\t%s", d->coord_name[c]);
-    fputc('\n', f);
-    for (int i = 0; i < r->nrow; i++) {
-        fprintf(f, "%.10f", r->time[i]);
-        for (int c = 0; c < r->ncoord; c++) {
-            double v = r->q[(size_t)i * r->ncoord + c];
-            fprintf(f, "\t%.15g", d->coord_rotational[c] ? v * (180.0 / M_PI) : v);
+    if (rc) {
+        set_err(err, errsz, "%s: out of memory", path);
+    } else {
+        for (int i = 0; i < r->nrow; i++) {
+            t->time[i] = r->time[i];
+            for (int c = 0; c < r->ncoord; c++) {
+                double v = r->q[(size_t)i * r->ncoord + c];
+                t->values[(size_t)i * r->ncoord + c] = d->coord_rotational[c] ? v * (180.0 / M_PI) : v;
+            }
         }
-        fputc('\n', f);
+        rc = gs_storage_write(path, t, 15, err, errsz);
     }
-    int bad = ferror(f) || fflush(f) != 0 || fsync(fileno(f)) != 0;
-    bad |= fclose(f) != 0;
-    if (bad || rename(tmp, path) != 0) {
-        set_err(err, errsz, "%s: cannot write (%s)", path, strerror(errno));
-        unlink(tmp);
-        free(tmp);
-        return -1;
-    }
-    free(tmp);
-    return 0;
+    gs_table_free(t);
+    return rc;
 }
 
 int gs_replay_to_mot(const char *log_path, const char *mot_path, const gs_replay_options *opt,

@@ -9,6 +9,7 @@
  * namespace, skipped where namespaces are not permitted. */
 #include "gs_test.h"
 #include "gaitsim/rng.h"
+#include "gaitsim/storage.h"
 #include "gaitsim/stream.h"
 #include "gaitsim/stream_msg.h"
 
@@ -435,34 +436,24 @@ TEST(mutated_packets_never_crash)
 
 /* ---- logging and replay ---- */
 
-/* Parses the .mot written by the replay: returns rows, fills names and values. */
-static int read_mot(const char *path, char names[8][64], int *ncol, double *vals, int maxrows, int *in_degrees)
+/* Largest difference between a replayed .mot (read back with gaitsim's Storage reader)
+ * and the synthetic motion at its times: degrees for rotational coordinates, metres for
+ * translational ones. Checks the columns are the coordinates, in order. */
+static double mot_error(const gs_table *t)
 {
-    FILE *f = fopen(path, "r");
-    if (!f) return -1;
-    char line[4096];
-    int rows = 0, header = 1, declared_rows = -1;
-    *in_degrees = 0;
-    *ncol = 0;
-    while (fgets(line, sizeof line, f)) {
-        if (header) {
-            if (!strncmp(line, "nRows=", 6)) declared_rows = atoi(line + 6);
-            if (!strcmp(line, "inDegrees=yes\n")) *in_degrees = 1;
-            if (!strcmp(line, "endheader\n")) {
-                header = 0;
-                if (!fgets(line, sizeof line, f)) break;
-                for (char *tok = strtok(line, "\t\n"); tok && *ncol < 8; tok = strtok(NULL, "\t\n"))
-                    snprintf(names[(*ncol)++], 64, "%s", tok);
-            }
-            continue;
+    CHECK(t->in_degrees == 1 && t->ncol == 4, "degrees %d, %d columns", t->in_degrees, t->ncol);
+    if (t->ncol != 4) return INFINITY;
+    for (int c = 0; c < 4; c++) CHECK(!strcmp(t->labels[c], coords[c].name), "column %d %s", c, t->labels[c]);
+    double worst = 0;
+    for (int i = 0; i < t->nrow; i++) {
+        double truth[4];
+        motion(t->time[i], truth, NULL);
+        for (int c = 0; c < 4; c++) {
+            double expect = coords[c].motion == GS_COORD_ROTATIONAL ? truth[c] * 180 / M_PI : truth[c];
+            worst = fmax(worst, fabs(t->values[i * 4 + c] - expect));
         }
-        if (rows >= maxrows) break;
-        char *p = line;
-        for (int c = 0; c < *ncol; c++) vals[rows * 8 + c] = strtod(p, &p);
-        rows++;
     }
-    fclose(f);
-    return declared_rows == rows ? rows : -2;
+    return worst;
 }
 
 TEST(log_and_replay_to_mot)
@@ -507,31 +498,24 @@ TEST(log_and_replay_to_mot)
     CHECK(res.rows == 201 && res.ncoord == 4 && res.malformed == 1 && res.other == 201 && res.events == logged,
           "rows %d ncoord %d malformed %ld other %ld events %ld", res.rows, res.ncoord, res.malformed, res.other,
           res.events);
-    static double vals[300 * 8];
-    char names[8][64];
-    int ncol, deg;
-    int rows = read_mot(mot, names, &ncol, vals, 300, &deg);
-    CHECK(rows == 201, "mot rows %d (nRows must match)", rows);
-    CHECK(deg == 1 && ncol == 5 && !strcmp(names[0], "time"), "header: degrees %d, %d columns", deg, ncol);
-    for (int c = 0; c < 4 && ncol == 5; c++) CHECK(!strcmp(names[c + 1], coords[c].name), "column %d %s", c, names[c + 1]);
-    double worst = 0;
-    for (int i = 0; i < rows && ncol == 5; i++) {
-        CHECK_NEAR(vals[i * 8], 0.01 * i, 1e-9, "time of row %d", i);
-        double truth[4];
-        motion(0.01 * i, truth, NULL);
-        for (int c = 0; c < 4; c++) {
-            double expect = coords[c].motion == GS_COORD_ROTATIONAL ? truth[c] * 180 / M_PI : truth[c];
-            worst = fmax(worst, fabs(vals[i * 8 + c + 1] - expect));
-        }
+    gs_table *tab = gs_storage_read(mot, err, sizeof err);
+    CHECK(tab != NULL, "read back: %s", err);
+    if (tab) {
+        CHECK(tab->nrow == 201, "mot rows %d", tab->nrow);
+        for (int i = 0; i < tab->nrow; i++) CHECK_NEAR(tab->time[i], 0.01 * i, 1e-9, "time of row %d", i);
+        double worst = mot_error(tab);
+        CHECK(worst < 1e-9, "largest difference from the sines %.3g (degrees or m)", worst);
+        gs_table_free(tab);
     }
-    CHECK(worst < 1e-9, "largest difference from the sines %.3g (degrees or m)", worst);
 
     /* Episode 0 of env 1 replays the other stream. */
     ro.env = 1;
     CHECK(gs_replay_to_mot(logp, mot, &ro, &res, err, sizeof err) == 0 && res.rows == 201 && res.other == 201,
           "env 1: %s", err);
-    rows = read_mot(mot, names, &ncol, vals, 300, &deg);
-    CHECK(rows == 201 && vals[5 * 8 + 2] == 99 && fabs(vals[5 * 8 + 1] - 99 * 180 / M_PI) < 1e-9, "env 1 values");
+    tab = gs_storage_read(mot, err, sizeof err);
+    CHECK(tab && tab->nrow == 201 && tab->values[5 * 4 + 1] == 99 && fabs(tab->values[5 * 4] - 99 * 180 / M_PI) < 1e-9,
+          "env 1 values");
+    gs_table_free(tab);
 
     /* Errors name the file and what is missing. */
     CHECK(gs_replay_to_mot("/nonexistent/x.lcm", mot, NULL, NULL, err, sizeof err) == -1 &&
@@ -710,19 +694,11 @@ TEST(udp_multicast_in_network_namespace)
             snprintf(mot, sizeof mot, "%s/%s.mot", dir, logs[l]);
             gs_replay_result res;
             CHECK(gs_replay_to_mot(logp, mot, NULL, &res, err, sizeof err) == 0, "%s: %s", logs[l], err);
-            static double vals[100 * 8];
-            char names[8][64];
-            int ncol, deg;
-            int rows = read_mot(mot, names, &ncol, vals, 100, &deg);
-            CHECK(rows == 50 && ncol == 5 && res.malformed == 5, "%s: %d rows, %ld malformed", logs[l], rows, res.malformed);
-            double worst = 0;
-            for (int i = 0; i < rows && ncol == 5; i++) {
-                double truth[4];
-                motion(vals[i * 8], truth, NULL);
-                for (int c = 0; c < 4; c++)
-                    worst = fmax(worst, fabs(vals[i * 8 + c + 1] -
-                                             (coords[c].motion == GS_COORD_ROTATIONAL ? truth[c] * 180 / M_PI : truth[c])));
-            }
+            gs_table *t = gs_storage_read(mot, err, sizeof err);
+            CHECK(t && t->nrow == 50 && res.malformed == 5, "%s: %d rows, %ld malformed (%s)", logs[l],
+                  t ? t->nrow : -1, res.malformed, t ? "" : err);
+            double worst = t ? mot_error(t) : INFINITY;
+            gs_table_free(t);
             CHECK(worst < 1e-9, "%s: largest difference %.3g", logs[l], worst);
         }
     }
