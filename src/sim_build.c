@@ -380,6 +380,8 @@ gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_optio
     }
 
     s->world = dWorldCreate();
+    s->threading = dThreadingAllocateSelfThreadedImplementation();
+    dWorldSetStepThreadingImplementation(s->world, dThreadingImplementationGetFunctions(s->threading), s->threading);
     dWorldSetGravity(s->world, m->gravity[0], m->gravity[1], m->gravity[2]);
     dWorldSetERP(s->world, s->opt.joint_erp);
     dWorldSetCFM(s->world, s->opt.joint_cfm);
@@ -435,7 +437,11 @@ void gs_sim_free(gs_sim *s)
     sim_thread_ready();
     if (s->contact_group) dJointGroupDestroy(s->contact_group);
     if (s->space) dSpaceDestroy(s->space); /* destroys its geoms */
-    if (s->world) dWorldDestroy(s->world); /* and its bodies and joints */
+    if (s->world) {
+        dWorldSetStepThreadingImplementation(s->world, NULL, NULL);
+        dWorldDestroy(s->world); /* and its bodies and joints */
+    }
+    if (s->threading) dThreadingFreeImplementation(s->threading);
     gs_kin_free(s->kin);
     free(s->groups); free(s->body_group); free(s->body_R); free(s->body_p); free(s->joints);
     free(s->body_touch); free(s->q); free(s->qdot); free(s->q_default); free(s->coord_force);

@@ -54,6 +54,9 @@ struct gs_sim {
     dWorldID world;
     dSpaceID space;
     dJointGroupID contact_group;
+    dThreadingImplementationID threading; /* this world's own stepping implementation: ODE's
+                                             default one is shared by every world, so two
+                                             threads stepping two worlds would corrupt it */
 
     int ngroup;        sim_group *groups;
     int *body_group;   /* nbody */
