@@ -145,7 +145,7 @@ void gs_svg_axes_draw(gs_svg *s, const gs_svg_axes *a, const char *title, const 
 {
     char t[64];
     double sx = tick_step(a->xmax - a->xmin), sy = tick_step(a->ymax - a->ymin);
-    for (double v = ceil(a->xmin / sx - 1e-9) * sx; v <= a->xmax + 1e-9 * sx; v += sx) {
+    for (double v = ceil(a->xmin / sx - 1e-9) * sx; !a->no_xticks && v <= a->xmax + 1e-9 * sx; v += sx) {
         double px = gs_svg_px(a, v);
         gs_svg_line(s, px, a->y, px, a->y + a->h, "#e6e6e6", 0.8, NULL);
         gs_svg_line(s, px, a->y + a->h, px, a->y + a->h + 4, "black", 1, NULL);

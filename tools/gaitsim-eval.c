@@ -8,13 +8,22 @@
  * report_json, so that a rerun and a re-analysis of published counts print alike.
  *
  * Exit status: 0 done, 1 bad input file, 2 bad command line or a mode not available yet. */
+#include "gaitsim/checkpoint.h"
+#include "gaitsim/eval.h"
 #include "gaitsim/stats.h"
+#include "gaitsim/svg.h"
+#include "gaitsim/threadpool.h"
 
 #include <ctype.h>
 #include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <time.h>
 
 static const char usage_text[] =
     "usage:\n"
@@ -42,13 +51,6 @@ static const char usage_text[] =
     "      10 trials of 20 s). Prints the survival table with the tests above under it and\n"
     "      writes DIR/summary.json, DIR/trials.csv and the figures; --record writes that\n"
     "      trial's coordinates (.mot) and muscle states (.sto).\n";
-
-/* Flags of the scenario runs, each followed by a value; accepted so the command line of
- * issue 7 is recognised, refused until the runs exist. */
-static const char *const scenario_flags[] = {
-    "--model", "--policy", "--scenario", "--friction", "--height-scale", "--trials",
-    "--duration", "--seed", "--threads", "--out", "--record",
-};
 
 /* ---- the survival table ---- */
 
@@ -470,6 +472,525 @@ static int stats_mode(const char *path, int json, double alpha)
     return rc;
 }
 
+/* ---- scenario runs ---- */
+
+#define MAX_POLICIES 16
+
+typedef struct {
+    char name[64];
+    const char *path;
+    gs_policy_checkpoint pol;
+} controller;
+
+typedef struct {
+    const char *model_path, *ref_path, *out_dir, *record, *emg_path;
+    gs_scenario scenario;
+    int have_scenario;
+    controller ctrl[MAX_POLICIES];
+    int nctrl;
+    double cond[64];
+    int ncond;
+    int trials, threads, stiffness_every;
+    double duration, alpha;
+    uint64_t seed;
+    int rec_ctrl, rec_cond, rec_trial; /* the trial --record names, -1: none */
+} run_options;
+
+typedef struct {
+    const run_options *o;
+    const gs_model *m;
+    const gs_reference *ref;
+    gs_trial_result *res;  /* nctrl x ncond x trials */
+    char (*errs)[256];     /* one message per trial that could not run */
+    int *failed;
+    pthread_mutex_t lock;
+    int done, falls, total, failures;
+    int first_ok;          /* a trial that ran: the joint list comes from it */
+    struct timespec t0;
+} run_state;
+
+static double seconds_since(const struct timespec *t0)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)(t.tv_sec - t0->tv_sec) + 1e-9 * (double)(t.tv_nsec - t0->tv_nsec);
+}
+
+static void progress(run_state *S)
+{
+    double el = seconds_since(&S->t0), eta = S->done ? el * (S->total - S->done) / S->done : 0;
+    int width = 30, fill = S->total ? width * S->done / S->total : width;
+    char bar[64];
+    for (int i = 0; i < width; i++) bar[i] = i < fill ? '#' : '.';
+    bar[width] = 0;
+    fprintf(stderr, "\r[%s] %d/%d trials, %d falls, %.0f s elapsed, ETA %.0f s   ", bar, S->done, S->total,
+            S->falls, el, eta);
+    if (S->done == S->total) fputc('\n', stderr);
+    fflush(stderr);
+}
+
+static void trial_job(void *ctx, int i)
+{
+    run_state *S = ctx;
+    const run_options *o = S->o;
+    int k = i % o->trials, j = (i / o->trials) % o->ncond, c = i / (o->trials * o->ncond);
+    gs_trial_spec spec = {
+        .model = S->m, .ref = S->ref, .policy = &o->ctrl[c].pol, .scenario = o->scenario,
+        .condition = o->cond[j], .duration = o->duration, .seed = gs_eval_trial_seed(o->seed, j, k),
+        .stiffness_every = o->stiffness_every,
+        .record = c == o->rec_ctrl && j == o->rec_cond && k == o->rec_trial,
+    };
+    int rc = gs_eval_trial(&spec, &S->res[i], S->errs[i], sizeof S->errs[i]);
+    pthread_mutex_lock(&S->lock);
+    S->failed[i] = rc != 0;
+    S->failures += rc != 0;
+    S->done++;
+    S->falls += rc == 0 && !S->res[i].survived;
+    progress(S);
+    pthread_mutex_unlock(&S->lock);
+}
+
+static const char *cause_names[4] = {"none", "pelvis_low", "body_contact", "unstable"};
+
+static void cond_name(const run_options *o, int j, char *buf, size_t n)
+{
+    snprintf(buf, n, "%.2f", o->cond[j]);
+}
+
+/* A growing text buffer (open_memstream), written atomically at the end. */
+static int flush_atomic(const char *dir, const char *file, FILE *mem, char **buf, size_t *len)
+{
+    char path[4096], err[4400];
+    fclose(mem);
+    snprintf(path, sizeof path, "%s/%s", dir, file);
+    int rc = gs_write_file_atomic(path, *buf, *len, err, sizeof err);
+    if (rc) fprintf(stderr, "gaitsim-eval: %s\n", err);
+    free(*buf);
+    *buf = NULL;
+    return rc;
+}
+
+static void csv_number(FILE *f, double x)
+{
+    if (x == x && !isinf(x)) fprintf(f, ",%.9g", x);
+    else fputs(",nan", f);
+}
+
+static int write_trials_csv(const run_state *S)
+{
+    const run_options *o = S->o;
+    const gs_model *m = S->m;
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&buf, &len);
+    if (!f) return -1;
+    fputs("controller,condition,trial,seed,survived,fall_time,cause,fall_pelvis_height,fall_mu,walked,t_ref0,"
+          "r_track,ci_thigh,ci_shank,ci_thigh_r,ci_thigh_l,ci_shank_r,ci_shank_l,stiffness_hip,stiffness_knee,"
+          "stiffness_ankle,foot_angle_hs,margin_hs,mos_hs,heel_strikes_r,heel_strikes_l,cycles,cycle_time", f);
+    const gs_trial_result *r0 = &S->res[S->first_ok];
+    for (int jj = 0; jj < r0->njoint; jj++) fprintf(f, ",rms_deg_%s", m->coords[r0->joint[jj]].name);
+    fputc('\n', f);
+    for (int i = 0; i < S->total; i++) {
+        if (S->failed[i]) continue;
+        const gs_trial_result *r = &S->res[i];
+        int k = i % o->trials, j = (i / o->trials) % o->ncond, c = i / (o->trials * o->ncond);
+        char cn[32];
+        cond_name(o, j, cn, sizeof cn);
+        fprintf(f, "%s,%s,%d,%llu,%d", o->ctrl[c].name, cn, k, (unsigned long long)r->seed, r->survived);
+        csv_number(f, r->fall_time);
+        fprintf(f, ",%s", cause_names[r->cause & 3]);
+        double v[] = {r->fall_pelvis_height, r->fall_mu, r->walked, r->t_ref0, r->r_track_mean, r->ci_thigh[2],
+                      r->ci_shank[2], r->ci_thigh[0], r->ci_thigh[1], r->ci_shank[0], r->ci_shank[1],
+                      r->stiffness_mean[0], r->stiffness_mean[1], r->stiffness_mean[2], r->foot_angle_hs,
+                      r->margin_hs, r->mos_hs};
+        for (size_t q = 0; q < sizeof v / sizeof v[0]; q++) csv_number(f, v[q]);
+        fprintf(f, ",%d,%d,%d", r->nhs[0], r->nhs[1], r->ncycle);
+        csv_number(f, r->cycle_time);
+        for (int jj = 0; jj < r->njoint; jj++) csv_number(f, r->rms_deg[jj]);
+        fputc('\n', f);
+    }
+    return flush_atomic(o->out_dir, "trials.csv", f, &buf, &len);
+}
+
+static void json_stat(FILE *f, const char *key, const gs_eval_stat *s)
+{
+    fprintf(f, "\"%s\": {\"mean\": ", key);
+    json_number(f, s->mean);
+    fputs(", \"sd\": ", f);
+    json_number(f, s->sd);
+    fprintf(f, ", \"n\": %d}", s->n);
+}
+
+static void json_curve(FILE *f, const double *y)
+{
+    fputc('[', f);
+    for (int p = 0; p < GS_CYCLE_POINTS; p++) {
+        if (p) fputs(", ", f);
+        if (y[p] == y[p] && !isinf(y[p])) fprintf(f, "%.6g", y[p]);
+        else fputs("null", f);
+    }
+    fputc(']', f);
+}
+
+static void json_cell(FILE *f, const gs_model *m, const gs_trial_result *r0, const gs_eval_cell *e)
+{
+    fprintf(f, "{\"trials\": %d, \"survived\": %d, \"survival_rate\": ", e->n, e->survived);
+    json_number(f, e->n ? (double)e->survived / e->n : NAN);
+    fputs(", \"falls_by_cause\": {", f);
+    for (int q = 1; q < 4; q++) fprintf(f, "%s\"%s\": %d", q > 1 ? ", " : "", cause_names[q], e->causes[q]);
+    fputs("},\n      ", f);
+    json_stat(f, "fall_time_s", &e->fall_time); fputs(", ", f);
+    json_stat(f, "r_track", &e->r_track); fputs(", ", f);
+    json_stat(f, "walked_m", &e->walked); fputs(",\n      ", f);
+    json_stat(f, "ci_thigh", &e->ci_thigh); fputs(", ", f);
+    json_stat(f, "ci_shank", &e->ci_shank); fputs(",\n      \"ci_group\": {", f);
+    for (int g = 0; g < GS_CI_GROUP_COUNT; g++) {
+        if (g) fputs(", ", f);
+        json_stat(f, gs_ci_group_name((gs_ci_group)g), &e->ci_group[g]);
+    }
+    fputs("},\n      \"stiffness_nm_per_deg\": {", f);
+    static const char *sn[3] = {"hip_flexion", "knee", "ankle"};
+    for (int j = 0; j < GS_EVAL_NSTIFF; j++) {
+        if (j) fputs(", ", f);
+        json_stat(f, sn[j], &e->stiffness[j]);
+    }
+    fputs("},\n      ", f);
+    json_stat(f, "foot_angle_hs_deg", &e->foot_angle_hs); fputs(", ", f);
+    json_stat(f, "stability_margin_hs_m", &e->margin_hs); fputs(", ", f);
+    json_stat(f, "hof_mos_hs_m", &e->mos_hs); fputs(", ", f);
+    json_stat(f, "cycle_time_s", &e->cycle_time);
+    fprintf(f, ",\n      \"trials_with_a_cycle\": %d,\n      \"rms_deg\": {", e->ncycle_trials);
+    for (int j = 0; j < e->njoint; j++) {
+        fprintf(f, "%s\"%s\": ", j ? ", " : "", m->coords[r0->joint[j]].name);
+        json_number(f, e->rms_deg[j]);
+    }
+    fputs("},\n      \"joint_angle_cycle_deg\": {", f);
+    for (int j = 0; j < e->njoint; j++) {
+        fprintf(f, "%s\n        \"%s\": ", j ? "," : "", m->coords[r0->joint[j]].name);
+        json_curve(f, e->q_cycle + (size_t)j * GS_CYCLE_POINTS);
+    }
+    fputs("},\n      \"activation_cycle\": {", f);
+    for (int i = 0; i < e->nmuscle; i++) {
+        fprintf(f, "%s\n        \"%s\": ", i ? "," : "", m->muscles[i].name);
+        json_curve(f, e->act_cycle + (size_t)i * GS_CYCLE_POINTS);
+    }
+    fputs("},\n      \"stiffness_cycle_nm_per_deg\": {", f);
+    for (int j = 0; j < GS_EVAL_NSTIFF; j++) {
+        fprintf(f, "%s\n        \"%s\": ", j ? "," : "", sn[j]);
+        json_curve(f, e->stiffness_cycle[j]);
+    }
+    fputs("},\n      \"temporal_coactivation\": {", f);
+    for (int g = 0; g < GS_CI_GROUP_COUNT; g++) {
+        fprintf(f, "%s\n        \"%s\": ", g ? "," : "", gs_ci_group_name((gs_ci_group)g));
+        json_curve(f, e->temporal_ci[g]);
+    }
+    fputs("}}", f);
+}
+
+typedef struct {
+    const char *name;
+    size_t offset; /* of a double in gs_trial_result */
+} measure_field;
+
+static const measure_field anova_fields[] = {
+    {"r_track", offsetof(gs_trial_result, r_track_mean)},
+    {"ci_thigh", offsetof(gs_trial_result, ci_thigh) + 2 * sizeof(double)},
+    {"ci_shank", offsetof(gs_trial_result, ci_shank) + 2 * sizeof(double)},
+    {"foot_angle_hs", offsetof(gs_trial_result, foot_angle_hs)},
+    {"stability_margin_hs", offsetof(gs_trial_result, margin_hs)},
+    {"hof_mos_hs", offsetof(gs_trial_result, mos_hs)},
+};
+#define NANOVA (int)(sizeof anova_fields / sizeof anova_fields[0])
+
+/* One-way ANOVA of a measure across controllers, all conditions pooled; finite values only. */
+static int anova_of(const run_state *S, size_t offset, gs_anova_result *out)
+{
+    const run_options *o = S->o;
+    double *v = malloc(sizeof(double) * (size_t)(S->total + 1));
+    int sizes[MAX_POLICIES] = {0}, n = 0;
+    if (!v) return -1;
+    for (int c = 0; c < o->nctrl; c++)
+        for (int i = c * o->ncond * o->trials; i < (c + 1) * o->ncond * o->trials; i++) {
+            if (S->failed[i]) continue;
+            double x = *(const double *)((const char *)&S->res[i] + offset);
+            if (x == x && !isinf(x)) v[n++] = x, sizes[c]++;
+        }
+    int rc = gs_anova_oneway(v, sizes, o->nctrl, out);
+    free(v);
+    return rc;
+}
+
+static int write_summary_json(const run_state *S, const gs_eval_cell *cells, const gs_eval_cell *pooled,
+                              const survival_table *t, const survival_tests *tests, const double *ref_cycle)
+{
+    const run_options *o = S->o;
+    const gs_model *m = S->m;
+    const gs_trial_result *r0 = &S->res[S->first_ok];
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&buf, &len);
+    if (!f) return -1;
+    fputs("{\"scenario\": ", f);
+    json_string(f, gs_scenario_name(o->scenario));
+    fputs(", \"model\": ", f);
+    json_string(f, o->model_path);
+    fputs(", \"reference\": ", f);
+    json_string(f, o->ref_path);
+    fprintf(f, ", \"trials\": %d, \"duration_s\": %.17g, \"seed\": %llu, \"stiffness_every\": %d,\n \"condition_kind\": \"%s\", \"conditions\": [",
+            o->trials, o->duration, (unsigned long long)o->seed, o->stiffness_every,
+            o->scenario == GS_SCENARIO_UNEVEN ? "height_scale_m" : "friction");
+    for (int j = 0; j < o->ncond; j++) fprintf(f, "%s%.17g", j ? ", " : "", o->cond[j]);
+    fputs("],\n \"controllers\": [", f);
+    for (int c = 0; c < o->nctrl; c++) {
+        fputs(c ? ",\n  {\"name\": " : "\n  {\"name\": ", f);
+        json_string(f, o->ctrl[c].name);
+        fputs(", \"checkpoint\": ", f);
+        json_string(f, o->ctrl[c].path);
+        fprintf(f, ", \"update\": %ld, \"samples\": %ld,\n   \"pooled\": ", o->ctrl[c].pol.update, o->ctrl[c].pol.samples);
+        json_cell(f, m, r0, &pooled[c]);
+        fputs(",\n   \"per_condition\": {", f);
+        for (int j = 0; j < o->ncond; j++) {
+            char cn[32];
+            cond_name(o, j, cn, sizeof cn);
+            fprintf(f, "%s\n    \"%s\": ", j ? "," : "", cn);
+            json_cell(f, m, r0, &cells[c * o->ncond + j]);
+        }
+        fputs("}}", f);
+    }
+    fputs("],\n \"reference_cycle_deg\": {", f);
+    for (int j = 0; j < r0->njoint; j++) {
+        fprintf(f, "%s\n   \"%s\": ", j ? "," : "", m->coords[r0->joint[j]].name);
+        json_curve(f, ref_cycle + (size_t)j * GS_CYCLE_POINTS);
+    }
+    fputs("},\n \"survival_tests\": ", f);
+    report_json(f, t, tests);
+    fputs(",\n \"anova\": {", f);
+    for (int q = 0; q < NANOVA; q++) {
+        gs_anova_result a;
+        int rc = anova_of(S, anova_fields[q].offset, &a);
+        fprintf(f, "%s\n   \"%s\": ", q ? "," : "", anova_fields[q].name);
+        if (rc) {
+            fputs("null", f);
+            continue;
+        }
+        fputs("{\"f\": ", f);
+        json_number(f, a.f);
+        fprintf(f, ", \"dof_between\": %d, \"dof_within\": %d, \"p\": ", a.dof_between, a.dof_within);
+        json_number(f, a.p);
+        fputc('}', f);
+    }
+    fprintf(f, "},\n \"failed_trials\": %d}\n", S->failures);
+    return flush_atomic(o->out_dir, "summary.json", f, &buf, &len);
+}
+
+static void print_anova(const run_state *S)
+{
+    printf("\nOne-way ANOVA across controllers (all conditions pooled, trials where the measure exists)\n");
+    for (int q = 0; q < NANOVA; q++) {
+        gs_anova_result a;
+        if (anova_of(S, anova_fields[q].offset, &a))
+            printf("  %-20s  not testable (fewer than two controllers with values, or too few trials)\n", anova_fields[q].name);
+        else
+            printf("  %-20s  F(%d, %d) = %10.4f  p = %.4g\n", anova_fields[q].name, a.dof_between, a.dof_within, a.f, a.p);
+    }
+}
+
+static int write_record(const run_state *S)
+{
+    const run_options *o = S->o;
+    if (o->rec_ctrl < 0) return 0;
+    int i = (o->rec_ctrl * o->ncond + o->rec_cond) * o->trials + o->rec_trial;
+    const gs_trial_result *r = &S->res[i];
+    if (S->failed[i] || !r->coords) return 0;
+    char base[4096], path[4200], cn[32], err[4400];
+    cond_name(o, o->rec_cond, cn, sizeof cn);
+    snprintf(base, sizeof base, "%s/record_%s_%s_%d", o->out_dir, o->ctrl[o->rec_ctrl].name, cn, o->rec_trial);
+    snprintf(path, sizeof path, "%s.mot", base);
+    if (gs_storage_write(path, r->coords, 10, err, sizeof err)) {
+        fprintf(stderr, "gaitsim-eval: %s\n", err);
+        return -1;
+    }
+    snprintf(path, sizeof path, "%s_states.sto", base);
+    if (gs_storage_write(path, r->states, 10, err, sizeof err)) {
+        fprintf(stderr, "gaitsim-eval: %s\n", err);
+        return -1;
+    }
+    fprintf(stderr, "gaitsim-eval: recorded %s.mot and %s_states.sto (seed %llu)\n", base, base,
+            (unsigned long long)r->seed);
+    return 0;
+}
+
+/* The reference over its own cycle (it starts at a right heel strike), joints only, deg. */
+static void reference_cycle(const gs_model *m, const gs_reference *ref, const gs_trial_result *r0, double *out)
+{
+    double *q = malloc(sizeof(double) * (size_t)(m->ncoord + 1));
+    if (!q) return;
+    for (int p = 0; p < GS_CYCLE_POINTS; p++) {
+        gs_reference_sample(ref, gs_reference_period(ref) * p / (GS_CYCLE_POINTS - 1), q, NULL);
+        for (int j = 0; j < r0->njoint; j++) {
+            int c = r0->joint[j];
+            out[(size_t)j * GS_CYCLE_POINTS + p] = q[c] * (m->coords[c].motion == GS_COORD_ROTATIONAL ? 180.0 / M_PI : 1.0);
+        }
+    }
+    free(q);
+}
+
+static int report_run(run_state *S)
+{
+    const run_options *o = S->o;
+    int rc = 0, ncell = o->nctrl * o->ncond;
+    gs_eval_cell *cells = calloc((size_t)ncell, sizeof *cells), *pooled = calloc((size_t)o->nctrl, sizeof *pooled);
+    const gs_trial_result **ptr = malloc(sizeof *ptr * (size_t)S->total);
+    survival_table t;
+    memset(&t, 0, sizeof t);
+    t.ncond = o->ncond;
+    t.nctrl = o->nctrl;
+    t.cond = calloc((size_t)o->ncond, sizeof(char *));
+    t.ctrl = calloc((size_t)o->nctrl, sizeof(char *));
+    t.survived = calloc((size_t)ncell, sizeof(long));
+    t.trials = calloc((size_t)ncell, sizeof(long));
+    double *ref_cycle = malloc(sizeof(double) * (size_t)(S->res[S->first_ok].njoint + 1) * GS_CYCLE_POINTS);
+    if (!cells || !pooled || !ptr || !t.cond || !t.ctrl || !t.survived || !t.trials || !ref_cycle) {
+        fprintf(stderr, "gaitsim-eval: out of memory for the report\n");
+        rc = 1;
+        goto out;
+    }
+    for (int j = 0; j < o->ncond; j++) {
+        char cn[32];
+        cond_name(o, j, cn, sizeof cn);
+        t.cond[j] = strdup(cn);
+    }
+    for (int c = 0; c < o->nctrl; c++) {
+        t.ctrl[c] = strdup(o->ctrl[c].name);
+        int np = 0;
+        for (int j = 0; j < o->ncond; j++) {
+            int n = 0;
+            for (int k = 0; k < o->trials; k++) {
+                int i = (c * o->ncond + j) * o->trials + k;
+                if (S->failed[i]) continue;
+                ptr[np + n++] = &S->res[i];
+            }
+            if (gs_eval_aggregate(ptr + np, n, &cells[c * o->ncond + j])) rc = 1;
+            t.survived[c * o->ncond + j] = cells[c * o->ncond + j].survived;
+            t.trials[c * o->ncond + j] = n;
+            np += n;
+        }
+        if (gs_eval_aggregate(ptr, np, &pooled[c])) rc = 1;
+    }
+    reference_cycle(S->m, S->ref, &S->res[S->first_ok], ref_cycle);
+    survival_tests tests;
+    if (rc || run_tests(&t, o->alpha, &tests)) {
+        fprintf(stderr, "gaitsim-eval: out of memory for the tests\n");
+        rc = 1;
+        goto out;
+    }
+    char source[4400];
+    snprintf(source, sizeof source, "%s on %s, %d trials of %g s per cell, seed %llu", gs_scenario_name(o->scenario),
+             o->model_path, o->trials, o->duration, (unsigned long long)o->seed);
+    report_text(stdout, source, &t, &tests);
+    print_anova(S);
+    printf("\nMeans over all trials per controller (NaN: nothing to measure)\n");
+    printf("  %-12s %8s %8s %8s %8s %9s %9s %9s %9s\n", "controller", "r_track", "CI_thigh", "CI_shank", "foot_HS",
+           "margin", "MoS", "K_knee", "fall_t");
+    for (int c = 0; c < o->nctrl; c++)
+        printf("  %-12s %8.3f %8.2f %8.2f %8.2f %9.3f %9.3f %9.3f %9.2f\n", o->ctrl[c].name, pooled[c].r_track.mean,
+               pooled[c].ci_thigh.mean, pooled[c].ci_shank.mean, pooled[c].foot_angle_hs.mean, pooled[c].margin_hs.mean,
+               pooled[c].mos_hs.mean, pooled[c].stiffness[GS_EVAL_KNEE].mean, pooled[c].fall_time.mean);
+    if (S->failures) printf("\n%d trials could not run (see stderr)\n", S->failures);
+    if (write_trials_csv(S) || write_summary_json(S, cells, pooled, &t, &tests, ref_cycle) || write_record(S)) rc = 1;
+    char err[4400];
+    gs_table *emg = o->emg_path ? gs_storage_read(o->emg_path, err, sizeof err) : NULL;
+    if (o->emg_path && !emg) fprintf(stderr, "gaitsim-eval: no EMG beside the activations: %s\n", err);
+    const char *names[MAX_POLICIES];
+    for (int c = 0; c < o->nctrl; c++) names[c] = o->ctrl[c].name;
+    gs_eval_figures fig = {S->m, o->scenario, o->nctrl, names, o->ncond, o->cond, cells, pooled, ref_cycle, emg};
+    if (gs_eval_write_figures(&fig, o->out_dir, err, sizeof err)) {
+        fprintf(stderr, "gaitsim-eval: %s\n", err);
+        rc = 1;
+    }
+    gs_table_free(emg);
+    tests_free(&tests);
+out:
+    for (int k = 0; cells && k < ncell; k++) gs_eval_cell_free(&cells[k]);
+    for (int c = 0; pooled && c < o->nctrl; c++) gs_eval_cell_free(&pooled[c]);
+    free(cells);
+    free(pooled);
+    free(ptr);
+    free(ref_cycle);
+    table_free(&t);
+    return rc;
+}
+
+static int scenario_mode(run_options *o)
+{
+    char err[1024];
+    gs_model *m = gs_model_load(o->model_path, NULL, err, sizeof err);
+    if (!m) {
+        fprintf(stderr, "gaitsim-eval: %s\n", err);
+        return 1;
+    }
+    int rc = 1;
+    gs_reference *ref = gs_reference_load(o->ref_path, m, err, sizeof err);
+    if (!ref) {
+        fprintf(stderr, "gaitsim-eval: %s\n", err);
+        gs_model_free(m);
+        return 1;
+    }
+    for (int c = 0; c < o->nctrl; c++)
+        if (gs_checkpoint_load_policy(o->ctrl[c].path, "gait", gs_gait_obs_size(m), gs_gait_action_size(m),
+                                      &o->ctrl[c].pol, err, sizeof err)) {
+            fprintf(stderr, "gaitsim-eval: --policy %s: %s\n", o->ctrl[c].name, err);
+            goto out;
+        }
+    if (mkdir(o->out_dir, 0755) && errno != EEXIST) {
+        fprintf(stderr, "gaitsim-eval: --out %s: cannot create the folder: %s\n", o->out_dir, strerror(errno));
+        goto out;
+    }
+    run_state S;
+    memset(&S, 0, sizeof S);
+    S.o = o;
+    S.m = m;
+    S.ref = ref;
+    S.total = o->nctrl * o->ncond * o->trials;
+    S.res = calloc((size_t)S.total, sizeof *S.res);
+    S.errs = calloc((size_t)S.total, sizeof *S.errs);
+    S.failed = calloc((size_t)S.total, sizeof *S.failed);
+    gs_pool *pool = gs_pool_create(o->threads);
+    if (!S.res || !S.errs || !S.failed || !pool) {
+        fprintf(stderr, "gaitsim-eval: out of memory (or threads) for %d trials\n", S.total);
+        free(S.res); free(S.errs); free(S.failed);
+        gs_pool_destroy(pool);
+        goto out;
+    }
+    pthread_mutex_init(&S.lock, NULL);
+    clock_gettime(CLOCK_MONOTONIC, &S.t0);
+    fprintf(stderr, "gaitsim-eval: %s, %d controller(s) x %d condition(s) x %d trial(s) of %g s on %d thread(s)\n",
+            gs_scenario_name(o->scenario), o->nctrl, o->ncond, o->trials, o->duration, o->threads);
+    gs_pool_run(pool, S.total, trial_job, &S);
+    gs_pool_destroy(pool);
+    double wall = seconds_since(&S.t0);
+    fprintf(stderr, "gaitsim-eval: %d trials in %.2f s wall (%.1f simulated s per wall s)\n", S.total, wall,
+            wall > 0 ? o->duration * S.total / wall : 0);
+    for (int i = 0; i < S.total; i++)
+        if (S.failed[i]) fprintf(stderr, "gaitsim-eval: trial %d: %s\n", i, S.errs[i]);
+    while (S.first_ok < S.total - 1 && S.failed[S.first_ok]) S.first_ok++;
+    if (S.failures == S.total) {
+        fprintf(stderr, "gaitsim-eval: no trial could run\n");
+    } else {
+        rc = report_run(&S);
+    }
+    for (int i = 0; i < S.total; i++) gs_trial_result_free(&S.res[i]);
+    free(S.res);
+    free(S.errs);
+    free(S.failed);
+    pthread_mutex_destroy(&S.lock);
+out:
+    for (int c = 0; c < o->nctrl; c++) gs_policy_checkpoint_free(&o->ctrl[c].pol);
+    gs_reference_free(ref);
+    gs_model_free(m);
+    return rc;
+}
+
 /* ---- command line ---- */
 
 static int usage_error(const char *fmt, const char *arg)
@@ -480,50 +1001,194 @@ static int usage_error(const char *fmt, const char *arg)
     return 2;
 }
 
-static int is_scenario_flag(const char *a)
+/* Comma-separated numbers in [lo, hi] into out (at most cap). Returns the count, or -1. */
+static int parse_list(const char *s, double lo, double hi, double *out, int cap)
 {
-    for (size_t k = 0; k < sizeof scenario_flags / sizeof scenario_flags[0]; k++)
-        if (strcmp(a, scenario_flags[k]) == 0) return 1;
+    int n = 0;
+    const char *p = s;
+    for (;;) {
+        char *end;
+        errno = 0;
+        double v = strtod(p, &end);
+        if (errno || end == p || !(v >= lo && v <= hi) || n >= cap) return -1;
+        out[n++] = v;
+        if (*end == '\0') return n;
+        if (*end != ',') return -1;
+        p = end + 1;
+    }
+}
+
+static int parse_int(const char *s, long lo, long hi, long *out)
+{
+    char *end;
+    errno = 0;
+    long v = strtol(s, &end, 10);
+    if (errno || end == s || *end || v < lo || v > hi) return -1;
+    *out = v;
+    return 0;
+}
+
+/* data/walk_<model file stem>.mot */
+static void default_reference(const char *model, char *out, size_t n)
+{
+    const char *base = strrchr(model, '/');
+    base = base ? base + 1 : model;
+    size_t len = strcspn(base, ".");
+    snprintf(out, n, "data/walk_%.*s.mot", (int)len, base);
+}
+
+/* NAME:CONDITION:TRIAL against the controllers and conditions. */
+static int parse_record(run_options *o, const char *spec)
+{
+    char buf[256];
+    snprintf(buf, sizeof buf, "%s", spec);
+    char *c1 = strchr(buf, ':'), *c2 = c1 ? strrchr(buf, ':') : NULL;
+    if (!c1 || c2 == c1) return usage_error("--record: expected NAME:CONDITION:TRIAL, got '%s'", spec);
+    *c1 = *c2 = '\0';
+    o->rec_ctrl = -1;
+    for (int c = 0; c < o->nctrl; c++)
+        if (strcmp(o->ctrl[c].name, buf) == 0) o->rec_ctrl = c;
+    if (o->rec_ctrl < 0) return usage_error("--record: no --policy is named '%s'", buf);
+    char *end;
+    double v = strtod(c1 + 1, &end);
+    o->rec_cond = -1;
+    for (int j = 0; *end == '\0' && end != c1 + 1 && j < o->ncond; j++)
+        if (fabs(o->cond[j] - v) < 1e-9) o->rec_cond = j;
+    if (o->rec_cond < 0) return usage_error("--record: '%s' is not one of the scenario's conditions", c1 + 1);
+    long k;
+    if (parse_int(c2 + 1, 0, o->trials - 1, &k)) return usage_error("--record: trial '%s' is not in 0..trials-1", c2 + 1);
+    o->rec_trial = (int)k;
     return 0;
 }
 
 int main(int argc, char **argv)
 {
-    const char *stats_path = NULL, *scenario_flag = NULL;
-    int json = 0;
-    double alpha = 0.05;
+    const char *stats_path = NULL, *friction = NULL, *heights = NULL, *record = NULL;
+    int json = 0, scenario_flags = 0;
+    char ref_default[4096];
+    static run_options o;
+    o.alpha = 0.05;
+    o.trials = -1;
+    o.duration = 20.0;
+    o.seed = 1;
+    o.threads = 1;
+    o.stiffness_every = 1;
+    o.rec_ctrl = o.rec_cond = o.rec_trial = -1;
+    o.emg_path = "data/electromyography.sto";
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
             fputs(usage_text, stdout);
             return 0;
-        } else if (strcmp(a, "--json") == 0) {
+        }
+        if (strcmp(a, "--json") == 0) {
             json = 1;
-        } else if (strcmp(a, "--stats") == 0 || strcmp(a, "--alpha") == 0 || is_scenario_flag(a)) {
-            if (i + 1 >= argc) return usage_error("%s needs a value", a);
-            const char *v = argv[++i];
-            if (strcmp(a, "--stats") == 0) {
-                stats_path = v;
-            } else if (strcmp(a, "--alpha") == 0) {
-                char *end;
-                errno = 0;
-                alpha = strtod(v, &end);
-                if (errno || end == v || *end || !(alpha > 0.0 && alpha < 1.0))
-                    return usage_error("--alpha: expected a significance level in (0, 1), "
-                                       "got '%s'", v);
-            } else if (!scenario_flag) {
-                scenario_flag = a;
-            }
+            continue;
+        }
+        static const char *const with_value[] = {"--stats", "--alpha", "--model", "--reference", "--policy",
+                                                 "--scenario", "--friction", "--height-scale", "--trials",
+                                                 "--duration", "--seed", "--threads", "--out", "--record",
+                                                 "--emg", "--stiffness-every"};
+        int known = 0;
+        for (size_t k = 0; k < sizeof with_value / sizeof with_value[0]; k++) known |= strcmp(a, with_value[k]) == 0;
+        if (!known) return usage_error("unknown option '%s'", a);
+        if (i + 1 >= argc) return usage_error("%s needs a value", a);
+        const char *v = argv[++i];
+        long n;
+        scenario_flags += strcmp(a, "--stats") != 0 && strcmp(a, "--alpha") != 0;
+        if (strcmp(a, "--stats") == 0) {
+            stats_path = v;
+        } else if (strcmp(a, "--alpha") == 0) {
+            char *end;
+            errno = 0;
+            o.alpha = strtod(v, &end);
+            if (errno || end == v || *end || !(o.alpha > 0.0 && o.alpha < 1.0))
+                return usage_error("--alpha: expected a significance level in (0, 1), got '%s'", v);
+        } else if (strcmp(a, "--model") == 0) {
+            o.model_path = v;
+        } else if (strcmp(a, "--reference") == 0) {
+            o.ref_path = v;
+        } else if (strcmp(a, "--emg") == 0) {
+            o.emg_path = *v ? v : NULL;
+        } else if (strcmp(a, "--policy") == 0) {
+            const char *eq = strchr(v, '=');
+            if (!eq || eq == v || !eq[1] || (size_t)(eq - v) >= sizeof o.ctrl[0].name)
+                return usage_error("--policy: expected NAME=CHECKPOINT (a name of 1 to 63 characters), got '%s'", v);
+            if (o.nctrl >= MAX_POLICIES) return usage_error("--policy: at most 16 controllers (%s)", v);
+            controller *c = &o.ctrl[o.nctrl];
+            snprintf(c->name, sizeof c->name, "%.*s", (int)(eq - v), v);
+            for (const char *p = c->name; *p; p++)
+                if (!isalnum((unsigned char)*p) && *p != '-' && *p != '_' && *p != '.')
+                    return usage_error("--policy: a name uses letters, digits, '-', '_' and '.', got '%s'", v);
+            for (int k = 0; k < o.nctrl; k++)
+                if (strcmp(o.ctrl[k].name, c->name) == 0) return usage_error("--policy: the name of '%s' is taken", v);
+            c->path = eq + 1;
+            o.nctrl++;
+        } else if (strcmp(a, "--scenario") == 0) {
+            if (gs_scenario_parse(v, &o.scenario))
+                return usage_error("--scenario: expected flat, slippery or uneven, got '%s'", v);
+            o.have_scenario = 1;
+        } else if (strcmp(a, "--friction") == 0) {
+            friction = v;
+        } else if (strcmp(a, "--height-scale") == 0) {
+            heights = v;
+        } else if (strcmp(a, "--trials") == 0) {
+            if (parse_int(v, 1, 100000, &n)) return usage_error("--trials: expected an integer in 1..100000, got '%s'", v);
+            o.trials = (int)n;
+        } else if (strcmp(a, "--duration") == 0) {
+            char *end;
+            o.duration = strtod(v, &end);
+            if (end == v || *end || !(o.duration > 0 && o.duration <= 3600))
+                return usage_error("--duration: expected seconds in (0, 3600], got '%s'", v);
+        } else if (strcmp(a, "--seed") == 0) {
+            char *end;
+            errno = 0;
+            unsigned long long s = strtoull(v, &end, 10);
+            if (errno || end == v || *end || *v == '-') return usage_error("--seed: expected a non-negative integer, got '%s'", v);
+            o.seed = s;
+        } else if (strcmp(a, "--threads") == 0) {
+            if (parse_int(v, 1, 256, &n)) return usage_error("--threads: expected an integer in 1..256, got '%s'", v);
+            o.threads = (int)n;
+        } else if (strcmp(a, "--stiffness-every") == 0) {
+            if (parse_int(v, 1, 1000000, &n)) return usage_error("--stiffness-every: expected an integer >= 1, got '%s'", v);
+            o.stiffness_every = (int)n;
+        } else if (strcmp(a, "--out") == 0) {
+            o.out_dir = v;
         } else {
-            return usage_error("unknown option '%s'", a);
+            record = v;
         }
     }
-    if (scenario_flag) {
-        fprintf(stderr, "gaitsim-eval: %s: the scenario runs (flat, slippery, uneven) are not "
-                "yet available: they need the gait task and trained controllers. Only "
-                "--stats works for now.\n\n%s", scenario_flag, usage_text);
-        return 2;
+    if (stats_path && scenario_flags) return usage_error("%s", "--stats re-analyses a file: give it without the scenario flags");
+    if (stats_path) return stats_mode(stats_path, json, o.alpha);
+    if (!scenario_flags) return usage_error("%s", "nothing to do: give --stats COUNTS.csv or a scenario run");
+    if (!o.model_path) return usage_error("%s", "a scenario run needs --model M");
+    if (!o.nctrl) return usage_error("%s", "a scenario run needs at least one --policy NAME=CHECKPOINT");
+    if (!o.have_scenario) return usage_error("%s", "a scenario run needs --scenario flat|slippery|uneven");
+    if (!o.out_dir) return usage_error("%s", "a scenario run needs --out DIR");
+    if (friction && o.scenario == GS_SCENARIO_UNEVEN) return usage_error("%s", "--friction is for flat and slippery");
+    if (heights && o.scenario != GS_SCENARIO_UNEVEN) return usage_error("%s", "--height-scale is for uneven");
+    static const double slippery[] = {0.20, 0.25, 0.30, 0.35, 0.40}, uneven[] = {0.01, 0.02, 0.03, 0.04};
+    if (o.scenario == GS_SCENARIO_UNEVEN) {
+        o.ncond = heights ? parse_list(heights, 0.0, 0.5, o.cond, 64) : 4;
+        if (o.ncond < 0) return usage_error("--height-scale: expected comma-separated heights in [0, 0.5] m, got '%s'", heights);
+        if (!heights) memcpy(o.cond, uneven, sizeof uneven);
+    } else {
+        o.ncond = friction ? parse_list(friction, 0.0, 10.0, o.cond, 64) : o.scenario == GS_SCENARIO_FLAT ? 1 : 5;
+        if (o.ncond < 0) return usage_error("--friction: expected comma-separated coefficients in [0, 10], got '%s'", friction);
+        if (!friction) {
+            if (o.scenario == GS_SCENARIO_FLAT) o.cond[0] = GS_EVAL_RUN_IN_MU;
+            else memcpy(o.cond, slippery, sizeof slippery);
+        }
     }
-    if (!stats_path) return usage_error("%s", "nothing to do: give --stats COUNTS.csv");
-    return stats_mode(stats_path, json, alpha);
+    for (int j = 0; j < o.ncond; j++)
+        for (int k = 0; k < j; k++)
+            if (fabs(o.cond[j] - o.cond[k]) < 0.005)
+                return usage_error("%s", "the condition list names one condition twice (two decimals tell them apart)");
+    if (o.trials < 0) o.trials = o.scenario == GS_SCENARIO_SLIPPERY ? 100 : 10;
+    if (!o.ref_path) {
+        default_reference(o.model_path, ref_default, sizeof ref_default);
+        o.ref_path = ref_default;
+    }
+    if (record && parse_record(&o, record)) return 2;
+    return scenario_mode(&o);
 }

@@ -99,4 +99,61 @@ double gs_eval_leg_length(const gs_model *m);
  * x + v / omega0, omega0 = sqrt(g / l); margin b = u_max - XcoM. */
 double gs_eval_mos(double com_x, double com_v, double g, double leg_length, double u_max);
 
+/* ---- aggregates over trials (one controller and condition, or pooled) ---- */
+
+typedef struct {
+    double mean, sd; /* over the trials where the measure is finite; NaN when none */
+    int n;           /* those trials */
+} gs_eval_stat;
+
+typedef struct {
+    int n, survived;            /* trials, trials without a fall */
+    int causes[4];              /* trials by gs_fall_cause */
+    gs_eval_stat fall_time, r_track, walked, ci_thigh, ci_shank, ci_group[GS_CI_GROUP_COUNT];
+    gs_eval_stat stiffness[GS_EVAL_NSTIFF], foot_angle_hs, margin_hs, mos_hs, cycle_time;
+    int njoint, nmuscle;
+    double *rms_deg;            /* (njoint) mean over trials */
+    double *q_cycle;            /* (njoint x GS_CYCLE_POINTS) mean over trials with a cycle, deg */
+    double *act_cycle;          /* (nmuscle x GS_CYCLE_POINTS) */
+    double stiffness_cycle[GS_EVAL_NSTIFF][GS_CYCLE_POINTS];
+    double temporal_ci[GS_CI_GROUP_COUNT][GS_CYCLE_POINTS];
+    int ncycle_trials;          /* trials with at least one complete right cycle */
+} gs_eval_cell;
+
+/* Aggregates n trial results (pointers; all of one model). Returns 0, or -1 out of memory. */
+int gs_eval_aggregate(const gs_trial_result *const *trials, int n, gs_eval_cell *out);
+void gs_eval_cell_free(gs_eval_cell *c);
+
+/* ---- figures ---- */
+
+/* EMG channel of ../shared/opensim/rajagopal/electromyography.sto (data/electromyography.sto)
+ * recorded for a muscle of Gait2392 or gait10dof18musc (right side names), or NULL. */
+const char *gs_eval_emg_channel(const char *muscle);
+
+/* The right gait cycle of the EMG recording: heel strikes at 0.248 s and 1.3925 s (the
+ * cycle the reference walks were cut from, data/README.md). */
+#define GS_EVAL_EMG_HS0 0.248
+#define GS_EVAL_EMG_HS1 1.3925
+
+/* Envelope of column `channel` of emg over [t0, t1] at GS_CYCLE_POINTS phases, divided by
+ * its peak there. Returns 0, or -1 when the column is absent or the window is empty. */
+int gs_eval_emg_cycle(const gs_table *emg, const char *channel, double t0, double t1, double *out);
+
+typedef struct {
+    const gs_model *model;
+    gs_scenario scenario;
+    int nctrl;
+    const char *const *ctrl;    /* nctrl controller names */
+    int ncond;
+    const double *cond;         /* ncond condition values */
+    const gs_eval_cell *cells;  /* nctrl x ncond, row-major */
+    const gs_eval_cell *pooled; /* nctrl: every condition of a controller */
+    const double *ref_cycle;    /* njoint x GS_CYCLE_POINTS: the reference over its cycle (deg) */
+    const gs_table *emg;        /* EMG envelopes, or NULL */
+} gs_eval_figures;
+
+/* Writes DIR/joint_angles.svg, activations.svg, coactivation.svg and survival.svg.
+ * Returns 0, or -1 with a message naming the file. */
+int gs_eval_write_figures(const gs_eval_figures *f, const char *dir, char *err, size_t errsz);
+
 #endif

@@ -26,6 +26,7 @@ typedef struct {
     double x, y, w, h;          /* pixels, (x, y) the top-left corner */
     double xmin, xmax;          /* data range along x */
     double ymin, ymax;          /* data range along y (drawn upwards) */
+    int no_xticks;              /* 1: categories along x, labelled by the caller */
 } gs_svg_axes;
 
 double gs_svg_px(const gs_svg_axes *a, double x); /* data -> pixel */
