@@ -455,8 +455,8 @@ int gs_stream_describe(gs_stream *s, const gs_model *m, int nfoot, const char *c
                        int nreward, const char *const *reward_names)
 {
     if (!s) return 0;
-    int nc = m->ncoord, nm = m->nmuscle, nb = m->nbody, ns = m->nsphere;
-    char **names = calloc((size_t)(nc + nm + nb + ns) + 1, sizeof *names);
+    int nc = m->ncoord, nm = m->nmuscle, nb = m->nbody;
+    char **names = calloc((size_t)(nc + nm + nb) + 1, sizeof *names);
     int8_t *rot = calloc((size_t)nc + 1, 1);
     int rc = -1;
     if (!names || !rot) goto done;
@@ -466,7 +466,6 @@ int gs_stream_describe(gs_stream *s, const gs_model *m, int nfoot, const char *c
     }
     for (int i = 0; i < nm; i++) names[nc + i] = (char *)m->muscles[i].name;
     for (int i = 0; i < nb; i++) names[nc + nm + i] = (char *)m->bodies[i].name;
-    for (int i = 0; i < ns; i++) names[nc + nm + nb + i] = (char *)m->spheres[i].name;
     /* The generated encoder only reads these arrays; the casts drop const for its types. */
     gaitsim_model_description d = {
         .utime = wall_utime(), .model_name = (char *)m->name, .model_path = (char *)m->path,
@@ -475,7 +474,7 @@ int gs_stream_describe(gs_stream *s, const gs_model *m, int nfoot, const char *c
         .nmuscle = nm, .muscle_name = names + nc,
         .nbody = nb, .body_name = names + nc + nm,
         .nfoot = nfoot, .foot_name = (char **)foot_names,
-        .ncontact = ns, .contact_name = names + nc + nm + nb,
+        .ncontact = nfoot, .contact_name = (char **)foot_names, /* one contact flag per foot */
         .nreward = nreward, .reward_name = (char **)reward_names,
     };
     int len = gaitsim_model_description_encoded_size(&d);

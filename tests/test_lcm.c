@@ -31,10 +31,9 @@ static gs_coordinate coords[4] = {
 };
 static gs_muscle muscles[3] = { { .name = "soleus_r" }, { .name = "tibant_r" }, { .name = "glmax1_r" } };
 static gs_body bodies[2] = { { .name = "pelvis" }, { .name = "femur_r" } };
-static gs_contact_sphere spheres[2] = { { .name = "heel_r" }, { .name = "toe_r" } };
 static gs_model model = {
     .name = "testmodel", .path = "tests/none.osim", .nbody = 2, .bodies = bodies, .ncoord = 4,
-    .coords = coords, .nmuscle = 3, .muscles = muscles, .nsphere = 2, .spheres = spheres,
+    .coords = coords, .nmuscle = 3, .muscles = muscles,
 };
 static const char *const feet[2] = { "right", "left" };
 static const char *const rewards[3] = { "tracking", "effort", "alive" };
@@ -116,7 +115,7 @@ TEST(round_trip_every_type)
                 CHECK(d->coord_rotational[c] == (coords[c].motion == GS_COORD_ROTATIONAL), "rotational %d", c);
             }
             CHECK(!strcmp(d->muscle_name[2], "glmax1_r") && !strcmp(d->body_name[1], "femur_r") &&
-                  !strcmp(d->foot_name[1], "left") && !strcmp(d->contact_name[0], "heel_r") &&
+                  !strcmp(d->foot_name[1], "left") && !strcmp(d->contact_name[0], "right") &&
                   !strcmp(d->reward_name[1], "effort"), "names");
         }
     }

@@ -118,9 +118,10 @@ const gs_stream_counts *gs_stream_get_counts(gs_stream *s);
 lcm_t *gs_stream_lcm(gs_stream *s);         /* the underlying LCM instance (tests, tools) */
 const char *gs_stream_prefix(const gs_stream *s);
 
-/* Publishes the model description (coordinate, muscle, body and contact sphere names from
- * m; foot and reward component names as given; arrays may be NULL when the count is 0)
- * and keeps it to answer every later model_request. Returns 0, -1 on failure. */
+/* Publishes the model description (coordinate, muscle and body names from m; foot and
+ * reward component names as given, the feet also naming the contact flags, one per foot;
+ * arrays may be NULL when the count is 0) and keeps it to answer every later
+ * model_request. Returns 0, -1 on failure. */
 int gs_stream_describe(gs_stream *s, const gs_model *m, int nfoot, const char *const *foot_names,
                        int nreward, const char *const *reward_names);
 
@@ -149,7 +150,8 @@ typedef struct {
     const double *grf;           /* nfoot x 3, row-major: force on each foot in ground (N) */
     const double *cop;           /* nfoot x 3: centre of pressure in ground (m) */
     int ncontact;
-    const unsigned char *contact;/* ncontact: 1 when contact element k touches the ground */
+    const unsigned char *contact;/* ncontact: 1 when contact element k (foot k for gaitsim's
+                                    tools) touches the ground */
 } gs_stream_sim_state;
 
 /* 1 when a state of environment `env` at simulated time t would be published now: env is
