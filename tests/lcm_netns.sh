@@ -3,7 +3,8 @@
 #   sh tests/lcm_netns.sh PUBLISHER MONITOR OUTDIR
 # Inside a private network namespace (unshare -n: only lo, brought up, with a multicast
 # route), lcm-logger and gaitsim-monitor --log listen while PUBLISHER --publish URL PREFIX
-# streams a synthetic run. Leaves OUTDIR/monitor.out, monitor.lcm, logger.lcm.
+# streams a synthetic run; then lcm-logplayer plays the monitor's log to a second monitor.
+# Leaves OUTDIR/monitor.out, monitor.lcm, logger.lcm, replayed.out.
 # Exit 77 with a "skipped:" line where network namespaces are not permitted.
 set -u
 pub=$1 mon=$2 out=$3
@@ -46,6 +47,13 @@ wait "$pub_pid"; pub_rc=$?
 wait "$mon_pid"; mon_rc=$?
 sleep 0.2
 kill -INT "$logger_pid" 2>/dev/null; wait "$logger_pid"
+# lcm-logplayer plays the monitor's log back; a second monitor receives the run again.
+"$mon" --lcm "$url" --prefix "$prefix" --plain --until-end --duration 20 >"$out/replayed.out" 2>&1 &
+mon2_pid=$!
+sleep 0.3
+lcm-logplayer --lcm-url="$url" -s 4 "$out/monitor.lcm" >"$out/logplayer.out" 2>&1; play_rc=$?
+wait "$mon2_pid"; mon2_rc=$?
 cat "$out/publisher.out" "$out/monitor.out"
-echo "publisher exit $pub_rc, monitor exit $mon_rc"
-[ "$pub_rc" -eq 0 ] && [ "$mon_rc" -eq 0 ]
+echo "replayed by lcm-logplayer: $(grep '^received' "$out/replayed.out")"
+echo "publisher exit $pub_rc, monitor exit $mon_rc, lcm-logplayer exit $play_rc, second monitor exit $mon2_rc"
+[ "$pub_rc" -eq 0 ] && [ "$mon_rc" -eq 0 ] && [ "$play_rc" -eq 0 ] && [ "$mon2_rc" -eq 0 ]

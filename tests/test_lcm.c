@@ -673,6 +673,9 @@ TEST(udp_multicast_in_network_namespace)
         CHECK(rc == 0, "tests/lcm_netns.sh exit %d, output:\n%s", rc, out);
         CHECK(strstr(out, "no-route open: clear failure") != NULL, "no route: opening must fail clearly");
         CHECK(strstr(out, "lose-route: 10 sent, 10 failed") != NULL, "route lost mid-run: failures counted");
+        /* lcm-logplayer plays the monitor's log: everything but the monitor's own request. */
+        CHECK(strstr(out, "replayed by lcm-logplayer: received SIM_STATE=50 EVENT=2 TRAIN=3 EVAL=1 MODEL=1 "
+                          "MODEL_REQUEST=0 foreign=0 malformed=5") != NULL, "lcm-logplayer replay");
         /* The monitor's summary: every message of the run, the bad packets counted; one
          * model description, the answer to its request (which went to port 7668, so the
          * monitor does not hear it on 7667). */
