@@ -333,7 +333,11 @@ static int run_monitor(monitor *m)
         struct timeval tv = { 0, 100000 };
         int r = select(fd + 1, &fds, NULL, NULL, &tv);
         if (r < 0 && errno != EINTR) { perror("gaitsim-monitor: select"); break; }
-        if (r > 0 && lcm_handle(m->lcm) != 0) { fprintf(stderr, "gaitsim-monitor: LCM receive failed\n"); break; }
+        if (r > 0 && lcm_handle(m->lcm) != 0) {
+            fprintf(stderr, "gaitsim-monitor: no more messages from LCM (the end of a file:// log, or the "
+                    "provider failed)\n");
+            break;
+        }
         if (!m->opt.plain && m->dirty && now_s() - last_draw >= REDRAW_S) { draw(m); last_draw = now_s(); }
     }
     if (!m->opt.plain && m->dirty) draw(m);
