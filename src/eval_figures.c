@@ -123,7 +123,7 @@ static gs_svg *grid(int npanel, int ncol, const char *title, double *top)
 static gs_svg_axes panel(int k, int ncol, double top, double ylo, double yhi)
 {
     gs_svg_axes a = {20 + 60 + (k % ncol) * CELL_W, top + 25 + (k / ncol) * CELL_H, PANEL_W, PANEL_H,
-                     0, 100, ylo, yhi};
+                     0, 100, ylo, yhi, 0};
     gs_svg_nice_range(&a.ymin, &a.ymax);
     return a;
 }
@@ -154,9 +154,9 @@ static int fig_joints(const gs_eval_figures *f, const char *dir, char *err, size
             if (!f->model->coords[c].locked && f->model->coords[c].joint != 0 && k++ == j) co = &f->model->coords[c];
         int rot = co && co->motion == GS_COORD_ROTATIONAL;
         gs_svg_axes_draw(s, &a, co ? co->name : "?", "gait cycle (%)", rot ? "angle (deg)" : "value");
-        gs_svg_plot(s, &a, phase, ref, GS_CYCLE_POINTS, "black", 1.5, "5,3");
         for (int c = 0; c < f->nctrl; c++)
             gs_svg_plot(s, &a, phase, P[c].q_cycle + (size_t)j * GS_CYCLE_POINTS, GS_CYCLE_POINTS, gs_svg_color(c), 1.8, NULL);
+        gs_svg_plot(s, &a, phase, ref, GS_CYCLE_POINTS, "black", 1.5, "5,3"); /* on top, always visible */
     }
     return save(s, dir, "joint_angles.svg", err, errsz);
 }
@@ -258,7 +258,7 @@ static int fig_survival(const gs_eval_figures *f, const char *dir, char *err, si
     double lo = INFINITY, hi = -INFINITY;
     range_of(f->cond, f->ncond, &lo, &hi);
     if (f->ncond == 1) lo -= 0.05, hi += 0.05;
-    gs_svg_axes a = {70, 70, 440, 240, lo, hi, 0, 100};
+    gs_svg_axes a = {70, 70, 440, 240, lo, hi, 0, 100, 0};
     gs_svg_nice_range(&a.xmin, &a.xmax);
     gs_svg_axes_draw(s, &a, NULL, uneven ? "height scale H (m)" : "friction coefficient", "survived (%)");
     legend_list L = {0};
