@@ -1,7 +1,10 @@
 /* bench_muscle.c: cost of the 92 Gait2392 muscles per 1 ms physics step (Thelen equations
- * + CVODE), with a prescribed MTU length and excitation history, for both Jacobian
- * layouts and two tolerances; and the cost of one muscle right-hand side. Medians of
- * repeats, one core. */
+ * + CVODE) and its accuracy, with a prescribed MTU length and excitation history, for the
+ * integrator's variants (layout, Jacobian, linear solver, error norm, restart policy,
+ * tolerance); and the cost of one muscle right-hand side. Medians of repeats, one core.
+ * Accuracy: worst |F - F_ref| / F_max over the run and all muscles, F_ref from the
+ * original configuration (banded, finite-difference Jacobian, band solver, WRMS norm over
+ * all states, CVodeReInit every step) at rtol 1e-10. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -11,7 +14,7 @@
 #include "gaitsim/muscle.h"
 
 #define DT 1e-3
-#define STEPS 300   /* physics steps per repeat (0.5 s) */
+#define STEPS 300   /* physics steps per repeat (0.3 s) */
 #define REPEATS 5
 
 static double now(void)
@@ -40,17 +43,19 @@ static double length_at(const gs_muscle *m, int i, double t)
     return L0 + amp * sin(2 * M_PI * 1.1 * t + 0.3 * i) + 0.1 * amp * sin(2 * M_PI * 9.0 * t);
 }
 
+/* Excitations as a controller at the paper's 100 Hz gives them (Koo et al. 2023, Methods):
+ * all 92 change together every 10 ms, by up to 0.9, held in between. */
 static double excitation_at(int i, double t)
 {
-    double phase = fmod(t + 0.01 * i, 1.0);
-    return phase < 0.3 ? 0.05 : (phase < 0.5 ? 0.8 : 0.2);
+    int c = (int)floor(t / 0.01 + 1e-9);
+    return 0.05 + 0.9 * fabs(sin(1.7 * c + 0.5 * i));
 }
 
 /* Median microseconds per physics step; counters of the last repeat into *st. Tendon
  * forces of every step into F (STEPS x n) when not NULL; when ref is not NULL, *err gets
  * the worst |F - ref| / F_max over the run. */
-static double run(const gs_model *model, gs_muscle_layout layout, double rtol, int restart,
-                  gs_muscle_stats *st, double *F, const double *ref, double *err)
+static double run(const gs_model *model, const gs_muscle_options *opt, gs_muscle_stats *st, double *F,
+                  const double *ref, double *err)
 {
     int n = model->nmuscle;
     double *L = malloc(sizeof(double) * STEPS * n), *V = malloc(sizeof(double) * STEPS * n);
@@ -62,15 +67,10 @@ static double run(const gs_model *model, gs_muscle_layout layout, double rtol, i
             V[k * n + i] = (length_at(&model->muscles[i], i, t + DT) - L[k * n + i]) / DT;
             u[k * n + i] = excitation_at(i, t);
         }
-    gs_muscle_options opt;
-    gs_muscle_options_default(&opt);
-    opt.layout = layout;
-    opt.rtol = rtol;
-    opt.restart_each_step = restart;
     int repeats = F ? 1 : REPEATS;
     for (int r = 0; r < repeats; r++) {
         char why[256];
-        gs_muscles *g = gs_muscles_create(model, &opt, why, sizeof why);
+        gs_muscles *g = gs_muscles_create(model, opt, why, sizeof why);
         if (!g) {
             fprintf(stderr, "bench_muscle: %s\n", why);
             exit(1);
@@ -91,7 +91,7 @@ static double run(const gs_model *model, gs_muscle_layout layout, double rtol, i
         gs_muscles_free(g);
     }
     if (F || ref) { /* forces, outside the timed runs */
-        gs_muscles *g = gs_muscles_create(model, &opt, NULL, 0);
+        gs_muscles *g = gs_muscles_create(model, opt, NULL, 0);
         gs_muscles_init_equilibrium(g, L, NULL);
         double worst = 0;
         for (int k = 0; k < STEPS; k++) {
@@ -138,6 +138,35 @@ static double rhs_cost(const gs_model *model)
     return median(ns, REPEATS);
 }
 
+/* One variant of the integrator: the defaults, then these fields. */
+typedef struct {
+    const char *name;
+    gs_muscle_layout layout;
+    int lib_ops, fd_jacobian, band_solver, wrms_all, restart, over_jumps, max_order;
+    long jac_freq, lsetup_freq;
+    double rtol;
+    double atol_activation; /* 0: the default */
+} variant;
+
+static gs_muscle_options variant_options(const variant *v)
+{
+    gs_muscle_options o;
+    gs_muscle_options_default(&o);
+    o.layout = v->layout;
+    o.library_vector_ops = v->lib_ops;
+    o.finite_difference_jacobian = v->fd_jacobian;
+    o.linear_solver = v->band_solver ? GS_MUSCLE_SOLVER_BAND : GS_MUSCLE_SOLVER_BLOCK;
+    o.wrms_norm_over_all = v->wrms_all;
+    o.restart_each_step = v->restart;
+    o.keep_history_over_jumps = v->over_jumps;
+    o.max_order = v->max_order;
+    o.jac_eval_frequency = v->jac_freq;
+    o.lsetup_frequency = v->lsetup_freq;
+    o.rtol = v->rtol;
+    if (v->atol_activation > 0) o.atol_activation = v->atol_activation;
+    return o;
+}
+
 int main(void)
 {
     gs_model model;
@@ -147,28 +176,59 @@ int main(void)
     }
     double rhs = rhs_cost(&model);
     printf("muscle right-hand side (Thelen 2003, one muscle): %.1f ns (median of %d)\n", rhs, REPEATS);
-    printf("92 muscles, 1 ms physics steps, %d steps x %d repeats, prescribed MTU lengths and excitations\n",
+    printf("92 muscles, 1 ms physics steps, %d steps x %d repeats, prescribed MTU lengths, excitations at 100 Hz\n",
            STEPS, REPEATS);
+    const gs_muscle_layout B = GS_MUSCLE_LAYOUT_BANDED, P = GS_MUSCLE_LAYOUT_PER_MUSCLE;
+    const variant ref_variant = {"reference", B, 1, 1, 1, 1, 1, 0, 0, 0, 0, 1e-10, 0};
+    /* name, layout, library vector ops, fd jacobian, band solver, wrms over all, reinit every
+     * step, keep history over jumps, max order, jac eval freq, lsetup freq, rtol, atol on
+     * activation (0: default); "history" = restart_each_step 0 */
+    const variant variants[] = {
+        {"original (lib ops, FD J, band LU, WRMS, ReInit)", B, 1, 1, 1, 1, 1, 0, 0, 0, 0, 1e-5, 0},
+        {"original, per-muscle layout", P, 1, 1, 1, 0, 1, 0, 0, 0, 0, 1e-5, 0},
+        {"+ analytic J", B, 1, 0, 1, 1, 1, 0, 0, 0, 0, 1e-5, 0},
+        {"+ block 2x2 matrix and solver", B, 1, 0, 0, 1, 1, 0, 0, 0, 0, 1e-5, 0},
+        {"+ compiled vector ops", B, 0, 0, 0, 1, 1, 0, 0, 0, 0, 1e-5, 0},
+        {"+ per-muscle norm", B, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1e-5, 0},
+        {"+ per-muscle norm", B, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1e-6, 0},
+        {"history, WRMS over all", B, 0, 0, 0, 1, 0, 0, 0, 0, 0, 1e-5, 0},
+        {"history, WRMS over all", B, 0, 0, 0, 1, 0, 0, 0, 0, 0, 1e-6, 0},
+        {"history", B, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1e-5, 0},
+        {"history", B, 0, 0, 0, 0, 0, 0, 0, 0, 0, 3e-6, 0},
+        {"history", B, 0, 0, 0, 0, 0, 0, 0, 0, 0, 2e-6, 0},
+        {"history (the default)", B, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1e-6, 0},
+        {"history", B, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1e-7, 0},
+        {"history, atol_activation 1e-6", B, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1e-6, 1e-6},
+        {"history, max order 2", B, 0, 0, 0, 0, 0, 0, 2, 0, 0, 1e-6, 0},
+        {"history, max order 3", B, 0, 0, 0, 0, 0, 0, 3, 0, 0, 1e-6, 0},
+        {"history over excitation jumps too", B, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1e-6, 0},
+        {"history, J at every setup", B, 0, 0, 0, 0, 0, 0, 0, 1, 0, 1e-6, 0},
+        {"history, setup every 5 steps", B, 0, 0, 0, 0, 0, 0, 0, 0, 5, 1e-6, 0},
+        {"history, FD J", B, 0, 1, 0, 0, 0, 0, 0, 0, 0, 1e-6, 0},
+        {"history, band LU", B, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1e-6, 0},
+        {"history, library vector ops", B, 1, 0, 0, 0, 0, 0, 0, 0, 0, 1e-6, 0},
+        {"history, per-muscle layout", P, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1e-6, 0},
+    };
     gs_muscle_stats st;
     double *ref = malloc(sizeof(double) * STEPS * model.nmuscle);
-    run(&model, GS_MUSCLE_LAYOUT_BANDED, 1e-10, 1, &st, ref, NULL, NULL);
-    printf("force error: worst |F - F_ref| / F_max over the run, F_ref at rtol 1e-10\n");
-    printf("%-11s %-8s %-6s %10s %12s %14s %8s %10s %12s\n", "layout", "restart", "rtol", "us/step",
-           "CVODE st/st", "muscle RHS/st", "Jac/st", "RHS share", "force error");
-    double tol[] = {1e-4, 1e-5, 1e-6};
-    for (int it = 0; it < 3; it++)
-        for (int restart = 1; restart >= 0; restart--)
-            for (int lay = 0; lay < 2; lay++) {
-                gs_muscle_layout layout = lay ? GS_MUSCLE_LAYOUT_PER_MUSCLE : GS_MUSCLE_LAYOUT_BANDED;
-                double ferr = 0;
-                double us = run(&model, layout, tol[it], restart, &st, NULL, ref, &ferr);
-                double per = (double)st.steps;
-                double rhs_us = st.rhs_evals / per * rhs * 1e-3;
-                printf("%-11s %-8s %-6.0e %10.1f %12.2f %14.1f %8.2f %9.0f%% %12.2g\n",
-                       lay ? "per-muscle" : "banded", restart ? "ReInit" : "continue", tol[it], us,
-                       st.cv_steps / per, st.rhs_evals / per, st.jac_evals / per, 100 * rhs_us / us, ferr);
-            }
-    printf("(CVODE st/st and Jac/st for per-muscle are sums over the 92 systems.)\n");
+    gs_muscle_options ro = variant_options(&ref_variant);
+    ro.atol_activation = 1e-12;
+    ro.atol_fiber_length = 1e-13;
+    run(&model, &ro, &st, ref, NULL, NULL);
+    printf("force error: worst |F - F_ref| / F_max over the run, F_ref: original configuration at rtol 1e-10\n");
+    printf("%-48s %-6s %9s %10s %10s %7s %9s %11s\n", "variant", "rtol", "us/step", "CVODE st", "muscle RHS",
+           "Jac", "RHS share", "force error");
+    for (size_t k = 0; k < sizeof variants / sizeof variants[0]; k++) {
+        gs_muscle_options o = variant_options(&variants[k]);
+        double ferr = 0;
+        double us = run(&model, &o, &st, NULL, ref, &ferr);
+        double per = (double)st.steps;
+        double rhs_us = st.rhs_evals / per * rhs * 1e-3;
+        printf("%-48s %-6.0e %9.1f %10.2f %10.1f %7.2f %8.0f%% %11.2g\n", variants[k].name, variants[k].rtol, us,
+               st.cv_steps / per, st.rhs_evals / per, st.jac_evals / per, 100 * rhs_us / us, ferr);
+    }
+    printf("(per physics step; CVODE steps and Jacobians of the per-muscle layout are sums over the 92 systems;\n"
+           " muscle RHS counts analytic Jacobian blocks as 1, finite-difference blocks as 2)\n");
     free(ref);
     free(model.muscles);
     return 0;

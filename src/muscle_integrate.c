@@ -7,8 +7,12 @@
  *   BANDED      one system of 2n states, y = (a_0, l_0, a_1, l_1, ...), band matrix with
  *               upper and lower bandwidth 1;
  *   PER_MUSCLE  one 2-state system per muscle (each with its own step size).
- * The 2x2 blocks are filled by forward differences of one muscle's right-hand side
- * (two extra muscle evaluations per block). Everything is allocated at creation; a step
+ * The 2x2 blocks come from the analytic derivatives of the Thelen equations
+ * (gs_thelen_derivative_jacobian), or optionally from forward differences of one muscle's
+ * right-hand side (two extra muscle evaluations per block). The BANDED layout's Newton
+ * systems are solved by a custom SUNLinearSolver that inverts each 2x2 block (or by
+ * SUNLinSol_Band), and CVODE's error norm is the largest WRMS norm of one muscle, so that
+ * every muscle meets the tolerance on its own. Everything is allocated at creation; a step
  * only calls CVodeReInit, CVodeSetStopTime and CVode. */
 #include "gaitsim/muscle.h"
 
@@ -22,6 +26,8 @@
 #include <sundials/sundials_context.h>
 #include <sunlinsol/sunlinsol_band.h>
 #include <sunlinsol/sunlinsol_dense.h>
+
+#include "cvode_block.h"
 #include <sunmatrix/sunmatrix_band.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
@@ -59,13 +65,21 @@ struct gs_muscles {
 
 void gs_muscle_options_default(gs_muscle_options *o)
 {
-    o->rtol = 1e-5;
+    o->rtol = 1e-6;
     o->atol_activation = 1e-8;
     o->atol_fiber_length = 1e-9;
     o->hold_mtu = 0;
     o->layout = GS_MUSCLE_LAYOUT_BANDED;
     o->max_steps = 5000;
-    o->restart_each_step = 1;
+    o->restart_each_step = 0;
+    o->finite_difference_jacobian = 0;
+    o->linear_solver = GS_MUSCLE_SOLVER_BLOCK;
+    o->wrms_norm_over_all = 0;
+    o->keep_history_over_jumps = 0;
+    o->max_order = 0;
+    o->jac_eval_frequency = 0;
+    o->lsetup_frequency = 0;
+    o->library_vector_ops = 0;
 }
 
 static double mtu_length_at(const struct gs_muscles *g, int i, double t)
@@ -95,13 +109,20 @@ static int rhs_fn(sunrealtype t, N_Vector y, N_Vector ydot, void *user)
     return muscles_rhs(s->g, s->first, s->count, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
 }
 
-/* 2x2 Jacobian block of muscle i by forward differences from f0 = its derivative at x.
+/* 2x2 Jacobian block of muscle i: analytic, or by forward differences from f0 = its
+ * derivative at x (counted as muscle evaluations: 1 or 2).
  * J[r][c] = d f_r / d x_c with x = (a, l_M). Steps move inward at the activation bounds. */
 static int muscle_jacobian(struct gs_muscles *g, int i, double t, const double x[2],
                            const double f0[2], double J[2][2])
 {
     const gs_thelen *p = &g->par[i];
     double L = mtu_length_at(g, i, t);
+    if (!g->opt.finite_difference_jacobian) {
+        double f[2];
+        gs_thelen_derivative_jacobian(p, x[0], x[1], g->u[i], L, f, J);
+        g->stats.rhs_evals += 1;
+        return isfinite(J[0][0] + J[0][1] + J[1][0] + J[1][1]) ? 0 : 1;
+    }
     double inc[2] = {1e-8 * fmax(fabs(x[0]), 1.0), 1e-8 * fmax(fabs(x[1]), p->optimal_fiber_length)};
     if (x[0] + inc[0] > 1.0) inc[0] = -inc[0];
     for (int c = 0; c < 2; c++) {
@@ -148,6 +169,22 @@ static int jac_dense_fn(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix A, voi
     return 0;
 }
 
+static int jac_block_fn(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix A, void *user,
+                        N_Vector t1, N_Vector t2, N_Vector t3)
+{
+    muscle_system *s = user;
+    const double *x = N_VGetArrayPointer(y), *f = N_VGetArrayPointer(fy);
+    for (int k = 0; k < s->count; k++) {
+        double J[2][2], *b = gs_cvb_matrix_block(A, k);
+        if (muscle_jacobian(s->g, s->first + k, t, x + 2 * k, f + 2 * k, J)) return 1;
+        b[0] = J[0][0];
+        b[1] = J[0][1];
+        b[2] = J[1][0];
+        b[3] = J[1][1];
+    }
+    return 0;
+}
+
 /* CVODE's messages go into the handle (the run reports them), not to stderr. */
 static void error_handler(int code, const char *module, const char *function, char *msg, void *user)
 {
@@ -165,7 +202,9 @@ static int system_create(struct gs_muscles *g, muscle_system *s, int first, int 
     s->h_next = 0.0;
     s->fresh = 1;
     s->y = N_VMake_Serial(N, g->y + 2 * first, g->ctx);
-    N_Vector atol = N_VNew_Serial(N, g->ctx);
+    int banded = g->opt.layout == GS_MUSCLE_LAYOUT_BANDED;
+    if (s->y) gs_cvb_vector_ops(s->y, !g->opt.library_vector_ops, banded && !g->opt.wrms_norm_over_all);
+    N_Vector atol = s->y ? N_VClone(s->y) : NULL;
     s->cvode = CVodeCreate(CV_BDF, g->ctx);
     if (!s->y || !atol || !s->cvode) {
         snprintf(err, errsz, "CVODE: out of memory for %d muscles", count);
@@ -177,17 +216,25 @@ static int system_create(struct gs_muscles *g, muscle_system *s, int first, int 
         at[2 * k] = g->opt.atol_activation;
         at[2 * k + 1] = g->opt.atol_fiber_length;
     }
-    int banded = g->opt.layout == GS_MUSCLE_LAYOUT_BANDED;
-    s->A = banded ? SUNBandMatrix(N, 1, 1, g->ctx) : SUNDenseMatrix(N, N, g->ctx);
-    s->LS = s->A ? (banded ? SUNLinSol_Band(s->y, s->A, g->ctx) : SUNLinSol_Dense(s->y, s->A, g->ctx))
-                 : NULL;
+    int block = g->opt.linear_solver == GS_MUSCLE_SOLVER_BLOCK;
+    if (block) s->A = gs_cvb_matrix_create(count, g->ctx);
+    else s->A = banded ? SUNBandMatrix(N, 1, 1, g->ctx) : SUNDenseMatrix(N, N, g->ctx);
+    if (!s->A) s->LS = NULL;
+    else if (block) s->LS = gs_cvb_solver_create(count, g->ctx);
+    else s->LS = banded ? SUNLinSol_Band(s->y, s->A, g->ctx) : SUNLinSol_Dense(s->y, s->A, g->ctx);
     int flag = s->LS ? CVodeInit(s->cvode, rhs_fn, 0.0, s->y) : -1;
     if (flag == CV_SUCCESS) flag = CVodeSVtolerances(s->cvode, g->opt.rtol, atol);
     if (flag == CV_SUCCESS) flag = CVodeSetUserData(s->cvode, s);
     if (flag == CV_SUCCESS) flag = CVodeSetErrHandlerFn(s->cvode, error_handler, g);
     if (flag == CV_SUCCESS) flag = CVodeSetMaxNumSteps(s->cvode, g->opt.max_steps);
     if (flag == CV_SUCCESS) flag = CVodeSetLinearSolver(s->cvode, s->LS, s->A);
-    if (flag == CV_SUCCESS) flag = CVodeSetJacFn(s->cvode, banded ? jac_band_fn : jac_dense_fn);
+    if (flag == CV_SUCCESS)
+        flag = CVodeSetJacFn(s->cvode, block ? jac_block_fn : (banded ? jac_band_fn : jac_dense_fn));
+    if (flag == CV_SUCCESS && g->opt.max_order > 0) flag = CVodeSetMaxOrd(s->cvode, g->opt.max_order);
+    if (flag == CV_SUCCESS && g->opt.jac_eval_frequency > 0)
+        flag = CVodeSetJacEvalFrequency(s->cvode, g->opt.jac_eval_frequency);
+    if (flag == CV_SUCCESS && g->opt.lsetup_frequency > 0)
+        flag = CVodeSetLSetupFrequency(s->cvode, g->opt.lsetup_frequency);
     N_VDestroy(atol);
     if (flag != CV_SUCCESS) {
         snprintf(err, errsz, "CVODE setup failed (flag %d%s%s)", flag, g->message[0] ? ": " : "",
@@ -338,7 +385,8 @@ static int system_step(gs_muscles *g, muscle_system *s, double dt)
     long nst = 0, nje = 0;
     int flag = CV_SUCCESS;
     int jump = 0; /* an excitation step is a discontinuity: CVODE's history would span it */
-    for (int i = s->first; i < s->first + s->count && !jump; i++) jump = g->u[i] != g->u_prev[i];
+    for (int i = s->first; i < s->first + s->count && !jump && !g->opt.keep_history_over_jumps; i++)
+        jump = g->u[i] != g->u_prev[i];
     if (s->fresh || jump || g->opt.restart_each_step) {
         flag = CVodeReInit(s->cvode, g->t0, s->y);
         if (flag == CV_SUCCESS)

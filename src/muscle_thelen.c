@@ -206,6 +206,76 @@ void gs_thelen_derivative(const gs_thelen *p, double a, double lM, double u, dou
     *lMdot = fiber_velocity(p, clamp(a, p->min_activation, 1.0), lM, &g, &fv, &clamped);
 }
 
+/* Partial derivatives of the normalized velocity vN = v0 + slope (F - F0) of
+ * gs_thelen_fiber_velocity with respect to afl = a f_AL (F held) and to s = 0.25 + 0.75 a.
+ * Inside the valid range F0 = F and only v0 = s (F - afl) / b varies; outside, F0 is 0 or
+ * fv_threshold Flen afl, so the tangent line's anchor moves with afl too. */
+static double fiber_velocity_dafl(const gs_thelen *p, double s, double afl, double F)
+{
+    double Fecc = p->fv_threshold * p->Flen * afl;
+    double F0 = F <= 0.0 ? 0.0 : (F >= Fecc ? Fecc : F);
+    double dF0 = F >= Fecc && F > 0.0 ? p->fv_threshold * p->Flen : 0.0; /* dF0/dafl */
+    double b, bF, ba; /* b, db/dF0, db/dafl (fv_denominator's two branches) */
+    fv_denominator(p, afl, F0, &b, &bF);
+    ba = F0 <= afl ? 1.0 : (2.0 + 2.0 / p->Af) / (p->Flen - 1.0) * p->Flen;
+    double N = F0 - afl, b2 = b * b, b3 = b2 * b;
+    double slope = s / b - s * N * bF / b2;
+    double dv0_dafl = -s / b - s * N * ba / b2 + slope * dF0;
+    double dslope_dafl = -s * ba / b2 + s * bF / b2 + 2.0 * s * N * bF * ba / b3;
+    double dslope_dF0 = -2.0 * s * bF / b2 + 2.0 * s * N * bF * bF / b3;
+    return dv0_dafl + (dslope_dafl + dslope_dF0 * dF0) * (F - F0) - slope * dF0;
+}
+
+void gs_thelen_derivative_jacobian(const gs_thelen *p, double a, double lM, double u, double L,
+                                   double f[2], double J[2][2])
+{
+    thelen_geometry g;
+    double fv;
+    int clamped;
+    geometry(p, lM, L, &g);
+    double ac = clamp(a, p->min_activation, 1.0), uc = clamp(u, p->min_activation, 1.0);
+    f[0] = gs_thelen_activation_rate(p, a, u);
+    f[1] = fiber_velocity(p, ac, lM, &g, &fv, &clamped);
+    /* Activation (Thelen 2003 eqs. 1-2): d/da of (u - a) / tau(a); 0 where a is clamped. */
+    J[0][1] = 0.0;
+    if (a < p->min_activation || a > 1.0) {
+        J[0][0] = 0.0;
+    } else {
+        double tau, dtau;
+        if (uc > ac) {
+            tau = p->tau_activation * (0.5 + 1.5 * ac);
+            dtau = 1.5 * p->tau_activation;
+        } else {
+            double k = 0.5 + 1.5 * ac;
+            tau = p->tau_deactivation / k;
+            dtau = -1.5 * p->tau_deactivation / (k * k);
+        }
+        J[0][0] = -1.0 / tau - (uc - ac) * dtau / (tau * tau);
+    }
+    if (clamped) { /* fiber held at its minimum: dl_M/dt = 0 nearby */
+        J[1][0] = J[1][1] = 0.0;
+        return;
+    }
+    /* Fiber velocity vmax vN(s(a), afl(a, l_M), F(l_M)) with F = f_SE / cos - f_PE. */
+    double s = 0.25 + 0.75 * ac, afl_raw = ac * g.fal, afl = fmax(afl_raw, AFL_FLOOR);
+    double F = g.fse / g.cos - g.fpe, dv_dF;
+    double vN = gs_thelen_fiber_velocity(p, ac, afl, F, &dv_dF);
+    double dv_dafl = fiber_velocity_dafl(p, s, afl, F);
+    int floored = afl_raw < AFL_FLOOR;
+    double vmax = p->max_fiber_velocity, lopt = p->optimal_fiber_length;
+    int a_free = a >= p->min_activation && a <= 1.0;
+    J[1][0] = a_free ? vmax * (0.75 * vN / s + (floored ? 0.0 : dv_dafl * g.fal)) : 0.0;
+    if (lM < p->min_fiber_length) { /* evaluated at the bound: no dependence on l_M */
+        J[1][1] = 0.0;
+        return;
+    }
+    double dtl = -(g.cos + g.lM * g.dcos);                 /* d l_T / d l_M */
+    double dfse = g.dfse / p->tendon_slack_length * dtl;  /* d f_SE / d l_M (1/m) */
+    double dF = dfse / g.cos - g.fse * g.dcos / (g.cos * g.cos) - g.dfpe / lopt;
+    double dafl = floored ? 0.0 : ac * g.dfal / lopt;
+    J[1][1] = vmax * (dv_dF * dF + dv_dafl * dafl);
+}
+
 double gs_thelen_tendon_force(const gs_thelen *p, double lM, double L)
 {
     lM = fmax(lM, p->min_fiber_length);

@@ -1,6 +1,8 @@
-/* test_muscle_integrate.c: the CVODE integration of muscle states against an independent
- * fine explicit RK4 written here, the two Jacobian layouts against each other, failure
- * reporting, and independent integrators in parallel threads. */
+/* test_muscle_integrate.c: the analytic muscle Jacobian against finite differences, the
+ * CVODE integration of muscle states against an independent fine explicit RK4 written
+ * here, the two Jacobian layouts against each other, the default (history-keeping)
+ * integrator against the original one at tight tolerance, failure reporting, and
+ * independent integrators in parallel threads. */
 #include <math.h>
 #include <pthread.h>
 #include <stdio.h>
@@ -167,6 +169,87 @@ TEST(layouts_agree_on_all_muscles)
            worst, sb.cv_steps, sp.cv_steps, sb.rhs_evals, sp.rhs_evals);
 }
 
+/* Excitations as a 100 Hz controller gives them (the paper's control rate): all muscles
+ * change together every 10 ms, by up to 0.9. */
+static double controller_excitation(int i, double t)
+{
+    int c = (int)floor(t / 0.01 + 1e-9);
+    return 0.05 + 0.9 * fabs(sin(1.7 * c + 0.5 * i));
+}
+
+/* Tendon forces of all 92 muscles over nsteps with options o, the prescribed MTU lengths
+ * and controller_excitation; F: nsteps x n. Returns the first failing flag or 0. */
+static int forces_over_run(const gs_muscle_options *o, int nsteps, double *F)
+{
+    char err[256];
+    gs_muscles *g = gs_muscles_create(&model, o, err, sizeof err);
+    if (!g) return -1;
+    int n = model.nmuscle, flag = 0;
+    double L[128], V[128], u[128];
+    for (int i = 0; i < n; i++) L[i] = prescribed_length(&model.muscles[i], i, 0);
+    gs_muscles_init_equilibrium(g, L, NULL);
+    for (int k = 0; k < nsteps && !flag; k++) {
+        double t = k * DT;
+        for (int i = 0; i < n; i++) {
+            L[i] = prescribed_length(&model.muscles[i], i, t);
+            V[i] = (prescribed_length(&model.muscles[i], i, t + DT) - L[i]) / DT;
+            u[i] = controller_excitation(i, t);
+        }
+        flag = gs_muscles_step(g, L, V, u, DT);
+        gs_muscles_tendon_forces(g, F + (size_t)k * n);
+    }
+    gs_muscles_free(g);
+    return flag;
+}
+
+static double worst_force_error(const double *F, const double *ref, int nsteps)
+{
+    double worst = 0;
+    for (int k = 0; k < nsteps; k++)
+        for (int i = 0; i < model.nmuscle; i++)
+            worst = fmax(worst, fabs(F[k * model.nmuscle + i] - ref[k * model.nmuscle + i]) /
+                                    model.muscles[i].max_isometric_force);
+    return worst;
+}
+
+/* The default integrator (CVODE's history kept across physics steps, analytic Jacobian,
+ * block solver, compiled vector operations, per-muscle error norm) against the original
+ * one (CVodeReInit every step, finite-difference Jacobian, SUNDIALS' band LU and vector
+ * operations, WRMS norm over all states) at rtol 1e-10: within 1e-3 F_max at the default
+ * tolerance, and converging to the same solution (1e-5 F_max) at rtol 1e-9. */
+TEST(history_mode_matches_reference)
+{
+    enum { NSTEPS = 200 };
+    int n = model.nmuscle;
+    double *ref = malloc(sizeof(double) * NSTEPS * n), *F = malloc(sizeof(double) * NSTEPS * n);
+    gs_muscle_options o;
+    gs_muscle_options_default(&o);
+    o.restart_each_step = 1;
+    o.finite_difference_jacobian = 1;
+    o.linear_solver = GS_MUSCLE_SOLVER_BAND;
+    o.library_vector_ops = 1;
+    o.wrms_norm_over_all = 1;
+    o.rtol = 1e-10;
+    o.atol_activation = 1e-12;
+    o.atol_fiber_length = 1e-13;
+    CHECK(forces_over_run(&o, NSTEPS, ref) == 0, "reference run");
+    gs_muscle_options_default(&o);
+    CHECK(o.restart_each_step == 0 && o.rtol == 1e-6, "defaults: history kept, rtol 1e-6");
+    CHECK(forces_over_run(&o, NSTEPS, F) == 0, "default run");
+    double e_default = worst_force_error(F, ref, NSTEPS);
+    CHECK(e_default < 1e-3, "default options: force error %.3g F_max", e_default);
+    o.rtol = 1e-9;
+    o.atol_activation = 1e-11;
+    o.atol_fiber_length = 1e-12;
+    CHECK(forces_over_run(&o, NSTEPS, F) == 0, "tight run");
+    double e_tight = worst_force_error(F, ref, NSTEPS);
+    CHECK(e_tight < 1e-5, "history mode at rtol 1e-9: force error %.3g F_max", e_tight);
+    printf("  92 muscles, %d steps, 100 Hz excitations: force error %.2g F_max (defaults), %.2g (rtol 1e-9)\n",
+           NSTEPS, e_default, e_tight);
+    free(ref);
+    free(F);
+}
+
 /* A non-finite MTU length ends the run as unstable with CVODE's flag and message; the
  * states keep their last good values; nothing crashes; an init restarts it. */
 TEST(failure_is_reported_not_a_crash)
@@ -251,15 +334,78 @@ TEST(parallel_simulations_are_independent)
               "thread %d differs from the serial run", k);
 }
 
+/* The analytic 2x2 Jacobian (gs_thelen_derivative_jacobian) against central finite
+ * differences of gs_thelen_derivative, for all 92 muscles over a grid of activations,
+ * fiber lengths, MTU lengths and excitations that covers shortening and lengthening, the
+ * force-velocity extrapolations, slack and stretched tendons. A difference with step h
+ * that disagrees with the one with step h/2 straddles a kink of the model (the tau switch
+ * at u = a, the concentric/eccentric switch, the toe and passive onsets): those points are
+ * skipped, and most points must be smooth. */
+TEST(analytic_jacobian_matches_finite_differences)
+{
+    const double acts[] = {0.011, 0.05, 0.2, 0.5, 0.9, 0.995}; /* inside the clamps */
+    const double lNs[] = {0.4, 0.7, 0.95, 1.05, 1.3, 1.6};
+    const double strains[] = {-0.01, 0.004, 0.012, 0.02, 0.04, 0.06}; /* tendon strain at l_M */
+    const double exc[] = {0.0, 0.3, 1.0};
+    long checked = 0, skipped = 0;
+    double worst = 0;
+    for (int i = 0; i < model.nmuscle; i++) {
+        gs_thelen p;
+        gs_thelen_init(&p, &model.muscles[i]);
+        for (int ia = 0; ia < 6; ia++)
+            for (int il = 0; il < 6; il++)
+                for (int is = 0; is < 6; is++)
+                    for (int iu = 0; iu < 3; iu++) {
+                        double x[2] = {acts[ia], lNs[il] * p.optimal_fiber_length};
+                        double L = x[1] * gs_thelen_cos_pennation(&p, x[1], NULL) +
+                                   (1 + strains[is]) * p.tendon_slack_length;
+                        double f[2], J[2][2], f0[2];
+                        gs_thelen_derivative_jacobian(&p, x[0], x[1], exc[iu], L, f, J);
+                        gs_thelen_derivative(&p, x[0], x[1], exc[iu], L, &f0[0], &f0[1]);
+                        CHECK(f[0] == f0[0] && f[1] == f0[1], "%s: derivative differs from gs_thelen_derivative",
+                              model.muscles[i].name);
+                        for (int c = 0; c < 2; c++) {
+                            double h = c == 0 ? 1e-6 : 1e-7 * p.optimal_fiber_length, fd[2][2];
+                            for (int k = 0; k < 2; k++) {
+                                double hk = k ? h / 2 : h, xp[2] = {x[0], x[1]}, xm[2] = {x[0], x[1]}, fp[2], fm[2];
+                                xp[c] += hk;
+                                xm[c] -= hk;
+                                gs_thelen_derivative(&p, xp[0], xp[1], exc[iu], L, &fp[0], &fp[1]);
+                                gs_thelen_derivative(&p, xm[0], xm[1], exc[iu], L, &fm[0], &fm[1]);
+                                for (int r = 0; r < 2; r++) fd[k][r] = (fp[r] - fm[r]) / (2 * hk);
+                            }
+                            for (int r = 0; r < 2; r++) {
+                                double scale = fabs(fd[1][r]) + (r == 1 ? p.max_fiber_velocity / (c ? p.optimal_fiber_length : 1.0)
+                                                                         : 1.0 / p.tau_activation) * 1e-6 +
+                                               1e-10 * fabs(f[r]) / h; /* rounding in the difference */
+                                if (fabs(fd[0][r] - fd[1][r]) > 1e-5 * scale) {
+                                    skipped++;
+                                    continue;
+                                }
+                                double e = fabs(J[r][c] - fd[1][r]) / scale;
+                                checked++;
+                                worst = fmax(worst, e);
+                                CHECK(e < 1e-5, "%s a %g lN %g strain %g u %g: J[%d][%d] = %.10g, difference %.10g",
+                                      model.muscles[i].name, x[0], lNs[il], strains[is], exc[iu], r, c, J[r][c], fd[1][r]);
+                            }
+                        }
+                    }
+    }
+    CHECK(checked > 9 * skipped, "%ld entries checked, %ld at kinks skipped", checked, skipped);
+    printf("  %ld Jacobian entries: worst relative difference %.2g (%ld at kinks skipped)\n", checked, worst, skipped);
+}
+
 int main(void)
 {
     if (fixture_load_muscles(&model) != 0) {
         printf("FAIL fixture: cannot read the Gait2392 muscle table\n");
         return 1;
     }
+    RUN(analytic_jacobian_matches_finite_differences);
     RUN(one_muscle_matches_rk4_banded);
     RUN(one_muscle_matches_rk4_per_muscle);
     RUN(layouts_agree_on_all_muscles);
+    RUN(history_mode_matches_reference);
     RUN(failure_is_reported_not_a_crash);
     RUN(parallel_simulations_are_independent);
     free(model.muscles);

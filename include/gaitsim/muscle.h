@@ -91,6 +91,13 @@ void gs_thelen_evaluate(const gs_thelen *p, double a, double lM, double u, doubl
 void gs_thelen_derivative(const gs_thelen *p, double a, double lM, double u, double L,
                           double *adot, double *lMdot);
 
+/* The same derivative f = (da/dt, dl_M/dt) and its analytic Jacobian J[r][c] = d f_r /
+ * d x_c with x = (a, l_M) (units 1/s, 1/(m s), 1/s for r, c = 0/1 mixes), from the
+ * derivatives of the Thelen equations. Where a clamp or the fiber's minimum length holds a
+ * value, the derivative through it is 0 (what a one-sided difference inside sees). */
+void gs_thelen_derivative_jacobian(const gs_thelen *p, double a, double lM, double u, double L,
+                                   double f[2], double J[2][2]);
+
 /* Tendon force (N) at fiber length lM and MTU length L. */
 double gs_thelen_tendon_force(const gs_thelen *p, double lM, double L);
 
@@ -109,18 +116,41 @@ typedef enum {
     GS_MUSCLE_LAYOUT_PER_MUSCLE  /* one 2-state CVODE system per muscle */
 } gs_muscle_layout;
 
+/* Linear solver of CVODE's Newton systems (I - gamma J, block diagonal). */
+typedef enum {
+    GS_MUSCLE_SOLVER_BLOCK = 0,  /* custom SUNLinearSolver: one 2x2 inverse per muscle */
+    GS_MUSCLE_SOLVER_BAND        /* SUNLinSol_Band (LU, bandwidth 1); dense LU per muscle */
+} gs_muscle_solver;
+
 typedef struct {
-    double rtol;              /* CVODE relative tolerance (default 1e-5: about 1e-3 F_max) */
+    double rtol;              /* CVODE relative tolerance (default 1e-6: force error about
+                                 4e-4 F_max, docs/muscles.md) */
     double atol_activation;   /* absolute tolerance on activation (default 1e-8) */
     double atol_fiber_length; /* absolute tolerance on fiber length (m, default 1e-9) */
     int hold_mtu;             /* 1: MTU length held over a step; 0 (default): L + V (t - t0) */
     gs_muscle_layout layout;  /* default GS_MUSCLE_LAYOUT_BANDED (see docs/muscles.md) */
     long max_steps;           /* CVODE internal steps per physics step (default 5000) */
-    int restart_each_step;    /* 1 (default): CVodeReInit at every physics step; 0: only when a
+    int restart_each_step;    /* 1: CVodeReInit at every physics step; 0 (default): only when a
                                  system's excitation changed or the state was set, CVODE
                                  keeping its history otherwise, with one fresh retry of a
-                                 failed step: cheaper but much less accurate for the same
-                                 rtol (docs/muscles.md) */
+                                 failed step (docs/muscles.md: 3x cheaper at equal accuracy
+                                 with the per-muscle error norm) */
+    /* Additions; a zeroed field means the default. */
+    int finite_difference_jacobian; /* 1: 2x2 blocks by forward differences (2 extra muscle
+                                       evaluations each); 0 (default): analytic */
+    gs_muscle_solver linear_solver; /* default GS_MUSCLE_SOLVER_BLOCK (both layouts; BAND means
+                                       SUNDIALS' band LU, or dense LU per muscle) */
+    int library_vector_ops;   /* 1: the SUNDIALS library's serial vector operations; 0
+                                 (default): gaitsim's compiled ones (src/cvode_block.c) */
+    int wrms_norm_over_all;   /* 1: CVODE's error norm is the WRMS over all 2n states (one
+                                 muscle may then miss the tolerance by sqrt(n)); 0 (default):
+                                 the largest WRMS of one muscle's 2 states */
+    int keep_history_over_jumps; /* with restart_each_step 0: 1 = no CVodeReInit when an
+                                    excitation changes either (CVODE's error test meets the
+                                    jump); 0 (default): reinit then */
+    int max_order;            /* BDF order limit 1..5; 0: CVODE's 5 */
+    long jac_eval_frequency;  /* CVodeSetJacEvalFrequency; 0: CVODE's 51 */
+    long lsetup_frequency;    /* CVodeSetLSetupFrequency; 0: CVODE's 20 */
 } gs_muscle_options;
 
 void gs_muscle_options_default(gs_muscle_options *o);
