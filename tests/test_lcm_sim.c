@@ -3,14 +3,17 @@
  * its state streamed through memq://; every field decoded is compared with the simulation's
  * own accessors, and the pelvis quaternion, turned back into a matrix with the textbook
  * formula, with the pelvis rotation matrix, at poses that exercise each branch of the
- * matrix-to-quaternion conversion. */
+ * matrix-to-quaternion conversion. And gaitsim-sim, streaming into an LCM log, replays
+ * into a .mot equal to its own --out. */
 #include "gs_test.h"
 #include "gaitsim/muscle.h"
 #include "gaitsim/stream_msg.h"
+#include "gaitsim/storage.h"
 #include "gaitsim/stream_sim.h"
 
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 static gs_msg last_state;
 static long nstates;
@@ -130,8 +133,52 @@ TEST(published_state_is_the_simulation_state)
     gs_model_free(m);
 }
 
+/* The issue's check: gaitsim-sim streaming into an LCM log (the file:// provider writes
+ * one, as lcm-logger would) replays into a .mot equal to the run's own --out file. */
+TEST(logged_run_replays_to_the_runs_own_motion)
+{
+    char dir[] = "/tmp/gaitsim_lcm_sim_XXXXXX", cmd[1024], out[300], log[300], mot[300], err[512];
+    CHECK(mkdtemp(dir) != NULL, "temp dir");
+    CHECK(access("build/gaitsim-sim", X_OK) == 0, "build/gaitsim-sim missing: build it (make)");
+    snprintf(out, sizeof out, "%s/sim.mot", dir);
+    snprintf(log, sizeof log, "%s/run.lcm", dir);
+    snprintf(mot, sizeof mot, "%s/replay.mot", dir);
+    snprintf(cmd, sizeof cmd, "build/gaitsim-sim models/fullbody92.osim --duration 0.3 --excitation 0.1 --out %s "
+             "--lcm 'file://%s?mode=w' --lcm-hz 100 --lcm-required > %s/sim.txt 2>&1", out, log, dir);
+    CHECK(system(cmd) == 0, "%s", cmd);
+    gs_replay_result res;
+    CHECK(gs_replay_to_mot(log, mot, NULL, &res, err, sizeof err) == 0, "replay: %s", err);
+    gs_table *own = gs_storage_read(out, err, sizeof err), *rep = gs_storage_read(mot, err, sizeof err);
+    CHECK(own && rep, "read: %s", err);
+    gs_model *m = gs_model_load("models/fullbody92.osim", NULL, err, sizeof err);
+    if (own && rep && m) {
+        CHECK(own->nrow == 31 && rep->nrow == own->nrow && rep->ncol == own->ncol && own->ncol == m->ncoord,
+              "rows %d vs %d, columns %d vs %d", rep->nrow, own->nrow, rep->ncol, own->ncol);
+        CHECK(!own->in_degrees && rep->in_degrees, "radians in --out, degrees in the replay");
+        double worst = 0;
+        for (int i = 0; i < own->nrow && rep->nrow == own->nrow && rep->ncol == own->ncol; i++) {
+            CHECK_NEAR(rep->time[i], own->time[i], 1e-9, "time of row %d", i);
+            for (int c = 0; c < own->ncol; c++) {
+                CHECK(!strcmp(rep->labels[c], own->labels[c]), "column %d: %s vs %s", c, rep->labels[c], own->labels[c]);
+                double r = rep->values[i * rep->ncol + c];
+                if (m->coords[c].motion == GS_COORD_ROTATIONAL) r *= M_PI / 180;
+                double o = own->values[i * own->ncol + c];
+                worst = fmax(worst, fabs(r - o) / fmax(1, fabs(o)));
+            }
+        }
+        /* --out prints 10 significant digits. */
+        CHECK(worst < 1e-9, "largest difference %.3g", worst);
+    }
+    gs_table_free(own);
+    gs_table_free(rep);
+    gs_model_free(m);
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    CHECK(system(cmd) == 0, "cleanup");
+}
+
 int main(void)
 {
     RUN(published_state_is_the_simulation_state);
+    RUN(logged_run_replays_to_the_runs_own_motion);
     return TEST_SUMMARY();
 }

@@ -24,6 +24,7 @@
 #include "gaitsim/model.h"
 #include "gaitsim/msk.h"
 #include "gaitsim/sim.h"
+#include "gaitsim/stream_sim.h"
 #include "gaitsim/storage.h"
 #include "gaitsim/terrain.h"
 
@@ -40,7 +41,8 @@ static void usage(void)
 {
     fprintf(stderr, "usage: " PROG " MODEL [--duration S] [--dt DT] [--terrain flat|slippery:MU|uneven:H]\n"
                     "       [--seed N] [--init REF.mot[@T]] [--fix-pelvis] [--out traj.mot] [--json]\n"
-                    "       [--excitation VALUE|FILE.sto] [--pd-target NAME=RAD,...] [--out-states FILE.sto]\n");
+                    "       [--excitation VALUE|FILE.sto] [--pd-target NAME=RAD,...] [--out-states FILE.sto]\n"
+                    "       [--lcm [URL]] [--lcm-hz RATE] [--lcm-prefix P] [--lcm-required] (docs/lcm.md)\n");
 }
 
 static int parse_number(const char *flag, const char *text, double lo, double hi, double *out)
@@ -178,7 +180,12 @@ int main(int argc, char **argv)
     int json = 0;
     gs_sim_options opt;
     gs_sim_default_options(&opt);
+    gs_stream_flags lcm_flags = GS_STREAM_FLAGS_INIT;
+    char lcm_err[512];
     for (int i = 1; i < argc; i++) {
+        int lcm_arg = gs_stream_parse_flag(&lcm_flags, argc, argv, &i, lcm_err, sizeof lcm_err);
+        if (lcm_arg < 0) { fprintf(stderr, PROG ": %s\n", lcm_err); return 1; }
+        if (lcm_arg > 0) continue;
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--duration")) { if (parse_number(a, v, 0.0, 1e6, &duration)) return 1; i++; }
         else if (!strcmp(a, "--dt")) { if (parse_number(a, v, 1e-6, 0.1, &opt.dt)) return 1; i++; }
@@ -268,6 +275,11 @@ int main(int argc, char **argv)
     int nstate_col = 3 * m->nmuscle + nstiff;
     gs_table *states = out_states ? gs_table_alloc((int)(steps / every + 1), nstate_col) : NULL;
     if (out_states && !states) { fprintf(stderr, PROG ": out of memory\n"); return 1; }
+    gs_stream *lcm = gs_stream_open_flags(&lcm_flags, lcm_err, sizeof lcm_err);
+    if (lcm_flags.enabled && !lcm && lcm_flags.required) { fprintf(stderr, PROG ": %s\n", lcm_err); return 1; }
+    gs_stream_describe_sim(lcm, m, 0, NULL);
+    gs_stream_episode_start(lcm, 0, 0);
+    gs_stream_publish_sim(lcm, 0, 0, m, s, ms, u); /* the state at t = 0, as --out's first row */
     int rows = 0, non_foot = 0;
     double t0 = now();
     for (long i = 0; i <= steps && status == GS_SIM_OK && mstatus == GS_MSK_OK; i++) {
@@ -295,6 +307,7 @@ int main(int argc, char **argv)
             status = gs_sim_step(s);
         }
         non_foot |= gs_sim_non_foot_contacts(s) > 0;
+        gs_stream_publish_sim(lcm, 0, 0, m, s, ms, u);
     }
     double wall = now() - t0, sim_time = gs_sim_time(s);
     gs_pose pelvis;
@@ -306,6 +319,10 @@ int main(int argc, char **argv)
                 mstatus != GS_MSK_OK ? gs_msk_status_text(mstatus) : status == GS_SIM_NONFINITE ? "the state went non-finite"
                                                                                                : "the state exploded",
                 sim_time);
+
+    if (status != GS_SIM_OK || mstatus != GS_MSK_OK) gs_stream_episode_fall(lcm, 0, 0, sim_time, status_name);
+    gs_stream_episode_end(lcm, 0, 0, sim_time, status == GS_SIM_OK && mstatus == GS_MSK_OK);
+    gs_stream_close(lcm);
 
     int rc = 0;
     if (traj) {
