@@ -15,11 +15,14 @@ if [ "${GS_NETNS_INSIDE:-}" != 1 ]; then
     if ! command -v unshare >/dev/null 2>&1; then
         echo "skipped: unshare(1) is not installed"; exit 77
     fi
-    if ! unshare -n true 2>/dev/null; then
-        echo "skipped: network namespaces are not permitted here (unshare -n failed; needs root or user namespaces)"
+    # As root a network namespace alone; otherwise inside a user namespace, where allowed.
+    if unshare -n true 2>/dev/null; then how=-n
+    elif unshare -rn true 2>/dev/null; then how=-rn
+    else
+        echo "skipped: network namespaces are not permitted here (unshare -n and unshare -rn failed)"
         exit 77
     fi
-    GS_NETNS_INSIDE=1 exec unshare -n sh "$0" "$@"
+    GS_NETNS_INSIDE=1 exec unshare $how sh "$0" "$@"
 fi
 
 ip link set lo up || { echo "cannot bring lo up in the namespace"; exit 1; }
