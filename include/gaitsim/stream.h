@@ -19,10 +19,16 @@
  * PREFIX/MODEL_REQUEST (one prefix per run, default "GAITSIM"); the message types are
  * lcm/<name>.lcm, generated into build/gen/gaitsim_<name>.h.
  *
- * Publishing never blocks: LCM's UDP multicast send is one sendmsg per message, model
- * requests are polled with lcm_handle_timeout(0) (on udpm they arrive on the port one
- * above the stream's, gs_stream_request_url), and a failed send is counted (one warning
- * on stderr) while the run goes on. */
+ * Simulations use gaitsim/stream_sim.h: gs_stream_publish_sim(lcm, env, episode, m, sim,
+ * msk, u) once per step.
+ *
+ * Publishing never blocks: with a network provider the caller's thread only encodes into
+ * a 64-slot queue that a sender thread empties with lcm_publish (a full queue drops and
+ * counts the message); model requests are polled with lcm_handle_timeout(0) (on udpm they
+ * arrive on the port one above the stream's, gs_stream_request_url); a failed send is
+ * counted (one warning on stderr) while the run goes on. One thread publishes: the
+ * functions are not meant to be called from several threads at once. memq:// sends
+ * inline, so a test sees a message as soon as the call returns. */
 #ifndef GAITSIM_STREAM_H
 #define GAITSIM_STREAM_H
 
