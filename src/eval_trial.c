@@ -426,6 +426,13 @@ int gs_eval_trial(const gs_trial_spec *s, gs_trial_result *r, char *err, size_t 
     int stiff_coord[2][GS_EVAL_NSTIFF];
     for (int f = 0; f < 2; f++)
         for (int j = 0; j < GS_EVAL_NSTIFF; j++) stiff_coord[f][j] = gs_model_coord(m, STIFF_COORDS[f][j]);
+    int stiff_list[2 * GS_EVAL_NSTIFF], stiff_slot[2 * GS_EVAL_NSTIFF], nstiff = 0;
+    for (int f = 0; f < 2; f++)
+        for (int j = 0; j < GS_EVAL_NSTIFF; j++)
+            if (stiff_coord[f][j] >= 0) {
+                stiff_list[nstiff] = stiff_coord[f][j];
+                stiff_slot[nstiff++] = f * GS_EVAL_NSTIFF + j;
+            }
     double neutral[2] = {gs_eval_foot_neutral(m, GS_FOOT_R), gs_eval_foot_neutral(m, GS_FOOT_L)};
     double K_held[2][GS_EVAL_NSTIFF];
     for (int f = 0; f < 2; f++)
@@ -463,13 +470,13 @@ int gs_eval_trial(const gs_trial_spec *s, gs_trial_result *r, char *err, size_t 
             memcpy(R.cop + ((size_t)i * 2 + f) * 3, fc->cop, 3 * sizeof(double));
             R.foot[(size_t)f * R.cap + i] = gs_eval_foot_angle(m, kin, f, neutral[f]);
         }
-        if (i % s->stiffness_every == 0)
-            for (int f = 0; f < 2; f++)
-                for (int j = 0; j < GS_EVAL_NSTIFF; j++) {
-                    double K = NAN;
-                    if (stiff_coord[f][j] >= 0 && gs_msk_joint_stiffness(msk, &stiff_coord[f][j], 1, &K)) K = NAN;
-                    K_held[f][j] = K / RAD2DEG; /* N m/rad -> N m/deg */
-                }
+        if (i % s->stiffness_every == 0 && nstiff > 0) {
+            double K[2 * GS_EVAL_NSTIFF];
+            if (gs_msk_joint_stiffness(msk, stiff_list, nstiff, K))
+                for (int q2 = 0; q2 < nstiff; q2++) K[q2] = NAN;
+            for (int q2 = 0; q2 < nstiff; q2++)
+                K_held[stiff_slot[q2] / GS_EVAL_NSTIFF][stiff_slot[q2] % GS_EVAL_NSTIFF] = K[q2] / RAD2DEG; /* N m/deg */
+        }
         for (int f = 0; f < 2; f++)
             for (int j = 0; j < GS_EVAL_NSTIFF; j++) R.stiff[((size_t)f * 3 + j) * R.cap + i] = K_held[f][j];
         r_track_sum += reward; /* the "standard" objective: r_total = r_track */

@@ -1,13 +1,16 @@
 /* gaitsim-eval: the paper's experiments as batch jobs, its measures and its statistics
  * (Koo, Hwangbo & Koo, Sci Rep 2023; issue 7).
  *
- * For now only --stats works: it reads survival counts (controllers x conditions) from a
- * CSV file and prints the survival table with the paper's tests under it. The scenario
- * runs (--model, --policy, --scenario, ...) need the gait task and trained controllers;
- * they will fill the same survival_table from their trials and reuse report_text and
- * report_json, so that a rerun and a re-analysis of published counts print alike.
+ * Two modes that print alike (report_text, report_json):
+ *   --stats COUNTS.csv   survival counts given in a file (published tables re-analysed);
+ *   --scenario ...       the experiment itself: every controller x condition x trial is run
+ *                        (gs_eval_trial, in a thread pool: each trial depends only on its
+ *                        seed), the survival table is filled from the trials, and the
+ *                        measures go to DIR/summary.json, DIR/trials.csv and the figures.
+ * docs/evaluation.md describes both.
  *
- * Exit status: 0 done, 1 bad input file, 2 bad command line or a mode not available yet. */
+ * Exit status: 0 done, 1 bad input file (model, reference, checkpoint, counts) or an
+ * output that could not be written, 2 bad command line. */
 #include "gaitsim/checkpoint.h"
 #include "gaitsim/eval.h"
 #include "gaitsim/stats.h"
@@ -43,14 +46,23 @@ static const char usage_text[] =
     "  gaitsim-eval --model M --policy NAME=CHECKPOINT [--policy NAME=CHECKPOINT ...]\n"
     "               --scenario flat|slippery|uneven [--friction LIST] [--height-scale LIST]\n"
     "               [--trials N] [--duration S] [--seed S] [--threads T] --out DIR\n"
-    "               [--record NAME:CONDITION:TRIAL]\n"
-    "      (not yet available) Runs one of the paper's experiments on a set of controllers:\n"
-    "      flat (mu 0.8, kinematic checks), slippery (5 m run-in at mu 0.8, then each mu of\n"
-    "      --friction, default 0.20,0.25,0.30,0.35,0.40, 100 trials of 20 s), uneven (5 m\n"
-    "      flat, then Perlin terrain at each --height-scale, default 0.01,0.02,0.03,0.04 m,\n"
-    "      10 trials of 20 s). Prints the survival table with the tests above under it and\n"
-    "      writes DIR/summary.json, DIR/trials.csv and the figures; --record writes that\n"
-    "      trial's coordinates (.mot) and muscle states (.sto).\n";
+    "               [--record NAME:CONDITION:TRIAL] [--reference MOT] [--emg STO]\n"
+    "               [--stiffness-every K] [--alpha A]\n"
+    "      Runs one of the paper's experiments on a set of controllers (checkpoints of the\n"
+    "      gait task on model M; each acts by its policy mean): flat (mu 0.8, or --friction),\n"
+    "      slippery (5 m run-in at mu 0.8, then each mu of --friction, default\n"
+    "      0.20,0.25,0.30,0.35,0.40, 100 trials), uneven (5 m flat, then Perlin terrain at\n"
+    "      each --height-scale, default 0.01,0.02,0.03,0.04 m, 10 trials; flat: 10 trials).\n"
+    "      Trials last S seconds (default 20); trial k of condition j starts at a phase of\n"
+    "      the reference (and, uneven, on a terrain) drawn from a seed made of --seed\n"
+    "      (default 1), j and k: the same for every controller, recorded in trials.csv,\n"
+    "      and the results do not depend on --threads (default 1). Prints the survival\n"
+    "      table with the tests above under it and one-way ANOVAs of the measures across\n"
+    "      controllers; writes DIR/summary.json, DIR/trials.csv and DIR/*.svg; --record\n"
+    "      writes that trial's coordinates (record_NAME_CONDITION_TRIAL.mot, degrees) and\n"
+    "      muscle states (..._states.sto) for OpenSim. --reference defaults to\n"
+    "      data/walk_<model file name>.mot, --emg to data/electromyography.sto (\"\": none);\n"
+    "      joint stiffness is sampled every K control steps (default 1).\n";
 
 /* ---- the survival table ---- */
 
@@ -506,6 +518,7 @@ typedef struct {
     pthread_mutex_t lock;
     int done, falls, total, failures;
     int first_ok;          /* a trial that ran: the joint list comes from it */
+    double simulated;      /* seconds simulated so far (falls end a trial early) */
     struct timespec t0;
 } run_state;
 
@@ -546,6 +559,7 @@ static void trial_job(void *ctx, int i)
     S->failures += rc != 0;
     S->done++;
     S->falls += rc == 0 && !S->res[i].survived;
+    if (rc == 0) S->simulated += S->res[i].survived ? o->duration : S->res[i].fall_time;
     progress(S);
     pthread_mutex_unlock(&S->lock);
 }
@@ -969,8 +983,8 @@ static int scenario_mode(run_options *o)
     gs_pool_run(pool, S.total, trial_job, &S);
     gs_pool_destroy(pool);
     double wall = seconds_since(&S.t0);
-    fprintf(stderr, "gaitsim-eval: %d trials in %.2f s wall (%.1f simulated s per wall s)\n", S.total, wall,
-            wall > 0 ? o->duration * S.total / wall : 0);
+    fprintf(stderr, "gaitsim-eval: %d trials, %.2f s simulated in %.2f s wall (%.3f wall s per simulated s)\n",
+            S.total, S.simulated, wall, S.simulated > 0 ? wall / S.simulated : 0);
     for (int i = 0; i < S.total; i++)
         if (S.failed[i]) fprintf(stderr, "gaitsim-eval: trial %d: %s\n", i, S.errs[i]);
     while (S.first_ok < S.total - 1 && S.failed[S.first_ok]) S.first_ok++;
