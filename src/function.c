@@ -7,7 +7,6 @@
  * function continues along the end tangent. NaturalCubicSpline uses zero second
  * derivatives at the ends. Both store y_i + b_i t + c_i t^2 + d_i t^3 on [x_i, x_i+1]. */
 #include "gaitsim/model.h"
-#include "function.h"
 
 #include <stdlib.h>
 

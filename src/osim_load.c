@@ -9,7 +9,6 @@
  * wrapping and constraints are warnings (their effect is lost). Every error names the
  * file, the line and what was expected. */
 #include "gaitsim/model.h"
-#include "function.h"
 #include "mat3.h"
 
 #include <libxml/parser.h>

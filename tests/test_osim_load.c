@@ -2,7 +2,6 @@
  * exact answers, and subject scaling. */
 #include "gaitsim/kinematics.h"
 #include "gs_test.h"
-#include "../src/function.h"
 
 #include <stdlib.h>
 #include <string.h>

@@ -13,6 +13,8 @@
  * decision and number is explained in models/README.md. Output files are written
  * atomically (temporary file, fsync, rename). Errors name the file, line and what was
  * expected, and exit with status 1 before anything is written. */
+#include "gaitsim/model.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <libxml/parser.h>
@@ -503,57 +505,19 @@ static transform joint_at_zero(const xmlNode *joint, const char *parent_body, co
     return X;
 }
 
-/* Forsythe, Malcolm & Moler (1977), Computer Methods for Mathematical Computations,
- * routines SPLINE and SEVAL: the cubic spline OpenSim's SimmSpline evaluates (end
- * conditions: third derivatives matching the cubics through the first and last four
- * knots). Returns the spline's value at t, which must lie within the knots. */
+/* Value at t of OpenSim's SimmSpline through the knots (the library's spline, the one
+ * the loader evaluates); t must lie within the knots. */
 static double simm_spline_value(const double *x, const double *y, int n, double t, const xmlNode *where)
 {
-    enum { MAXK = 64 };
-    double b[MAXK], c[MAXK], d[MAXK];
-    if (n < 2 || n > MAXK) die_at(where, "expected 2 to %d spline knots, found %d", MAXK, n);
+    if (n < 2) die_at(where, "expected at least 2 spline knots, found %d", n);
     for (int i = 1; i < n; i++)
         if (!(x[i] > x[i - 1])) die_at(where, "expected strictly increasing spline <x> knots");
     if (t < x[0] || t > x[n - 1]) die_at(where, "the spline's knots [%g, %g] do not contain %g", x[0], x[n - 1], t);
-    int nm1 = n - 1;
-    if (n == 2) {
-        b[0] = (y[1] - y[0]) / (x[1] - x[0]);
-        c[0] = d[0] = 0;
-    } else {
-        d[0] = x[1] - x[0];
-        c[1] = (y[1] - y[0]) / d[0];
-        for (int i = 1; i < nm1; i++) {
-            d[i] = x[i + 1] - x[i];
-            b[i] = 2.0 * (d[i - 1] + d[i]);
-            c[i + 1] = (y[i + 1] - y[i]) / d[i];
-            c[i] = c[i + 1] - c[i];
-        }
-        b[0] = -d[0];
-        b[nm1] = -d[n - 2];
-        c[0] = c[nm1] = 0;
-        if (n > 3) {
-            c[0] = c[2] / (x[3] - x[1]) - c[1] / (x[2] - x[0]);
-            c[nm1] = c[n - 2] / (x[nm1] - x[n - 3]) - c[n - 3] / (x[n - 2] - x[n - 4]);
-            c[0] = c[0] * d[0] * d[0] / (x[3] - x[0]);
-            c[nm1] = -c[nm1] * d[n - 2] * d[n - 2] / (x[nm1] - x[n - 4]);
-        }
-        for (int i = 1; i <= nm1; i++) {
-            double f = d[i - 1] / b[i - 1];
-            b[i] -= f * d[i - 1];
-            c[i] -= f * c[i - 1];
-        }
-        c[nm1] /= b[nm1];
-        for (int i = n - 2; i >= 0; i--) c[i] = (c[i] - d[i] * c[i + 1]) / b[i];
-        for (int i = 0; i < nm1; i++) {
-            b[i] = (y[i + 1] - y[i]) / d[i] - d[i] * (c[i + 1] + 2.0 * c[i]);
-            d[i] = (c[i + 1] - c[i]) / d[i];
-            c[i] *= 3.0;
-        }
-    }
-    int i = 0;
-    while (i < n - 2 && t >= x[i + 1]) i++;
-    double dx = t - x[i];
-    return y[i] + dx * (b[i] + dx * (c[i] + dx * d[i]));
+    gs_function f;
+    if (gs_function_spline_init(&f, GS_FN_SIMM_SPLINE, n, x, y) < 0) die_at(where, "out of memory");
+    double v = gs_function_value(&f, t);
+    gs_function_free(&f);
+    return v;
 }
 
 /* The <... name="function"> element of a TransformAxis. */

@@ -35,6 +35,14 @@ typedef struct {
 double gs_function_value(const gs_function *f, double x);
 double gs_function_deriv(const gs_function *f, double x); /* df/dx */
 
+void gs_function_constant(gs_function *f, double value);
+void gs_function_linear(gs_function *f, double slope, double intercept);
+/* Copies n >= 2 knots (x strictly increasing: the caller checks) and computes the cubic
+ * coefficients of a GS_FN_SIMM_SPLINE or GS_FN_NATURAL_SPLINE. Returns 0, or -1 (n < 2,
+ * out of memory). gs_function_free releases a spline's knots. */
+int gs_function_spline_init(gs_function *f, gs_function_type type, int n, const double *x, const double *y);
+void gs_function_free(gs_function *f);
+
 /* ---- bodies, joints, coordinates ---- */
 typedef struct {
     char name[GS_NAME_MAX];
