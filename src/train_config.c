@@ -321,7 +321,10 @@ int gs_train_resolve(const gs_train_conf *c, gs_train_settings *s, char *err, si
         return bad(e, err, errsz, "standard, ACT, STIF0, STIF1, STIF2, STIF3 or ACT-random");
     gs_objective preset = *o;
     if (apply_objective_keys(c, o, err, errsz)) return -1;
-    if (!same_objective(o, &preset)) snprintf(o->name, sizeof o->name, "custom");
+    if (!same_objective(o, &preset)) {
+        memset(o->name, 0, sizeof o->name);
+        snprintf(o->name, sizeof o->name, "custom");
+    }
 
     if ((e = find_entry(c, "model")) && to_path(e, s->model, err, errsz)) return -1;
     if ((e = find_entry(c, "reference")) && to_path(e, s->reference, err, errsz)) return -1;

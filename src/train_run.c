@@ -274,6 +274,7 @@ int gs_train_done(const gs_train *t) { return t->ppo->update >= t->ppo->cfg.tota
 gs_ppo *gs_train_ppo(gs_train *t) { return t->ppo; }
 const gs_train_settings *gs_train_settings_of(const gs_train *t) { return &t->s; }
 const gs_model *gs_train_model(const gs_train *t) { return t->model; }
+const gs_reference *gs_train_reference(const gs_train *t) { return t->ref; }
 
 int gs_train_checkpoint(gs_train *t, char *err, size_t errsz)
 {

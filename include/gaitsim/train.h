@@ -96,7 +96,8 @@ int gs_train_done(const gs_train *t);
 int gs_train_checkpoint(gs_train *t, char *err, size_t errsz);
 gs_ppo *gs_train_ppo(gs_train *t);
 const gs_train_settings *gs_train_settings_of(const gs_train *t);
-const gs_model *gs_train_model(const gs_train *t); /* NULL for the pendulum */
+const gs_model *gs_train_model(const gs_train *t);         /* NULL for the pendulum */
+const gs_reference *gs_train_reference(const gs_train *t); /* NULL for the pendulum */
 void gs_train_close(gs_train *t);
 
 #endif

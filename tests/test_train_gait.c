@@ -1,0 +1,441 @@
+/* test_train_gait.c: gaitsim-train's run logic (gaitsim/train.h) on the gait task: the
+ * state and action layouts against the paper's list, settings files, learning on planar18,
+ * bitwise resume, and ACT fine-tuning. */
+#include "gaitsim/checkpoint.h"
+#include "gaitsim/train.h"
+#include "gs_test.h"
+
+#include <math.h>
+
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+static char tmpdir[] = "/tmp/gs_test_train_XXXXXX";
+
+static void path_in(char *out, size_t n, const char *name) { snprintf(out, n, "%s/%s", tmpdir, name); }
+
+/* ---- layouts (Koo et al. 2023, Methods: "The input state ... was a vector of 72 values") ---- */
+
+static const char *const FULLBODY_JOINTS[25] = {
+    "hip_flexion_r", "hip_adduction_r", "hip_rotation_r", "knee_angle_r", "ankle_angle_r", "subtalar_angle_r",
+    "mtp_angle_r", "hip_flexion_l", "hip_adduction_l", "hip_rotation_l", "knee_angle_l", "ankle_angle_l",
+    "subtalar_angle_l", "mtp_angle_l", "lumbar_extension", "lumbar_bending", "lumbar_rotation", "arm_flex_r",
+    "arm_add_r", "arm_rot_r", "elbow_flex_r", "arm_flex_l", "arm_add_l", "arm_rot_l", "elbow_flex_l"};
+
+static int in_list(const char *name, const char *const *list, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (!strcmp(name, list[i])) return 1;
+    return 0;
+}
+
+/* Checks obs names: root rotations, angular/linear velocity, height, joints, speeds, GRF, COP. */
+static void check_obs_layout(const gs_model *m, const char *const *root, int nroot, const char *const *joints,
+                             int njoint, const char *axes)
+{
+    int d = (int)strlen(axes), nw = d == 3 ? 3 : 1;
+    char buf[96], want[128];
+    int i = 0;
+    for (int k = 0; k < nroot; k++, i++)
+        CHECK(!strcmp(gs_gait_obs_name(m, i, buf, sizeof buf), root[k]), "obs %d is %s, expected %s", i, buf, root[k]);
+    for (int k = 0; k < nw; k++, i++) {
+        snprintf(want, sizeof want, "pelvis_angvel_%c", nw == 3 ? "xyz"[k] : 'z');
+        CHECK(!strcmp(gs_gait_obs_name(m, i, buf, sizeof buf), want), "obs %d is %s, expected %s", i, buf, want);
+    }
+    for (int k = 0; k < d; k++, i++) {
+        snprintf(want, sizeof want, "pelvis_vel_%c", axes[k]);
+        CHECK(!strcmp(gs_gait_obs_name(m, i, buf, sizeof buf), want), "obs %d is %s, expected %s", i, buf, want);
+    }
+    CHECK(!strcmp(gs_gait_obs_name(m, i, buf, sizeof buf), "pelvis_height"), "obs %d is %s", i, buf);
+    i++;
+    int first_joint = i, seen = 0;
+    for (int k = 0; k < njoint; k++, i++) seen += in_list(gs_gait_obs_name(m, i, buf, sizeof buf), joints, njoint);
+    CHECK(seen == njoint, "%d of the %d joint angles found at %d..", seen, njoint, first_joint);
+    for (int k = 0; k < njoint; k++, i++) {
+        char angle[96];
+        gs_gait_obs_name(m, first_joint + k, angle, sizeof angle);
+        snprintf(want, sizeof want, "%s_speed", angle);
+        CHECK(!strcmp(gs_gait_obs_name(m, i, buf, sizeof buf), want), "obs %d is %s, expected %s", i, buf, want);
+    }
+    for (int q = 0; q < 2; q++)
+        for (int f = 0; f < 2; f++)
+            for (int k = 0; k < d; k++, i++) {
+                snprintf(want, sizeof want, "%s_%c_%c", q ? "cop" : "grf", f ? 'l' : 'r', axes[k]);
+                CHECK(!strcmp(gs_gait_obs_name(m, i, buf, sizeof buf), want), "obs %d is %s, expected %s", i, buf,
+                      want);
+            }
+    CHECK(i == gs_gait_obs_size(m), "the names cover %d entries, the observation has %d", i, gs_gait_obs_size(m));
+}
+
+TEST(fullbody92_state_and_action_match_the_paper)
+{
+    char err[512];
+    gs_model *m = gs_model_load("models/fullbody92.osim", NULL, err, sizeof err);
+    CHECK(m, "%s", err);
+    if (!m) return;
+    CHECK(gs_gait_obs_size(m) == 72, "state has %d values, the paper 72", gs_gait_obs_size(m));
+    CHECK(gs_gait_action_size(m) == 100, "action has %d values, the paper 100", gs_gait_action_size(m));
+    static const char *const root[3] = {"pelvis_tilt", "pelvis_list", "pelvis_rotation"};
+    check_obs_layout(m, root, 3, FULLBODY_JOINTS, 25, "xyz");
+    char buf[96];
+    int excitations = 0;
+    for (int i = 0; i < 92; i++) {
+        gs_gait_action_name(m, i, buf, sizeof buf);
+        excitations += !strncmp(buf, "excitation_", 11) && gs_model_muscle(m, buf + 11) == i;
+    }
+    CHECK(excitations == 92, "%d of the first 92 actions are the muscles' excitations in order", excitations);
+    static const char *const arms[8] = {"arm_flex_r", "arm_add_r", "arm_rot_r", "elbow_flex_r",
+                                        "arm_flex_l", "arm_add_l", "arm_rot_l", "elbow_flex_l"};
+    int shoulders = 0, elbows = 0;
+    for (int i = 92; i < 100; i++) {
+        gs_gait_action_name(m, i, buf, sizeof buf);
+        int ok = !strncmp(buf, "target_", 7) && in_list(buf + 7, arms, 8);
+        CHECK(ok, "action %d is %s, expected an arm position target", i, buf);
+        shoulders += ok && !strncmp(buf + 7, "arm_", 4);
+        elbows += ok && !strncmp(buf + 7, "elbow_", 6);
+    }
+    CHECK(shoulders == 6 && elbows == 2, "%d shoulder and %d elbow targets, the paper 6 and 2", shoulders, elbows);
+    gs_model_free(m);
+}
+
+TEST(planar18_state_and_action_are_the_sagittal_subset)
+{
+    char err[512];
+    gs_model *m = gs_model_load("models/planar18.osim", NULL, err, sizeof err);
+    CHECK(m, "%s", err);
+    if (!m) return;
+    /* 1 + (1 + 2) + 1 + 7 + 7 + 2 x 2 + 2 x 2 */
+    CHECK(gs_gait_obs_size(m) == 27, "state has %d values, expected 27", gs_gait_obs_size(m));
+    CHECK(gs_gait_action_size(m) == 18, "action has %d values, expected 18 excitations", gs_gait_action_size(m));
+    static const char *const root[1] = {"pelvis_tilt"};
+    static const char *const joints[7] = {"hip_flexion_r", "knee_angle_r", "ankle_angle_r", "hip_flexion_l",
+                                          "knee_angle_l", "ankle_angle_l", "lumbar_extension"};
+    check_obs_layout(m, root, 1, joints, 7, "xy");
+    gs_model_free(m);
+}
+
+/* ---- settings ---- */
+
+static void write_file(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "w");
+    if (f) {
+        fputs(text, f);
+        fclose(f);
+    }
+}
+
+TEST(config_files_name_file_and_line_and_round_trip)
+{
+    char path[256], err[2048];
+    path_in(path, sizeof path, "bad.conf");
+    write_file(path, "# comment\nmodel = models/planar18.osim\nenvs = many\n");
+    gs_train_conf c = {0};
+    gs_train_settings s;
+    CHECK(gs_train_conf_read(&c, path, err, sizeof err) == 0, "%s", err);
+    CHECK(gs_train_resolve(&c, &s, err, sizeof err) == -1, "a bad value is accepted");
+    char want[300];
+    snprintf(want, sizeof want, "%s:3: envs expects an integer", path);
+    CHECK(strstr(err, want) != NULL, "message \"%s\" does not name %s", err, want);
+
+    write_file(path, "model = models/planar18.osim\nwidth: 3\n");
+    memset(&c, 0, sizeof c);
+    CHECK(gs_train_conf_read(&c, path, err, sizeof err) == -1, "a line without = is accepted");
+    snprintf(want, sizeof want, "%s:2: expected `key = value`", path);
+    CHECK(strstr(err, want) != NULL, "message \"%s\"", err);
+    write_file(path, "modle = x\n");
+    memset(&c, 0, sizeof c);
+    CHECK(gs_train_conf_read(&c, path, err, sizeof err) == -1 && strstr(err, ":1: unknown key \"modle\""),
+          "unknown key: %s", err);
+
+    /* flags after the file win; weights refine the preset whatever the order */
+    write_file(path, "weights = 0.5,0.5,0\nmodel = models/planar18.osim\nobjective = STIF2\nenvs = 4\n");
+    memset(&c, 0, sizeof c);
+    CHECK(gs_train_conf_read(&c, path, err, sizeof err) == 0, "%s", err);
+    gs_train_conf_set(&c, "envs", "6", "--envs", err, sizeof err);
+    gs_train_conf_set(&c, "stiffness_unit", "rad", "--stiffness-unit", err, sizeof err);
+    CHECK(gs_train_resolve(&c, &s, err, sizeof err) == 0, "%s", err);
+    const gs_objective *o = &s.gait.objective;
+    CHECK(s.ppo.n_envs == 6, "envs %d, the flag said 6", s.ppo.n_envs);
+    CHECK(o->w_track == 0.5 && o->w_act == 0.5 && o->w_stiff == 0 && o->stiff_target[1] == 7.5 &&
+              o->unit == GS_STIFFNESS_NM_PER_RAD && !strcmp(o->name, "custom"),
+          "objective %s %g %g %g target %g unit %d", o->name, o->w_track, o->w_act, o->w_stiff, o->stiff_target[1],
+          (int)o->unit);
+    CHECK(!strcmp(s.reference, "models/../data/walk_planar18.mot"), "default reference %s", s.reference);
+
+    /* what config.txt holds reads back to the same settings */
+    char out[256];
+    path_in(out, sizeof out, "roundtrip.txt");
+    CHECK(gs_train_write_config(&s, out, err, sizeof err) == 0, "%s", err);
+    gs_train_conf c2 = {0};
+    gs_train_settings s2;
+    CHECK(gs_train_conf_read(&c2, out, err, sizeof err) == 0 && gs_train_resolve(&c2, &s2, err, sizeof err) == 0,
+          "%s", err);
+    CHECK(!memcmp(&s.ppo, &s2.ppo, sizeof s.ppo), "PPO settings differ after the round trip");
+    CHECK(!memcmp(&s.gait, &s2.gait, sizeof s.gait), "task settings differ after the round trip");
+    CHECK(!strcmp(s.model, s2.model) && !strcmp(s.reference, s2.reference), "paths differ");
+}
+
+/* ---- training runs ---- */
+
+/* planar18 with few environments and short episodes. */
+static int small_settings(gs_train_settings *s, int envs, int steps, const char *hidden, const char *extra_key,
+                          const char *extra_value)
+{
+    gs_train_conf c = {0};
+    char err[2048], v[32];
+    gs_train_conf_set(&c, "model", "models/planar18.osim", "test", err, sizeof err);
+    snprintf(v, sizeof v, "%d", envs);
+    gs_train_conf_set(&c, "envs", v, "test", err, sizeof err);
+    snprintf(v, sizeof v, "%d", steps);
+    gs_train_conf_set(&c, "steps_per_env", v, "test", err, sizeof err);
+    gs_train_conf_set(&c, "episode_s", "0.5", "test", err, sizeof err);
+    gs_train_conf_set(&c, "hidden", hidden, "test", err, sizeof err);
+    gs_train_conf_set(&c, "lr", "1e-3", "test", err, sizeof err);
+    gs_train_conf_set(&c, "seed", "7", "test", err, sizeof err);
+    if (extra_key) gs_train_conf_set(&c, extra_key, extra_value, "test", err, sizeof err);
+    if (gs_train_resolve(&c, s, err, sizeof err)) {
+        printf("  %s\n", err);
+        return -1;
+    }
+    return 0;
+}
+
+/* Opens the run, does `updates` updates (all when < 0), closes it; rows into prog. */
+static int run(const gs_train_settings *s, const char *dir, int resume, int updates, gs_train_progress *prog)
+{
+    char err[2048];
+    gs_train *t = gs_train_open(s, dir, resume, err, sizeof err);
+    if (!t) {
+        printf("  %s\n", err);
+        return -1;
+    }
+    int rc = 0;
+    for (int k = 0; (updates < 0 || k < updates) && !gs_train_done(t); k++) {
+        gs_train_progress g;
+        if (gs_train_update(t, &g, err, sizeof err)) {
+            printf("  %s\n", err);
+            rc = -1;
+            break;
+        }
+        if (prog) prog[gs_train_ppo(t)->update - 1] = g;
+    }
+    if (gs_train_checkpoint(t, err, sizeof err)) rc = -1;
+    gs_train_close(t);
+    return rc;
+}
+
+/* The whole content of a file (NULL when unreadable); *n its size. */
+static unsigned char *slurp(const char *path, size_t *n)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long len = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    unsigned char *d = len > 0 ? malloc((size_t)len) : NULL;
+    if (d && fread(d, 1, (size_t)len, f) != (size_t)len) {
+        free(d);
+        d = NULL;
+    }
+    fclose(f);
+    *n = (size_t)len;
+    return d;
+}
+
+/* The controller of t run over the same steps for every call: environment e starts at
+ * phase e / n_envs of the reference with friction 0.8 and takes `steps` control steps (or
+ * until it falls) with actions mean + std z, z from stream e of noise_seed (the policy
+ * PPO trains, with common random numbers). Writes the mean r_track per step of the
+ * horizon (0 after a fall) and the mean over the steps taken of sum_i a_i^2. */
+static void evaluate(gs_train *t, int steps, uint64_t noise_seed, double *r_track, double *sq_act)
+{
+    gs_ppo *p = gs_train_ppo(t);
+    int D = p->obs_size, A = p->action_size;
+    float obs[D], x[D], act[A];
+    double period = gs_reference_period(gs_train_reference(t));
+    gs_gait_stats st, drop;
+    memset(&st, 0, sizeof st);
+    for (int e = 0; e < p->cfg.n_envs; e++) {
+        gs_env *env = p->envs[e];
+        gs_rng rng;
+        gs_rng_seed(&rng, noise_seed, (uint64_t)e);
+        memset(&drop, 0, sizeof drop);
+        gs_gait_take_stats(env, &drop);
+        gs_gait_reset_at(env, period * e / p->cfg.n_envs, 0.8, obs);
+        for (int k = 0; k < steps; k++) {
+            gs_normaliser_apply(&p->norm, obs, x, 1);
+            const float *mean = gs_mlp_forward(&p->agent.pi, &p->pi_cache, x, 1);
+            for (int i = 0; i < A; i++) act[i] = mean[i] + expf(p->agent.log_std[i]) * (float)gs_rng_normal(&rng);
+            float reward;
+            if (env->step(env, act, obs, &reward) != GS_STEP_CONTINUE) break;
+        }
+        gs_gait_take_stats(env, &st);
+    }
+    *r_track = st.sum.r_track / ((double)p->cfg.n_envs * steps);
+    *sq_act = st.sum_sq_activation / (double)st.steps;
+}
+
+/* Opens a fresh run, evaluates its starting controller, trains it to the end, evaluates
+ * it again over the same steps; *rollout_sq: mean sum_i a_i^2 of the rollouts after the
+ * first (whose samples all come from the starting controller). */
+static int train_and_evaluate(const gs_train_settings *s, const char *dir, double before[2], double after[2],
+                              double *rollout_sq)
+{
+    char err[2048];
+    gs_train *t = gs_train_open(s, dir, 0, err, sizeof err);
+    if (!t) {
+        printf("  %s\n", err);
+        return -1;
+    }
+    evaluate(t, 50, 99, &before[0], &before[1]);
+    int rc = 0, n = 0;
+    double sq = 0;
+    while (!gs_train_done(t) && !rc) {
+        gs_train_progress g;
+        rc = gs_train_update(t, &g, err, sizeof err);
+        if (g.ppo.update > 1) {
+            sq += g.mean_sq_activation;
+            n++;
+        }
+    }
+    *rollout_sq = n ? sq / n : NAN;
+    if (rc) printf("  %s\n", err);
+    evaluate(t, 50, 99, &after[0], &after[1]);
+    if (!rc && gs_train_checkpoint(t, err, sizeof err)) rc = -1;
+    gs_train_close(t);
+    return rc;
+}
+
+TEST(short_planar18_run_raises_r_track)
+{
+    gs_train_settings s;
+    if (small_settings(&s, 8, 50, "64,64", "updates", "20")) { CHECK(0, "settings"); return; }
+    char dir[256];
+    path_in(dir, sizeof dir, "learn");
+    double before[2], after[2], sq;
+    CHECK(train_and_evaluate(&s, dir, before, after, &sq) == 0, "training run");
+    printf("  mean r_track over 8 x 50 steps (0 after a fall): %.4f at the start, %.4f after 20 updates\n",
+           before[0], after[0]);
+    CHECK(after[0] > before[0] + 0.02, "r_track went from %.4f to %.4f", before[0], after[0]);
+}
+
+/* Counts the rows of a progress.csv after the header and checks their update numbers are
+ * 1, 2, ...; copies row `want` (1-based update) without its timing columns into out. */
+static int csv_rows(const char *path, int want, char *out, size_t n)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) return -1;
+    char line[4096];
+    int rows = 0, ok = 1;
+    if (!fgets(line, sizeof line, f) || strcmp(line, GS_TRAIN_CSV_HEADER)) ok = 0;
+    while (fgets(line, sizeof line, f)) {
+        rows++;
+        if (atoi(line) != rows) ok = 0;
+        if (rows == want && out) {
+            /* drop samples_per_s (3rd) and the last two columns (rollout_s, learn_s) */
+            char *c1 = strchr(line, ','), *c2 = c1 ? strchr(c1 + 1, ',') : NULL, *c3 = c2 ? strchr(c2 + 1, ',') : NULL;
+            char *end = strrchr(line, ',');
+            if (end) *end = 0;
+            end = strrchr(line, ',');
+            if (end) *end = 0;
+            if (c3) snprintf(out, n, "%.*s%s", (int)(c2 - line), line, c3);
+        }
+    }
+    fclose(f);
+    return ok ? rows : -1;
+}
+
+TEST(resume_from_a_mid_run_checkpoint_is_bitwise_identical)
+{
+    gs_train_settings s;
+    if (small_settings(&s, 4, 30, "32,32", "updates", "4")) { CHECK(0, "settings"); return; }
+    s.checkpoint_every = 2;
+    char a[256], b[256], csv_a[300], csv_b[300];
+    path_in(a, sizeof a, "whole");
+    path_in(b, sizeof b, "stopped");
+    snprintf(csv_a, sizeof csv_a, "%s/progress.csv", a);
+    snprintf(csv_b, sizeof csv_b, "%s/progress.csv", b);
+    CHECK(run(&s, a, 0, -1, NULL) == 0, "uninterrupted run");
+    /* stop after 3 updates: the checkpoint holds update 2, row 3 is redone */
+    CHECK(run(&s, b, 0, 3, NULL) == 0, "first part");
+    FILE *f = fopen(csv_b, "a");
+    if (f) {
+        fputs("4,12", f); /* a row cut by a kill */
+        fclose(f);
+    }
+    char err[2048];
+    CHECK(gs_train_open(&s, b, 0, err, sizeof err) == NULL && strstr(err, "--resume"),
+          "a fresh run over a run folder is refused: %s", err);
+    gs_train_conf c = {0};
+    gs_train_settings r;
+    char cfg[300];
+    snprintf(cfg, sizeof cfg, "%s/config.txt", b);
+    CHECK(gs_train_conf_read(&c, cfg, err, sizeof err) == 0 && gs_train_resolve(&c, &r, err, sizeof err) == 0,
+          "config.txt: %s", err);
+    CHECK(run(&r, b, 1, -1, NULL) == 0, "resumed part");
+    /* the checkpoint holds the parameters, Adam moments, normaliser, counters and RNG states */
+    char ck_a[300], ck_b[300];
+    snprintf(ck_a, sizeof ck_a, "%s/checkpoint.bin", a);
+    snprintf(ck_b, sizeof ck_b, "%s/checkpoint.bin", b);
+    size_t na = 0, nb = 0;
+    unsigned char *da = slurp(ck_a, &na), *db = slurp(ck_b, &nb);
+    CHECK(da && db && na == nb && !memcmp(da, db, na),
+          "the resumed run's checkpoint (%zu bytes) differs from the uninterrupted run's (%zu bytes)", nb, na);
+    free(da);
+    free(db);
+    gs_ppo_config pc;
+    CHECK(gs_checkpoint_read_config(ck_b, &pc, err, sizeof err) == 0 && pc.total_updates == 4, "%s", err);
+    char ra[2048] = "", rb[2048] = "";
+    CHECK(csv_rows(csv_a, 4, ra, sizeof ra) == 4, "uninterrupted progress.csv is not rows 1-4");
+    CHECK(csv_rows(csv_b, 4, rb, sizeof rb) == 4, "resumed progress.csv is not rows 1-4 once each");
+    CHECK(*ra && !strcmp(ra, rb), "row 4 differs:\n    %s\n    %s", ra, rb);
+}
+
+/* ACT against the same fine-tuning with the standard objective: both start from the
+ * controller trained above, see the same episodes and the same action noise at the first
+ * update, and differ only by the objective. (Against the starting controller itself both
+ * raise sum a^2 in a run this short: a 20-update controller is still learning to use its
+ * muscles to stay up; docs/training.md.) */
+TEST(act_fine_tuning_lowers_squared_activations)
+{
+    char start[300], dir_act[256], dir_std[256];
+    path_in(start, sizeof start, "learn/checkpoint.bin");
+    path_in(dir_act, sizeof dir_act, "act");
+    path_in(dir_std, sizeof dir_std, "standard");
+    gs_train_settings act, std;
+    if (small_settings(&act, 16, 50, "64,64", "objective", "ACT") ||
+        small_settings(&std, 16, 50, "64,64", "objective", "standard")) { CHECK(0, "settings"); return; }
+    snprintf(act.init, sizeof act.init, "%s", start);
+    snprintf(std.init, sizeof std.init, "%s", start);
+    act.ppo.total_updates = std.ppo.total_updates = 10;
+    double a0[2], a1[2], s0[2], s1[2], a_roll, s_roll;
+    CHECK(train_and_evaluate(&act, dir_act, a0, a1, &a_roll) == 0, "ACT run");
+    CHECK(train_and_evaluate(&std, dir_std, s0, s1, &s_roll) == 0, "standard run");
+    printf("  mean sum of squared activations in rollouts 2-10: ACT %.4f, standard %.4f\n", a_roll, s_roll);
+    printf("  over the same 16 x 50 steps: start %.4f; after 10 updates ACT %.4f, standard %.4f\n", a0[1], a1[1],
+           s1[1]);
+    printf("  mean r_track over them: start %.4f; ACT %.4f, standard %.4f\n", a0[0], a1[0], s1[0]);
+    CHECK(a0[1] == s0[1], "both runs must start from the same controller (%.6f, %.6f)", a0[1], s0[1]);
+    CHECK(a_roll < s_roll, "ACT rollouts have sum a^2 %.4f, the standard objective's %.4f", a_roll, s_roll);
+    CHECK(a1[1] < s1[1], "after ACT fine-tuning sum a^2 is %.4f, after standard %.4f", a1[1], s1[1]);
+}
+
+int main(void)
+{
+    if (!mkdtemp(tmpdir)) {
+        printf("cannot create a temporary folder\n");
+        return 1;
+    }
+    RUN(fullbody92_state_and_action_match_the_paper);
+    RUN(planar18_state_and_action_are_the_sagittal_subset);
+    RUN(config_files_name_file_and_line_and_round_trip);
+    RUN(resume_from_a_mid_run_checkpoint_is_bitwise_identical);
+    RUN(short_planar18_run_raises_r_track);
+    RUN(act_fine_tuning_lowers_squared_activations);
+    char cmd[300];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
+    if (system(cmd)) printf("could not remove %s\n", tmpdir);
+    return TEST_SUMMARY();
+}
