@@ -1,8 +1,8 @@
 /* checkpoint.c: binary checkpoints (see gaitsim/checkpoint.h and docs/learning.md). */
 #include "gaitsim/checkpoint.h"
+#include "gaitsim/atomic_file.h"
 
 #include <errno.h>
-#include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -222,55 +222,15 @@ int gs_checkpoint_save(const gs_ppo *p, const char *path, char *err, size_t errs
     uint32_t hcrc = gs_crc32(0, head, 28);
     memcpy(head + 28, &hcrc, 4);
 
-    size_t tn = strlen(path) + 32;
-    char *tmp = malloc(tn);
-    if (!tmp) {
-        free(b.data);
-        snprintf(err, errsz, "%s: out of memory", path);
-        return -1;
+    gs_atomic_file a;
+    FILE *f = gs_atomic_open(&a, path, err, errsz);
+    int ok = f != NULL;
+    if (ok && (fwrite(head, 1, sizeof head, f) != sizeof head || fwrite(b.data, 1, b.len, f) != b.len)) {
+        snprintf(err, errsz, "%s: write of %s failed: %s", path, a.tmp, strerror(errno));
+        gs_atomic_abort(&a);
+        ok = 0;
     }
-    snprintf(tmp, tn, "%s.tmp.%ld", path, (long)getpid());
-    int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const char *step = "open";
-    int ok = fd >= 0;
-    if (ok) {
-        const unsigned char *parts[2] = {head, b.data};
-        size_t sizes[2] = {sizeof head, b.len};
-        for (int k = 0; k < 2 && ok; k++) {
-            size_t done = 0;
-            while (done < sizes[k]) {
-                ssize_t w = write(fd, parts[k] + done, sizes[k] - done);
-                if (w < 0 && errno == EINTR) continue;
-                if (w <= 0) {
-                    ok = 0;
-                    step = "write";
-                    break;
-                }
-                done += (size_t)w;
-            }
-        }
-        if (ok && fsync(fd)) ok = 0, step = "fsync";
-        if (close(fd) && ok) ok = 0, step = "close";
-    }
-    if (ok && rename(tmp, path)) ok = 0, step = "rename";
-    if (!ok) {
-        snprintf(err, errsz, "%s: %s of %s failed: %s", path, step, tmp, strerror(errno));
-        unlink(tmp);
-    } else {
-        /* make the rename itself durable */
-        char *dir = strdup(path);
-        if (dir) {
-            char *slash = strrchr(dir, '/');
-            const char *d = slash ? (slash == dir ? "/" : (*slash = 0, dir)) : ".";
-            int dfd = open(d, O_RDONLY | O_DIRECTORY);
-            if (dfd >= 0) {
-                fsync(dfd);
-                close(dfd);
-            }
-            free(dir);
-        }
-    }
-    free(tmp);
+    if (ok) ok = gs_atomic_commit(&a, err, errsz) == 0;
     free(b.data);
     return ok ? 0 : -1;
 }

@@ -1,10 +1,9 @@
 /* storage.c: OpenSim Storage (.mot/.sto) files, read and written (see storage.h). */
 #include "gaitsim/storage.h"
+#include "gaitsim/atomic_file.h"
 
 #include <ctype.h>
 #include <errno.h>
-#include <fcntl.h>
-#include <libgen.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -404,19 +403,6 @@ static int write_table(FILE *f, const gs_table *t, int digits)
     return ferror(f) ? -1 : 0;
 }
 
-/* fsync of the directory holding path, so that the rename itself is durable. */
-static void sync_directory(const char *path)
-{
-    char *copy = copy_string(path);
-    if (!copy) return;
-    int fd = open(dirname(copy), O_RDONLY | O_DIRECTORY);
-    if (fd >= 0) {
-        fsync(fd);
-        close(fd);
-    }
-    free(copy);
-}
-
 int gs_storage_write(const char *path, const gs_table *t, int digits, char *err, size_t errsz)
 {
     if (digits < 1 || digits > 17) {
@@ -433,40 +419,13 @@ int gs_storage_write(const char *path, const gs_table *t, int digits, char *err,
                     t->labels[c] ? t->labels[c] : "");
             return -1;
         }
-    size_t n = strlen(path);
-    char *tmp = malloc(n + 8);
-    if (!tmp) {
-        set_err(err, errsz, "%s: out of memory", path);
+    gs_atomic_file a;
+    FILE *f = gs_atomic_open(&a, path, err, errsz);
+    if (!f) return -1;
+    if (write_table(f, t, digits) != 0) {
+        set_err(err, errsz, "%s: cannot write: %s", path, strerror(errno));
+        gs_atomic_abort(&a);
         return -1;
     }
-    memcpy(tmp, path, n);
-    memcpy(tmp + n, ".XXXXXX", 8);
-    int fd = mkstemp(tmp);
-    if (fd < 0) {
-        set_err(err, errsz, "%s: cannot create a temporary file %s: %s", path, tmp, strerror(errno));
-        free(tmp);
-        return -1;
-    }
-    fchmod(fd, 0644);
-    FILE *f = fdopen(fd, "w");
-    int rc = f ? write_table(f, t, digits) : -1;
-    if (rc == 0 && fflush(f) != 0) rc = -1;
-    if (rc == 0 && fsync(fd) != 0) rc = -1;
-    int saved = errno;
-    if (f ? fclose(f) != 0 : close(fd) != 0) {
-        if (rc == 0) saved = errno;
-        rc = -1;
-    }
-    if (rc == 0 && rename(tmp, path) != 0) {
-        saved = errno;
-        rc = -1;
-    }
-    if (rc) {
-        set_err(err, errsz, "%s: cannot write: %s", path, strerror(saved));
-        unlink(tmp);
-    } else {
-        sync_directory(path);
-    }
-    free(tmp);
-    return rc;
+    return gs_atomic_commit(&a, err, errsz);
 }

@@ -13,6 +13,7 @@
  * decision and number is explained in models/README.md. Output files are written
  * atomically (temporary file, fsync, rename). Errors name the file, line and what was
  * expected, and exit with status 1 before anything is written. */
+#include "gaitsim/atomic_file.h"
 #include "gaitsim/model.h"
 
 #include <errno.h>
@@ -817,42 +818,13 @@ static double total_mass(xmlNode *model)
 
 static void write_atomic(xmlDoc *doc, const char *dir, const char *name)
 {
-    char path[4096], tmp[4096];
+    char path[4096], err[1024];
     snprintf(path, sizeof path, "%s/%s", dir, name);
-    snprintf(tmp, sizeof tmp, "%s/.%s.XXXXXX", dir, name);
     xmlChar *buf = NULL;
     int len = 0;
     xmlDocDumpFormatMemoryEnc(doc, &buf, &len, "UTF-8", 0);
     if (!buf || len <= 0) die("%s: cannot serialise the document", path);
-    int fd = mkstemp(tmp);
-    if (fd < 0) die("%s: cannot create a temporary file: %s", tmp, strerror(errno));
-    size_t done = 0;
-    while (done < (size_t)len) {
-        ssize_t w = write(fd, buf + done, (size_t)len - done);
-        if (w < 0 && errno == EINTR) continue;
-        if (w <= 0) {
-            int e = errno;
-            close(fd);
-            unlink(tmp);
-            die("%s: write failed: %s", tmp, strerror(e));
-        }
-        done += (size_t)w;
-    }
-    if (fchmod(fd, 0644) || fsync(fd) || close(fd)) {
-        int e = errno;
-        unlink(tmp);
-        die("%s: cannot finish writing: %s", tmp, strerror(e));
-    }
-    if (rename(tmp, path)) {
-        int e = errno;
-        unlink(tmp);
-        die("%s: cannot rename %s into place: %s", path, tmp, strerror(e));
-    }
-    int dfd = open(dir, O_RDONLY);
-    if (dfd >= 0) {
-        fsync(dfd);
-        close(dfd);
-    }
+    if (gs_atomic_write(path, buf, (size_t)len, err, sizeof err)) die("%s", err);
     xmlFree(buf);
     printf("wrote %s (%d bytes)\n", path, len);
 }
