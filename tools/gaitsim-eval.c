@@ -566,9 +566,12 @@ static void trial_job(void *ctx, int i)
 
 static const char *cause_names[4] = {"none", "pelvis_low", "body_contact", "unstable"};
 
+/* Two decimals as in the paper's tables (0.20), more only when the value needs them. */
 static void cond_name(const run_options *o, int j, char *buf, size_t n)
 {
-    snprintf(buf, n, "%.2f", o->cond[j]);
+    double v = o->cond[j];
+    if (fabs(v * 100 - round(v * 100)) < 1e-9) snprintf(buf, n, "%.2f", v);
+    else snprintf(buf, n, "%g", v);
 }
 
 /* A growing text buffer (open_memstream), written atomically at the end. */
@@ -1196,8 +1199,8 @@ int main(int argc, char **argv)
     }
     for (int j = 0; j < o.ncond; j++)
         for (int k = 0; k < j; k++)
-            if (fabs(o.cond[j] - o.cond[k]) < 0.005)
-                return usage_error("%s", "the condition list names one condition twice (two decimals tell them apart)");
+            if (fabs(o.cond[j] - o.cond[k]) < 1e-9)
+                return usage_error("%s", "the condition list names one condition twice");
     if (o.trials < 0) o.trials = o.scenario == GS_SCENARIO_SLIPPERY ? 100 : 10;
     if (!o.ref_path) {
         default_reference(o.model_path, ref_default, sizeof ref_default);
