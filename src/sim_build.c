@@ -3,8 +3,10 @@
 #include "sim_internal.h"
 #include "mat3.h"
 
+#include <dlfcn.h>
 #include <math.h>
 #include <pthread.h>
+#include <stdint.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -13,6 +15,7 @@
 #define SEGMENT_DENSITY 1000.0   /* kg/m^3, to size segment spheres from mass and length */
 #define SEGMENT_MIN_MASS 0.2     /* kg: lighter bodies (the talus) get no segment spheres */
 #define MIN_GROUP_MASS 1e-3      /* kg given to a massless ODE body */
+#define GIMBAL_MARGIN 0.1        /* rad: Euler middle-slot stops stay this far inside +-pi/2 */
 
 static pthread_once_t ode_once = PTHREAD_ONCE_INIT;
 static _Thread_local int ode_thread_ready;
@@ -26,10 +29,44 @@ static void ode_message(int num, const char *msg, va_list ap)
     fputc('\n', stderr);
 }
 
+/* ---- the iterative solver's random numbers ----
+ * dWorldQuickStep (ODE 0.16, quickstep.cpp, REORDERING_METHOD__RANDOMLY) shuffles its
+ * constraint rows every 8 iterations with dRandInt, which draws from one seed shared by
+ * the whole process: a sim's trajectory would then depend on every other sim stepped
+ * before it or beside it in another thread. libode calls dRandInt through its PLT, so
+ * the definition below (in the executable or a library loaded before libode) is the one
+ * it uses: a linear congruential generator (Numerical Recipes' constants 1664525,
+ * 1013904223) whose state belongs to the sim being stepped in this thread, reseeded at
+ * every reset. sim_rand_interposed() tells whether the dynamic linker chose it. */
+static _Thread_local uint32_t *rand_state;  /* the stepping sim's generator, or NULL */
+static _Thread_local uint32_t thread_rand_state;
+
+int dRandInt(int n)
+{
+    uint32_t *st = rand_state ? rand_state : &thread_rand_state;
+    *st = 1664525u * *st + 1013904223u;
+    return (int)(((uint64_t)*st * (uint64_t)(n > 0 ? n : 0)) >> 32);
+}
+
+void sim_rand_begin(gs_sim *s) { rand_state = &s->rand_state; }
+void sim_rand_end(void) { rand_state = NULL; }
+
+static int rand_interposed;
+
+int sim_rand_interposed(void)
+{
+    sim_thread_ready();
+    return rand_interposed;
+}
+
 static void ode_init(void)
 {
     dInitODE2(0);
     dSetMessageHandler(ode_message);
+    rand_interposed = dlsym(RTLD_DEFAULT, "dRandInt") == (void *)dRandInt;
+    if (!rand_interposed)
+        fprintf(stderr, "gaitsim: libode's own dRandInt is in use: dWorldQuickStep runs are not "
+                "reproducible (link libgaitsim before libode, dynamically)\n");
 }
 
 /* ODE 0.16: dInitODE2 once per process, dAllocateODEDataForThread in every thread that
@@ -47,7 +84,10 @@ void gs_sim_default_options(gs_sim_options *o)
 {
     memset(o, 0, sizeof *o);
     o->dt = 1e-3;
-    o->solver_iterations = 0;
+    o->solver_iterations = 5;
+    o->direct_max_bodies = 2;
+    o->warm_start = 0.85;
+    o->sor_w = 1.3;
     o->contact_stiffness = 1e6;
     o->contact_damping = 5e3;
     o->joint_erp = 0.2;
@@ -163,10 +203,12 @@ static void add_geom(gs_sim *s, int b, int foot, const double local[3], double r
     double off[3];
     int g = s->body_group[b];
     gs_m3_apply(&s->body_R[9 * b], local, off);
+    for (int i = 0; i < 3; i++) G->off[i] = off[i] + s->body_p[3 * b + i];
     G->geom = dCreateSphere(s->space, radius);
     dGeomSetBody(G->geom, s->groups[g].body);
-    dGeomSetOffsetPosition(G->geom, off[0] + s->body_p[3 * b], off[1] + s->body_p[3 * b + 1],
-                           off[2] + s->body_p[3 * b + 2]);
+    dGeomSetOffsetPosition(G->geom, G->off[0], G->off[1], G->off[2]);
+    double reach = sqrt(gs_v3_dot(G->off, G->off)) + radius;
+    if (reach > s->groups[g].reach) s->groups[g].reach = reach;
     G->body = b;
     G->group = g;
     G->foot = foot;
@@ -177,53 +219,60 @@ static double clampd(double x, double lo, double hi) { return x < lo ? lo : x > 
 
 /* Segment ends of body b in its frame: the origins of its child joints and, when the
  * mass centre is off the origin, twice the mass centre (the far end of a limb, the head
- * on a torso). Returns their number (at most max). */
-static int segment_ends(const gs_model *m, int b, double (*ends)[3], int max)
+ * on a torso). Returns their number (at most max); with_com 0 leaves out the mass centre
+ * end of a body that has child joints. */
+static int segment_ends(const gs_model *m, int b, int with_com, double (*ends)[3], int max)
 {
     int n = 0;
     for (int j = 0; j < m->njoint && n < max; j++)
         if (m->joints[j].parent == b) memcpy(ends[n++], m->joints[j].parent_pos, 3 * sizeof(double));
     const double *c = m->bodies[b].com;
-    if (n < max && sqrt(gs_v3_dot(c, c)) > 0.02) {
+    if (n < max && (with_com || n == 0) && sqrt(gs_v3_dot(c, c)) > 0.02) {
         for (int i = 0; i < 3; i++) ends[n][i] = 2.0 * c[i];
         n++;
     }
     return n;
 }
 
-/* Three spheres along each segment of every body without contact spheres, radius from
- * a cylinder of the body's mass at SEGMENT_DENSITY (an approximation: they only tell
- * that the body touched the ground). */
-static void add_segment_geoms(gs_sim *s, int b)
+/* Collision spheres of a body without contact spheres, placed where a falling body
+ * meets the ground; they only report contact (fall detection), and every one costs the
+ * solver 3 rows when it touches, so there are few:
+ *   - the root (pelvis): one at 85 % of each segment end (hips, lumbar, sacrum);
+ *   - bodies on the way to a foot (thigh, shank): two, at 50 % and 85 % towards the
+ *     child joint (mid-thigh and knee, mid-shank and ankle);
+ *   - the body on the root that leads to no foot (torso): one at 85 % towards each
+ *     child joint and the head (twice its mass centre);
+ *   - its leaves (forearm with hand): one at 85 % of twice the mass centre (the hand);
+ *   - none on the bodies in between (upper arms), nor on bodies under SEGMENT_MIN_MASS.
+ * Radius: a cylinder of the body's mass at SEGMENT_DENSITY over its segments' length,
+ * clamped to [0.02, 0.10] m. Returns the number of spheres (add 0: only count them). */
+static int add_segment_geoms(gs_sim *s, int b, const unsigned char *leads_to_foot, int add)
 {
     const gs_model *m = s->m;
+    int parent = m->bodies[b].parent, leaf = 1;
+    for (int j = 0; j < m->njoint; j++) leaf = leaf && m->joints[j].parent != b;
+    static const double one[1] = { 0.85 }, two[2] = { 0.5, 0.85 };
+    const double *at = one;
+    int nat = 1, with_com = 1;
+    if (parent >= 0 && leads_to_foot[b]) { at = two; nat = 2; with_com = 0; }
+    else if (parent >= 0 && m->bodies[parent].parent >= 0 && !leaf) return 0;
     double ends[16][3];
-    int n = segment_ends(m, b, ends, 16);
-    double length = 0.0, mass = m->bodies[b].mass;
-    for (int e = 0; e < n; e++) length += sqrt(gs_v3_dot(ends[e], ends[e]));
+    int n = segment_ends(m, b, with_com, ends, 16);
+    if (!add) return n ? n * nat : 1;
+    double all[16][3], length = 0.0, mass = m->bodies[b].mass;
+    int nall = segment_ends(m, b, 1, all, 16);
+    for (int e = 0; e < nall; e++) length += sqrt(gs_v3_dot(all[e], all[e]));
     if (n == 0 || length < 1e-3) {
         add_geom(s, b, -1, m->bodies[b].com, clampd(cbrt(3.0 * mass / (4.0 * M_PI * SEGMENT_DENSITY)), 0.02, 0.1));
-        return;
+        return 1;
     }
     double r = clampd(sqrt(mass / (SEGMENT_DENSITY * M_PI * length)), 0.02, 0.1);
-    static const double at[3] = { 0.15, 0.5, 0.85 };
     for (int e = 0; e < n; e++)
-        for (int k = 0; k < 3; k++) {
+        for (int k = 0; k < nat; k++) {
             double p[3] = { at[k] * ends[e][0], at[k] * ends[e][1], at[k] * ends[e][2] };
             add_geom(s, b, -1, p, r);
         }
-}
-
-static int count_segment_geoms(const gs_model *m, const unsigned char *has_sphere)
-{
-    int n = 0;
-    for (int b = 0; b < m->nbody; b++) {
-        double ends[16][3];
-        if (has_sphere[b] || m->bodies[b].mass < SEGMENT_MIN_MASS) continue;
-        int e = segment_ends(m, b, ends, 16);
-        n += e ? 3 * e : 1;
-    }
-    return n;
+    return n * nat;
 }
 
 /* ---- joints ---- */
@@ -257,6 +306,21 @@ static void slot_range(const gs_sim *s, int j, int k, double *lo, double *hi)
     *hi = fmax(a, b);
 }
 
+/* Three orthonormal rotation axes: R(a1,t1) R(a2,t2) R(a3,t3) is an Euler sequence,
+ * singular (a1 parallel to the turned a3) where the middle angle is +-pi/2. */
+static int euler_axes(const gs_joint *J)
+{
+    for (int a = 0; a < 3; a++)
+        for (int b = a + 1; b < 3; b++)
+            if (fabs(gs_v3_dot(J->axes[a].axis, J->axes[b].axis)) > 1e-12) return 0;
+    return 1;
+}
+
+/* Ball joints: the stops of the middle slot of an Euler sequence stay GIMBAL_MARGIN
+ * inside +-pi/2. There the first and third motor axes (the dual basis) become parallel
+ * and the angles jump between branches, so a stop at or beyond the singularity
+ * (fullbody92's arm_add to -2.09 and +pi/2, hip_adduction to +-2.09) fires with
+ * meaningless errors: 3 of 12 passive falls of fullbody92 blew up with either solver. */
 static void create_joints(gs_sim *s)
 {
     const gs_model *m = s->m;
@@ -284,6 +348,10 @@ static void create_joints(gs_sim *s)
                     sj->lo[k] = sj->lo[k] < -M_PI ? -dInfinity : sj->lo[k];
                     sj->hi[k] = sj->hi[k] > M_PI ? dInfinity : sj->hi[k];
                 }
+                if (k == 1 && sj->lo[k] <= sj->hi[k] && sj->slot_coord[1] >= 0 && euler_axes(&m->joints[j])) {
+                    sj->lo[k] = fmax(sj->lo[k], -(M_PI / 2 - GIMBAL_MARGIN));
+                    sj->hi[k] = fmin(sj->hi[k], M_PI / 2 - GIMBAL_MARGIN);
+                }
                 dJointSetAMotorParam(sj->motor, dParamStopERP + dParamGroup * k, s->opt.stop_erp);
                 dJointSetAMotorParam(sj->motor, dParamStopCFM + dParamGroup * k, s->opt.stop_cfm);
                 set_param_pair(sj->motor, dJointSetAMotorParam, k, sj->lo[k], sj->hi[k]);
@@ -296,6 +364,7 @@ static void create_joints(gs_sim *s)
         default:
             break;
         }
+        if (sj->joint) dJointSetFeedback(sj->joint, &sj->feedback);
     }
 }
 
@@ -324,6 +393,21 @@ static int check_planar(const gs_sim *s, int j, char *err, size_t errsz)
     return 0;
 }
 
+/* A planar root's group moves in its plane, and so does every group hinged about ground
+ * z to one that does (all of planar18): their drift out of the plane is projected away
+ * after each step (sim_step.c). */
+static void mark_planar_groups(gs_sim *s)
+{
+    for (int j = 0; j < s->m->njoint; j++) {
+        const sim_joint *sj = &s->joints[j];
+        if (sj->kind == SIM_PLANAR) s->groups[sj->child_group].planar = 1;
+        if (sj->kind != SIM_HINGE || sj->parent_group < 0 || !s->groups[sj->parent_group].planar) continue;
+        dVector3 a;
+        dJointGetHingeAxis(sj->joint, a);
+        if (fabs(fabs(a[2]) - 1.0) < 1e-9) s->groups[sj->child_group].planar = 1;
+    }
+}
+
 gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_options *o,
                       char *err, size_t errsz)
 {
@@ -348,7 +432,8 @@ gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_optio
     s->q_default = calloc((size_t)nc + 1, sizeof *s->q_default);
     s->coord_force = calloc((size_t)nc + 1, sizeof *s->coord_force);
     s->kin = gs_kin_alloc(m);
-    if (!has_sphere || !s->groups || !s->body_group || !s->body_R || !s->body_p || !s->joints ||
+    s->pose = calloc((size_t)nb + 1, sizeof *s->pose);
+    if (!s->pose || !has_sphere || !s->groups || !s->body_group || !s->body_R || !s->body_p || !s->joints ||
         !s->body_touch || !s->q || !s->qdot || !s->q_default || !s->coord_force || !s->kin) {
         snprintf(err, errsz, "out of memory");
         goto fail;
@@ -371,6 +456,8 @@ gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_optio
 
     /* body frames relative to their group's root, at the default pose */
     gs_model_default_q(m, s->q_default);
+    for (int j = 0; j < nb; j++)
+        if (s->joints[j].kind == SIM_HINGE || s->joints[j].kind == SIM_PLANAR) sim_hinge_constants(s, j);
     gs_kin_forward(m, s->kin, s->q_default);
     for (int b = 0; b < nb; b++) {
         const gs_pose *B = &s->kin->body[b], *Rt = &s->kin->body[s->groups[s->body_group[b]].root];
@@ -388,40 +475,52 @@ gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_optio
     dWorldSetContactSurfaceLayer(s->world, 0.0);
     dWorldSetAutoDisableFlag(s->world, 0);
     if (s->opt.solver_iterations > 0) dWorldSetQuickStepNumIterations(s->world, s->opt.solver_iterations);
+    dWorldSetQuickStepW(s->world, s->opt.sor_w);
     s->space = dSimpleSpaceCreate(0);
     s->contact_group = dJointGroupCreate(0);
 
+    int moving = 0;
     for (int g = 0; g < s->ngroup; g++) {
         dMass mass;
         group_mass(s, g, &mass);
         s->groups[g].body = dBodyCreate(s->world);
         if (s->joints[s->groups[g].root].kind == SIM_FIXED) dBodySetKinematic(s->groups[g].body);
-        else dBodySetMass(s->groups[g].body, &mass);
+        else { dBodySetMass(s->groups[g].body, &mass); moving++; }
     }
+    s->iterative = s->opt.solver_iterations > 0 && moving > s->opt.direct_max_bodies;
 
     /* collision spheres: the model's (feet), then segments of the other bodies */
     for (int i = 0; i < m->nsphere; i++) has_sphere[m->spheres[i].body] = 1;
-    int maxgeom = m->nsphere + (s->opt.segment_contacts ? count_segment_geoms(m, has_sphere) : 0);
+    unsigned char *leads_to_foot = calloc((size_t)nb + 1, 1);
+    if (!leads_to_foot) { snprintf(err, errsz, "out of memory"); goto fail; }
+    for (int i = 0; i < m->nsphere; i++)
+        for (int b = m->spheres[i].body; b >= 0; b = m->bodies[b].parent) leads_to_foot[b] = 1;
+    int maxgeom = m->nsphere;
+    for (int b = 0; b < nb && s->opt.segment_contacts; b++)
+        if (!has_sphere[b] && m->bodies[b].mass >= SEGMENT_MIN_MASS) maxgeom += add_segment_geoms(s, b, leads_to_foot, 0);
     s->geoms = calloc((size_t)maxgeom + 1, sizeof *s->geoms);
     s->contact_geom = calloc((size_t)maxgeom + 1, sizeof *s->contact_geom);
     s->contact_pos = calloc(3 * (size_t)maxgeom + 3, sizeof *s->contact_pos);
     s->contact_normal = calloc(3 * (size_t)maxgeom + 3, sizeof *s->contact_normal);
     s->feedback = calloc((size_t)maxgeom + 1, sizeof *s->feedback);
     if (!s->geoms || !s->contact_geom || !s->contact_pos || !s->contact_normal || !s->feedback) {
+        free(leads_to_foot);
         snprintf(err, errsz, "out of memory");
         goto fail;
     }
     for (int i = 0; i < m->nsphere; i++)
         add_geom(s, m->spheres[i].body, foot_side(m, m->spheres[i].body), m->spheres[i].location,
                  m->spheres[i].radius);
-    if (s->opt.segment_contacts)
-        for (int b = 0; b < nb; b++)
-            if (!has_sphere[b] && m->bodies[b].mass >= SEGMENT_MIN_MASS) add_segment_geoms(s, b);
+    for (int b = 0; b < nb && s->opt.segment_contacts; b++)
+        if (!has_sphere[b] && m->bodies[b].mass >= SEGMENT_MIN_MASS) add_segment_geoms(s, b, leads_to_foot, 1);
+    free(leads_to_foot);
 
     create_joints(s);
     gs_sim_reset(s, NULL, NULL);
     for (int j = 0; j < nb; j++)
         if (s->joints[j].kind == SIM_PLANAR && check_planar(s, j, err, errsz)) goto fail;
+    mark_planar_groups(s);
+    gs_sim_reset(s, NULL, NULL);
     free(has_sphere);
     return s;
 
@@ -443,6 +542,7 @@ void gs_sim_free(gs_sim *s)
     }
     if (s->threading) dThreadingFreeImplementation(s->threading);
     gs_kin_free(s->kin);
+    free(s->pose);
     free(s->groups); free(s->body_group); free(s->body_R); free(s->body_p); free(s->joints);
     free(s->body_touch); free(s->q); free(s->qdot); free(s->q_default); free(s->coord_force);
     free(s->geoms); free(s->contact_geom); free(s->contact_pos); free(s->contact_normal);
@@ -522,7 +622,7 @@ static void reset_joint(gs_sim *s, int j)
         sim_rot_from_ode(dBodyGetRotation(s->groups[sj->child_group].body), Rcur);
         gs_m3_mul(Rm, Rcur, Rbase);
         sim_rot_to_ode(Rbase, Ro);
-        dRtoQ(Ro, sj->base_q);
+        dRtoQ(Ro, s->groups[sj->child_group].base_q);
     }
 }
 
@@ -544,8 +644,17 @@ gs_sim_status gs_sim_reset(gs_sim *s, const double *q, const double *qdot)
     }
     gs_kin_forward(m, s->kin, s->q);
     gs_kin_partials(m, s->kin);
-    for (int g = 0; g < s->ngroup; g++) place_group(s, g, s->qdot);
-    for (int j = 0; j < m->njoint; j++) reset_joint(s, j);
+    for (int g = 0; g < s->ngroup; g++) {
+        place_group(s, g, s->qdot);
+        const dReal *qb = dBodyGetQuaternion(s->groups[g].body);
+        for (int i = 0; i < 4; i++) s->groups[g].base_q[i] = qb[i];
+        s->groups[g].base_z = dBodyGetPosition(s->groups[g].body)[2];
+    }
+    for (int j = 0; j < m->njoint; j++) {
+        reset_joint(s, j);
+        memset(s->joints[j].warm_f, 0, sizeof s->joints[j].warm_f);
+        memset(s->joints[j].warm_t, 0, sizeof s->joints[j].warm_t);
+    }
 
     dJointGroupEmpty(s->contact_group);
     s->ncontact = 0;
@@ -553,6 +662,7 @@ gs_sim_status gs_sim_reset(gs_sim *s, const double *q, const double *qdot)
     memset(s->body_touch, 0, (size_t)m->nbody);
     s->non_foot_contacts = 0;
     s->time = 0.0;
+    s->rand_state = SIM_RAND_SEED;
     s->readout_valid = 0;
     sim_readout(s);
     return s->status;

@@ -46,9 +46,15 @@ void sim_collide(gs_sim *s)
     s->ncontact = 0;
     for (int i = 0; i < s->ngeom; i++) {
         const sim_geom *G = &s->geoms[i];
-        const dReal *pos = dGeomGetPosition(G->geom);
-        if (pos[1] - G->radius > top) continue;
-        double centre[3] = { pos[0], pos[1], pos[2] }, p[3], n[3];
+        /* no sphere of a body whose mass centre is more than its reach above the
+         * terrain's highest point can touch: skipped without computing positions */
+        const dReal *pb = dBodyGetPosition(s->groups[G->group].body);
+        if (pb[1] - s->groups[G->group].reach > top) continue;
+        const dReal *R = dBodyGetRotation(s->groups[G->group].body);
+        double centre[3], p[3], n[3];
+        for (int a = 0; a < 3; a++)
+            centre[a] = pb[a] + R[4 * a] * G->off[0] + R[4 * a + 1] * G->off[1] + R[4 * a + 2] * G->off[2];
+        if (centre[1] - G->radius > top) continue;
         double depth = sphere_depth(t, centre, G->radius, p, n);
         if (depth <= 0.0) continue;
 

@@ -6,6 +6,9 @@
 #include "gaitsim/sim.h"
 
 #include <ode/ode.h>
+#include <stdint.h>
+
+#define SIM_RAND_SEED 0x9e3779b9u /* the quickstep shuffle's generator after a reset */
 
 typedef enum {
     SIM_MERGED,  /* no free coordinate: the child's mass is part of the parent's ODE body */
@@ -24,19 +27,30 @@ typedef struct {
     int slot_coord[6];             /* unlocked coordinate driving each transform axis, or -1 */
     int rot_slot;                  /* hinge and planar: the driven rotation slot */
     double hinge_theta0;           /* hinge: slot angle at the reset pose (rad) */
-    dQuaternion base_q;            /* planar: the root body's orientation at zero rotation */
+    double A_fix[9], B_fix[9];     /* hinge, planar: R_FM = A_fix R(a_i, theta_i) B_fix */
+    double axis_F[3];              /* hinge, planar: A_fix a_i, the driven axis in F */
     double lo[3], hi[3];           /* rotation slot stops (rad); lo > hi: none */
     /* the joint at the last readout */
     double theta[3];               /* rotation slot angles (rad) */
-    double w_rot[9];               /* rotation slot axes in ground, column k = slot k */
     double d_rot[9];               /* their dual basis, column k: d_k . w_j = delta_kj */
     double d_trans[9];             /* dual basis of the translation axes in ground */
     double pM[3];                  /* origin of the child frame M in ground (m) */
+    /* warm start (sim_step.c): the joint's constraint load of the last step, applied as
+     * external loads before the next one, so the solver finds only its change */
+    dJointFeedback feedback;       /* ODE's report: the change found in this step */
+    double warm_f[3];              /* force on the child at the anchor (N) */
+    double warm_t[3];              /* hinge: torque of its angular rows on the child (N m) */
+    double warm_r1[3], warm_r2[3]; /* anchor from the child's / parent's mass centre at the last step (m) */
+    double warm_applied[6];        /* force and torque on the child applied before the last step */
 } sim_joint;
 
 typedef struct {
     dBodyID body;
-    int root;   /* model body at the root of the group */
+    int root;     /* model body at the root of the group */
+    double reach; /* farthest sphere surface from the mass centre (m); 0: no spheres */
+    int planar;   /* 1: moves in its plane (planar root, or a hinge about ground z on one) */
+    dQuaternion base_q; /* planar: orientation = R(z, phi) base_q */
+    double base_z;      /* planar: its mass centre's z (m) */
 } sim_group;
 
 typedef struct {
@@ -45,6 +59,7 @@ typedef struct {
     int group;
     int foot;     /* GS_FOOT_R, GS_FOOT_L, or -1 for segment spheres */
     double radius;/* m */
+    double off[3];/* centre in the ODE body's frame (m) */
 } sim_geom;
 
 struct gs_sim {
@@ -76,20 +91,27 @@ struct gs_sim {
     int non_foot_contacts;
 
     gs_kin *kin;       /* forward kinematics scratch for reset */
+    gs_pose *pose;     /* nbody: body frames in ground at the last readout */
     double *q, *qdot;  /* ncoord: state at the last readout */
     double *q_default; /* ncoord: defaults (locked coordinates stay there) */
     double *coord_force; /* ncoord: generalised forces for the next step */
     int readout_valid; /* q, qdot and joint frames match the bodies */
     double time;       /* s */
+    int iterative;     /* 1: dWorldQuickStep, 0: dWorldStep (sim_build.c decides) */
+    uint32_t rand_state; /* dWorldQuickStep's row shuffles draw from here (sim_build.c) */
     gs_sim_status status;
 };
 
 /* sim_build.c */
 void sim_thread_ready(void);
+void sim_rand_begin(gs_sim *s); /* dRandInt draws from s's generator in this thread... */
+void sim_rand_end(void);        /* ...until this */
+int sim_rand_interposed(void);  /* 1: ODE's quickstep uses our dRandInt */
 
 /* sim_readout.c */
 void sim_readout(gs_sim *s);                    /* q, qdot and joint axes from the bodies */
 void sim_joint_frames(const gs_sim *s, int j, double RGF[9], double pGF[3], double RGM[9], double pGM[3]);
+void sim_hinge_constants(gs_sim *s, int j);     /* A_fix, B_fix, axis_F of a hinge or planar joint */
 void sim_slot_axes_world(const gs_sim *s, int j, const double RGF[9], const double theta[3], double W[9]);
 double sim_slot_value(const gs_sim *s, int j, int slot, const double *q);
 void sim_apply_coord_forces(gs_sim *s);

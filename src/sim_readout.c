@@ -25,24 +25,51 @@ void gs_sim_point_velocity(const gs_sim *s, int b, const double point[3], double
     for (int i = 0; i < 3; i++) v[i] = r[i];
 }
 
+/* Frames F and M of joint J in ground from the poses of its parent (NULL: ground) and
+ * child bodies. */
+static void frames_from_poses(const gs_joint *J, const gs_pose *P, const gs_pose *C, double RGF[9],
+                              double pGF[3], double RGM[9], double pGM[3])
+{
+    if (!P) {
+        memcpy(RGF, J->parent_rot, 9 * sizeof(double));
+        memcpy(pGF, J->parent_pos, 3 * sizeof(double));
+    } else {
+        gs_m3_mul(P->R, J->parent_rot, RGF);
+        gs_m3_apply(P->R, J->parent_pos, pGF);
+        for (int i = 0; i < 3; i++) pGF[i] += P->p[i];
+    }
+    gs_m3_mul(C->R, J->child_rot, RGM);
+    gs_m3_apply(C->R, J->child_pos, pGM);
+    for (int i = 0; i < 3; i++) pGM[i] += C->p[i];
+}
+
 /* Frames F (in the parent) and M (in the child) of joint j, in ground. */
 void sim_joint_frames(const gs_sim *s, int j, double RGF[9], double pGF[3], double RGM[9], double pGM[3])
 {
     const gs_joint *J = &s->m->joints[j];
     gs_pose P, C;
-    if (J->parent < 0) {
-        memcpy(RGF, J->parent_rot, 9 * sizeof(double));
-        memcpy(pGF, J->parent_pos, 3 * sizeof(double));
-    } else {
-        gs_sim_body_pose(s, J->parent, &P);
-        gs_m3_mul(P.R, J->parent_rot, RGF);
-        gs_m3_apply(P.R, J->parent_pos, pGF);
-        for (int i = 0; i < 3; i++) pGF[i] += P.p[i];
-    }
+    if (J->parent >= 0) gs_sim_body_pose(s, J->parent, &P);
     gs_sim_body_pose(s, j, &C);
-    gs_m3_mul(C.R, J->child_rot, RGM);
-    gs_m3_apply(C.R, J->child_pos, pGM);
-    for (int i = 0; i < 3; i++) pGM[i] += C.p[i];
+    frames_from_poses(J, J->parent >= 0 ? &P : NULL, &C, RGF, pGF, RGM, pGM);
+}
+
+/* Hinge and planar joints: the constant rotations before (A) and after (B) the driven
+ * slot i, so that R_FM = A R(a_i, theta_i) B, and A a_i (the axis in F). Locked and
+ * coordinate-free slots keep their values (locked coordinates stay at their defaults). */
+void sim_hinge_constants(gs_sim *s, int j)
+{
+    const gs_joint *J = &s->m->joints[j];
+    sim_joint *sj = &s->joints[j];
+    double Rk[9];
+    int i = sj->rot_slot;
+    gs_m3_identity(sj->A_fix);
+    gs_m3_identity(sj->B_fix);
+    for (int k = 0; k < 3; k++) {
+        if (k == i) continue;
+        gs_m3_axis_angle(J->axes[k].axis, sim_slot_value(s, j, k, s->q_default), Rk);
+        if (k < i) gs_m3_mul(sj->A_fix, Rk, sj->A_fix); else gs_m3_mul(sj->B_fix, Rk, sj->B_fix);
+    }
+    gs_m3_apply(sj->A_fix, J->axes[i].axis, sj->axis_F);
 }
 
 double sim_slot_value(const gs_sim *s, int j, int slot, const double *q)
@@ -101,21 +128,15 @@ static double axis_angle_of(const double M[9], const double a[3])
     return atan2(gs_v3_dot(a, v), 0.5 * (M[0] + M[4] + M[8] - 1.0));
 }
 
-/* Slot i's angle when the other two are known: R_FM = A R(a_i, t) B. */
-static double single_slot_angle(const gs_joint *J, const double RFM[9], const double theta[3], int i)
+/* The driven slot's angle of a hinge or planar joint: R_FM = A R(a_i, t) B. */
+static double single_slot_angle(const gs_joint *J, const sim_joint *sj, const double RFM[9])
 {
-    double A[9], B[9], Rk[9], M[9];
-    gs_m3_identity(A);
-    gs_m3_identity(B);
-    for (int k = 0; k < 3; k++) {
-        if (k == i) continue;
-        gs_m3_axis_angle(J->axes[k].axis, theta[k], Rk);
-        if (k < i) gs_m3_mul(A, Rk, A); else gs_m3_mul(B, Rk, B);
-    }
-    gs_m3_tmul(A, RFM, M);
+    double M[9];
+    gs_m3_tmul(sj->A_fix, RFM, M);
+    const double *B = sj->B_fix;
     double Bt[9] = { B[0], B[3], B[6], B[1], B[4], B[7], B[2], B[5], B[8] };
     gs_m3_mul(M, Bt, M);
-    return axis_angle_of(M, J->axes[i].axis);
+    return axis_angle_of(M, J->axes[sj->rot_slot].axis);
 }
 
 static int axes_orthonormal(const gs_joint *J)
@@ -188,25 +209,22 @@ static void readout_joint(gs_sim *s, int j)
     const gs_model *m = s->m;
     const gs_joint *J = &m->joints[j];
     sim_joint *sj = &s->joints[j];
-    double RGF[9], pGF[3], RGM[9], pGM[3], RFM[9], W[9];
-    sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
+    double RGF[9], pGF[3], RGM[9], pGM[3], RFM[9];
+    frames_from_poses(J, J->parent >= 0 ? &s->pose[J->parent] : NULL, &s->pose[j], RGF, pGF, RGM, pGM);
     gs_m3_tmul(RGF, RGM, RFM);
     memcpy(sj->pM, pGM, sizeof sj->pM);
 
-    double prev[3] = { sj->theta[0], sj->theta[1], sj->theta[2] };
     if (sj->kind == SIM_HINGE || sj->kind == SIM_PLANAR) {
         int i = sj->rot_slot;
-        sj->theta[i] = unwrap(single_slot_angle(J, RFM, sj->theta, i), prev[i]);
-    } else {
-        three_slot_angles(J, RFM, prev, sj->theta);
-    }
-    sim_slot_axes_world(s, j, RGF, sj->theta, W);
-    memcpy(sj->w_rot, W, sizeof W);
-    if (sj->kind == SIM_HINGE || sj->kind == SIM_PLANAR) {
-        int i = sj->rot_slot;
+        double w[3];
+        sj->theta[i] = unwrap(single_slot_angle(J, sj, RFM), sj->theta[i]);
+        gs_m3_apply(RGF, sj->axis_F, w);
         memset(sj->d_rot, 0, sizeof sj->d_rot);
-        for (int r = 0; r < 3; r++) sj->d_rot[3 * r + i] = W[3 * r + i];
+        for (int r = 0; r < 3; r++) sj->d_rot[3 * r + i] = w[r];
     } else {
+        double prev[3] = { sj->theta[0], sj->theta[1], sj->theta[2] }, W[9];
+        three_slot_angles(J, RFM, prev, sj->theta);
+        sim_slot_axes_world(s, j, RGF, sj->theta, W);
         dual_basis(W, sj->d_rot);
     }
 
@@ -259,6 +277,7 @@ static void readout_joint(gs_sim *s, int j)
 void sim_readout(gs_sim *s)
 {
     if (s->readout_valid) return;
+    for (int b = 0; b < s->m->nbody; b++) gs_sim_body_pose(s, b, &s->pose[b]);
     for (int j = 0; j < s->m->njoint; j++)
         if (s->joints[j].kind != SIM_MERGED && s->joints[j].kind != SIM_FIXED) readout_joint(s, j);
     s->readout_valid = 1;

@@ -4,6 +4,7 @@
 #include "mat3.h"
 
 #include <math.h>
+#include <string.h>
 
 static int finite3(const double *v) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
 
@@ -26,29 +27,114 @@ void gs_sim_add_coord_force(gs_sim *s, int c, double tau)
     s->coord_force[c] += tau;
 }
 
-/* Plane2D keeps the body's z and the rotations about x and y from moving, but not from
- * drifting; as ODE's manual advises, the orientation is projected back onto rotations
- * about z (relative to the base orientation), and z, vz, wx, wy are zeroed. */
+/* Plane2D keeps the root's z and its rotations about x and y from moving, but not from
+ * drifting, and an iterative solver leaves the hinges about z a little drift of their
+ * own; as ODE's manual advises for Plane2D, every planar group's orientation is
+ * projected back onto rotations about z (relative to its reset orientation), its z back
+ * to its reset value, and vz, wx, wy are zeroed. */
 static void project_planar(gs_sim *s)
 {
-    for (int j = 0; j < s->m->njoint; j++) {
-        const sim_joint *sj = &s->joints[j];
-        if (sj->kind != SIM_PLANAR) continue;
-        dBodyID body = s->groups[sj->child_group].body;
+    for (int g = 0; g < s->ngroup; g++) {
+        const sim_group *G = &s->groups[g];
+        if (!G->planar) continue;
+        dBodyID body = G->body;
         const dReal *qb = dBodyGetQuaternion(body);
-        dQuaternion conj = { sj->base_q[0], -sj->base_q[1], -sj->base_q[2], -sj->base_q[3] }, rel, out;
+        dQuaternion conj = { G->base_q[0], -G->base_q[1], -G->base_q[2], -G->base_q[3] }, rel, out;
         dQuaternion body_q = { qb[0], qb[1], qb[2], qb[3] };
         dQMultiply0(rel, body_q, conj);
         double len = hypot(rel[0], rel[3]);
         if (len > 0.0) {
             dQuaternion proj = { rel[0] / len, 0.0, 0.0, rel[3] / len };
-            dQMultiply0(out, proj, sj->base_q);
+            dQMultiply0(out, proj, G->base_q);
             dBodySetQuaternion(body, out);
         }
         const dReal *w = dBodyGetAngularVel(body), *p = dBodyGetPosition(body), *v = dBodyGetLinearVel(body);
         dBodySetAngularVel(body, 0.0, 0.0, w[2]);
-        dBodySetPosition(body, p[0], p[1], 0.0);
+        dBodySetPosition(body, p[0], p[1], G->base_z);
         dBodySetLinearVel(body, v[0], v[1], 0.0);
+    }
+}
+
+/* Warm start of the iterative solver. dWorldQuickStep starts every step from zero
+ * constraint forces and stops after a fixed number of Gauss-Seidel sweeps, so a joint
+ * carrying a steady load never gets all of it in one step; the rest comes late, from the
+ * error correction. The bilateral rows of hinge and ball joints have no bounds, so
+ * starting them from forces lambda0 is the same as applying J^T lambda0 as external
+ * loads and letting the solver find the change, which ODE reports in the joint feedback.
+ * lambda0 is kept as the force f at the anchor and, for a hinge, the torque of its two
+ * angular rows, and J^T is rebuilt in the current pose (f at the anchor on each body,
+ * the torque perpendicular to the current axis), so the loads do no work on the joint's
+ * free motion. Stops are left out (a hinge's stop torque lies along its axis; a ball
+ * joint's stops are in its angular motor), as are contacts and the planar root.
+ * The start is a fraction opt.warm_start of the last forces: with all of them the
+ * forces and the error correction overshoot each other and a 5-sweep pendulum diverges;
+ * 0.85 is Bullet Physics' default warm-starting factor (btContactSolverInfo). */
+static int warm_started(const sim_joint *sj) { return sj->kind == SIM_HINGE || sj->kind == SIM_BALL; }
+
+static void joint_anchors(const gs_sim *s, const sim_joint *sj, double r1[3], double r2[3], double axis[3])
+{
+    dVector3 a1, a2, ax = { 0, 0, 0 };
+    if (sj->kind == SIM_HINGE) {
+        dJointGetHingeAnchor(sj->joint, a1);
+        dJointGetHingeAnchor2(sj->joint, a2);
+        dJointGetHingeAxis(sj->joint, ax);
+    } else {
+        dJointGetBallAnchor(sj->joint, a1);
+        dJointGetBallAnchor2(sj->joint, a2);
+    }
+    const dReal *c1 = dBodyGetPosition(s->groups[sj->child_group].body);
+    for (int i = 0; i < 3; i++) { r1[i] = a1[i] - c1[i]; r2[i] = 0.0; axis[i] = ax[i]; }
+    if (sj->parent_group >= 0) {
+        const dReal *c2 = dBodyGetPosition(s->groups[sj->parent_group].body);
+        for (int i = 0; i < 3; i++) r2[i] = a2[i] - c2[i];
+    }
+}
+
+static void warm_start_apply(gs_sim *s)
+{
+    double beta = s->opt.warm_start;
+    for (int j = 0; j < s->m->njoint; j++) {
+        sim_joint *sj = &s->joints[j];
+        if (!warm_started(sj)) continue;
+        double axis[3], F[3], T[3], T2[3], t[3];
+        joint_anchors(s, sj, sj->warm_r1, sj->warm_r2, axis);
+        double ta = gs_v3_dot(sj->warm_t, axis);
+        for (int i = 0; i < 3; i++) {
+            F[i] = beta * sj->warm_f[i];
+            t[i] = beta * (sj->warm_t[i] - ta * axis[i]);
+        }
+        gs_v3_cross(sj->warm_r1, F, T);
+        for (int i = 0; i < 3; i++) T[i] += t[i];
+        memcpy(sj->warm_applied, F, sizeof F);
+        memcpy(sj->warm_applied + 3, T, sizeof T);
+        dBodyID child = s->groups[sj->child_group].body;
+        dBodyAddForce(child, F[0], F[1], F[2]);
+        dBodyAddTorque(child, T[0], T[1], T[2]);
+        if (sj->parent_group >= 0) {
+            double mF[3] = { -F[0], -F[1], -F[2] };
+            gs_v3_cross(sj->warm_r2, mF, T2);
+            dBodyID parent = s->groups[sj->parent_group].body;
+            dBodyAddForce(parent, mF[0], mF[1], mF[2]);
+            dBodyAddTorque(parent, T2[0] - t[0], T2[1] - t[1], T2[2] - t[2]);
+        }
+    }
+}
+
+/* The joint's whole load this step: what was applied plus the change ODE found, split
+ * (in the pose the step started from) into the force at the anchor and the rest. */
+static void warm_start_update(gs_sim *s)
+{
+    for (int j = 0; j < s->m->njoint; j++) {
+        sim_joint *sj = &s->joints[j];
+        if (!warm_started(sj)) continue;
+        const dJointFeedback *fb = &sj->feedback;
+        double T[3], rf[3];
+        for (int i = 0; i < 3; i++) {
+            sj->warm_f[i] = sj->warm_applied[i] + fb->f1[i];
+            T[i] = sj->warm_applied[3 + i] + fb->t1[i];
+        }
+        gs_v3_cross(sj->warm_r1, sj->warm_f, rf);
+        for (int i = 0; i < 3; i++) sj->warm_t[i] = sj->kind == SIM_HINGE ? T[i] - rf[i] : 0.0;
     }
 }
 
@@ -79,8 +165,15 @@ gs_sim_status gs_sim_step(gs_sim *s)
     sim_collide(s);
     sim_apply_coord_forces(s);
     sim_update_motors(s);
-    if (s->opt.solver_iterations > 0) dWorldQuickStep(s->world, s->opt.dt);
-    else dWorldStep(s->world, s->opt.dt);
+    if (s->iterative) {
+        warm_start_apply(s);
+        sim_rand_begin(s);
+        dWorldQuickStep(s->world, s->opt.dt);
+        sim_rand_end();
+        warm_start_update(s);
+    } else {
+        dWorldStep(s->world, s->opt.dt);
+    }
     project_planar(s);
     s->readout_valid = 0;
     s->time += s->opt.dt;
@@ -114,6 +207,8 @@ double gs_sim_energy(const gs_sim *s)
     }
     return e;
 }
+
+const char *gs_sim_solver(const gs_sim *s) { return s->iterative ? "dWorldQuickStep" : "dWorldStep"; }
 
 const char *gs_sim_joint_kind(const gs_sim *s, int j)
 {

@@ -25,6 +25,8 @@ static gs_model *load(const char *path)
  * centre) at x0 with speed vx0, on terrain t; gravity tilted by angle a about z, which
  * is the same as a plane tilted by a. Runs `seconds`; returns the speed and position
  * along x at the end, and the speed at mid-time. */
+static int sled_iterative; /* 1: the sled (one body, direct solver by default) uses the iterative one */
+
 static int run_sled(double a, const gs_terrain *t, double x0, double y0, double vx0, double seconds,
                     double *x_end, double *v_mid, double *v_end)
 {
@@ -33,7 +35,10 @@ static int run_sled(double a, const gs_terrain *t, double x0, double y0, double 
     m->gravity[0] = G * sin(a);
     m->gravity[1] = -G * cos(a);
     char err[512];
-    gs_sim *s = gs_sim_create(m, t, NULL, err, sizeof err);
+    gs_sim_options o;
+    gs_sim_default_options(&o);
+    if (sled_iterative) o.direct_max_bodies = 0;
+    gs_sim *s = gs_sim_create(m, t, &o, err, sizeof err);
     if (!s) { printf("  %s\n", err); gs_model_free(m); return -1; }
     double q[6] = { 0, 0, 0, x0, y0, 0 }, qd[6] = { 0, 0, 0, vx0, 0, 0 };
     gs_sim_reset(s, q, qd);
@@ -51,7 +56,7 @@ static int run_sled(double a, const gs_terrain *t, double x0, double y0, double 
     return status;
 }
 
-TEST(tilted_plane_stick_and_slide)
+static void tilted_plane_stick_and_slide(void)
 {
     const double mu = 0.5;
     gs_terrain t;
@@ -70,6 +75,9 @@ TEST(tilted_plane_stick_and_slide)
         CHECK_NEAR(acc, expect, 0.05 * expect, "sliding acceleration at a = %g", a);
     }
 }
+
+TEST(tilted_plane_direct) { sled_iterative = 0; tilted_plane_stick_and_slide(); }
+TEST(tilted_plane_iterative) { sled_iterative = 1; tilted_plane_stick_and_slide(); sled_iterative = 0; }
 
 TEST(slippery_switch_at_5m)
 {
@@ -221,7 +229,8 @@ TEST(standing_planar18) { standing("models/planar18.osim"); }
 
 int main(void)
 {
-    RUN(tilted_plane_stick_and_slide);
+    RUN(tilted_plane_direct);
+    RUN(tilted_plane_iterative);
     RUN(slippery_switch_at_5m);
     RUN(resting_on_uneven_terrain);
     RUN(standing_fullbody92);

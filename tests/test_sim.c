@@ -8,6 +8,7 @@
 #include "gaitsim/rng.h"
 #include "gaitsim/sim.h"
 
+#include <ode/ode.h>
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
@@ -88,17 +89,31 @@ static double ellip_k(double k)
     return M_PI / (2.0 * a);
 }
 
-/* tests/models/pendulum.osim: m = 2 kg, L = 1 m, I_O = 2.002 kg m^2. Released from rest
- * at 0.5 rad, the exact period is 4 sqrt(I_O / (m g L)) K(sin(0.25)). */
-TEST(pendulum_period_and_energy)
+/* The default options, or those with the iterative solver even for a one-body world
+ * (which uses the direct one by default): the iterative solver must pass the same
+ * physics. */
+static gs_sim_options solver_options(int iterative)
+{
+    gs_sim_options o;
+    gs_sim_default_options(&o);
+    if (iterative) o.direct_max_bodies = 0;
+    return o;
+}
+
+/* tests/models/pendulum.osim: m = 2 kg, L = 1 m, I_O = 2.002 kg m^2 (a point mass on a
+ * massless rod: the hardest conditioning for an iterative solver). Released from rest at
+ * 0.5 rad, the exact period is 4 sqrt(I_O / (m g L)) K(sin(0.25)). */
+static void pendulum_period_and_energy(int iterative)
 {
     gs_model *m = load("tests/models/pendulum.osim");
     CHECK(m != NULL, "load");
     if (!m) return;
     char err[512];
-    gs_sim *s = gs_sim_create(m, NULL, NULL, err, sizeof err);
+    gs_sim_options o = solver_options(iterative);
+    gs_sim *s = gs_sim_create(m, NULL, &o, err, sizeof err);
     CHECK(s != NULL, "%s", err);
     if (!s) { gs_model_free(m); return; }
+    CHECK(strcmp(gs_sim_solver(s), iterative ? "dWorldQuickStep" : "dWorldStep") == 0, "solver %s", gs_sim_solver(s));
     CHECK(strcmp(gs_sim_joint_kind(s, 0), "hinge") == 0, "pin joint is a hinge");
     const double th0 = 0.5, g = 9.80665, IO = 2.002, mgl = 2.0 * g * 1.0;
     double q = th0, qd = 0.0, prev_q = th0, crossings[16];
@@ -117,7 +132,8 @@ TEST(pendulum_period_and_energy)
     double period = (crossings[ncross - 1] - crossings[0]) / (ncross - 1);
     double exact = 4.0 * sqrt(IO / mgl) * ellip_k(sin(th0 / 2.0));
     double swing = mgl * (1.0 - cos(th0));
-    printf("  period %.5f s (exact %.5f), energy deviation %.2e J of %.3f J\n", period, exact, emax_dev, swing);
+    printf("  %s: period %.5f s (exact %.5f), energy deviation %.2e J of %.3f J\n", gs_sim_solver(s), period, exact,
+           emax_dev, swing);
     CHECK(ncross >= 5, "%d periods", ncross);
     CHECK_NEAR(period, exact, 1e-3 * exact, "period");
     CHECK(emax_dev < 5e-3 * swing, "energy conserved within 0.5 %% of the swing energy: %g J", emax_dev);
@@ -125,18 +141,25 @@ TEST(pendulum_period_and_energy)
     gs_model_free(m);
 }
 
-/* A generalised force holds the pendulum where gravity's moment m g L sin(th) balances it. */
-TEST(coordinate_force_balances_gravity)
+TEST(pendulum_period_and_energy_direct) { pendulum_period_and_energy(0); }
+TEST(pendulum_period_and_energy_iterative) { pendulum_period_and_energy(1); }
+
+/* A generalised force holds the pendulum where gravity's moment m g L sin(th) balances
+ * it: exactly with the direct solver (the default for one body), and within `tol` with
+ * the iterative one, whose few sweeps leave the point mass's rod a little stretched. */
+static void coordinate_force_balances_gravity(int iterative, double tol)
 {
     gs_model *m = load("tests/models/pendulum.osim");
     if (!m) { CHECK(0, "load"); return; }
     char err[512];
-    gs_sim *s = gs_sim_create(m, NULL, NULL, err, sizeof err);
+    gs_sim_options o = solver_options(iterative);
+    gs_sim *s = gs_sim_create(m, NULL, &o, err, sizeof err);
     double th = 0.7, qd = 0.0, tau = 2.0 * 9.80665 * sin(0.7);
     gs_sim_reset(s, &th, &qd);
     for (int i = 0; i < 500; i++) { gs_sim_add_coord_force(s, 0, tau); gs_sim_step(s); }
     gs_sim_state(s, &th, &qd);
-    CHECK_NEAR(th, 0.7, 1e-6, "held at 0.7 rad");
+    printf("  %s: held at %.9f rad\n", gs_sim_solver(s), th);
+    CHECK_NEAR(th, 0.7, tol, "held at 0.7 rad");
     gs_sim_reset(s, NULL, NULL);
     for (int i = 0; i < 500; i++) { gs_sim_add_coord_force(s, 0, 0.5 * tau); gs_sim_step(s); }
     gs_sim_state(s, &th, &qd);
@@ -144,6 +167,9 @@ TEST(coordinate_force_balances_gravity)
     gs_sim_free(s);
     gs_model_free(m);
 }
+
+TEST(coordinate_force_balances_gravity_direct) { coordinate_force_balances_gravity(0, 1e-6); }
+TEST(coordinate_force_balances_gravity_iterative) { coordinate_force_balances_gravity(1, 1e-4); }
 
 /* fullbody92 on a fixed pelvis, without gravity: a generalised force drives a hinge
  * coordinate (knee) or a ball-joint one (hip flexion) into its range's end, where the
@@ -272,14 +298,56 @@ TEST(threads_side_by_side)
     gs_model_free(m);
 }
 
+/* The iterative solver shuffles its rows with random numbers; each sim draws its own
+ * (libode's dRandInt is replaced): two fullbody92 sims stepped in turn, with ODE's
+ * process-wide generator stirred in between, each match a lone run bit for bit, and a
+ * reset replays the same trajectory. */
+TEST(iterative_solver_reproducible)
+{
+    gs_model *m = load("models/fullbody92.osim");
+    if (!m) { CHECK(0, "load"); return; }
+    char err[512];
+    gs_sim *a = gs_sim_create(m, NULL, NULL, err, sizeof err), *b = gs_sim_create(m, NULL, NULL, err, sizeof err);
+    CHECK(a && b, "%s", err);
+    if (!a || !b) { gs_sim_free(a); gs_sim_free(b); gs_model_free(m); return; }
+    CHECK(strcmp(gs_sim_solver(a), "dWorldQuickStep") == 0, "fullbody92 steps with %s", gs_sim_solver(a));
+    int n = m->ncoord;
+    double *q0 = calloc(n, sizeof *q0), *q1 = calloc(n, sizeof *q1), *q2 = calloc(n, sizeof *q2);
+    for (int i = 0; i < 300; i++) gs_sim_step(a);
+    gs_sim_state(a, q0, NULL);
+    gs_sim_reset(a, NULL, NULL);
+    for (int i = 0; i < 300; i++) {
+        dRandInt(7); /* other code drawing from ODE's generator */
+        gs_sim_step(a);
+        gs_sim_step(b);
+    }
+    gs_sim_state(a, q1, NULL);
+    gs_sim_state(b, q2, NULL);
+    double d1 = 0.0, d2 = 0.0, moved = 0.0;
+    for (int c = 0; c < n; c++) {
+        d1 = fmax(d1, fabs(q1[c] - q0[c]));
+        d2 = fmax(d2, fabs(q2[c] - q0[c]));
+        moved = fmax(moved, fabs(q0[c] - m->coords[c].default_value));
+    }
+    CHECK(moved > 1e-2, "the model moved: %g", moved);
+    CHECK(d1 == 0.0 && d2 == 0.0, "interleaved runs differ from the lone one by %g and %g", d1, d2);
+    free(q0); free(q1); free(q2);
+    gs_sim_free(a);
+    gs_sim_free(b);
+    gs_model_free(m);
+}
+
 int main(void)
 {
-    RUN(pendulum_period_and_energy);
-    RUN(coordinate_force_balances_gravity);
+    RUN(pendulum_period_and_energy_direct);
+    RUN(pendulum_period_and_energy_iterative);
+    RUN(coordinate_force_balances_gravity_direct);
+    RUN(coordinate_force_balances_gravity_iterative);
     RUN(joint_stops_hold);
     RUN(planar_model_stays_in_plane);
     RUN(non_finite_and_explosion);
     RUN(threads_side_by_side);
+    RUN(iterative_solver_reproducible);
     RUN(round_trip_fullbody92);
     RUN(round_trip_planar18);
     RUN(round_trip_gait2392);

@@ -29,7 +29,13 @@
 
 typedef struct {
     double dt;                /* fixed time step (s); 1e-3 */
-    int solver_iterations;    /* 0: dWorldStep (direct LCP); > 0: dWorldQuickStep iterations */
+    int solver_iterations;    /* dWorldQuickStep's Gauss-Seidel sweeps per step; 5. 0: dWorldStep
+                               * (direct LCP) always (docs/simulation.md: cost and accuracy) */
+    int direct_max_bodies;    /* worlds of at most this many moving ODE bodies use dWorldStep,
+                               * exact and no dearer there; 2 */
+    double warm_start;        /* iterative solver: fraction of last step's joint forces it
+                               * starts from (0: none); 0.85 */
+    double sor_w;             /* iterative solver: over-relaxation (dWorldSetQuickStepW); 1.3 */
     double contact_stiffness; /* normal spring per contact (N/m); 1e6 */
     double contact_damping;   /* normal damper per contact (N s/m); 5e3 */
     double joint_erp;         /* joint error reduction per step; 0.2 */
@@ -111,5 +117,8 @@ double gs_sim_energy(const gs_sim *s);
 
 /* How joint j was built: "free", "planar", "hinge", "ball", "merged", "fixed". */
 const char *gs_sim_joint_kind(const gs_sim *s, int j);
+
+/* The constraint solver this sim steps with: "dWorldStep" or "dWorldQuickStep". */
+const char *gs_sim_solver(const gs_sim *s);
 
 #endif
