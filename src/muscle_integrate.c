@@ -4,16 +4,20 @@
  *
  * The muscles are independent given the skeleton, so the Jacobian is block diagonal with
  * one 2x2 block (activation, fiber length) per muscle. Two layouts keep that structure:
- *   BANDED      one system of 2n states, y = (a_0, l_0, a_1, l_1, ...), band matrix with
- *               upper and lower bandwidth 1;
+ *   BANDED      one system of 2n states, y = (a_0, l_0, a_1, l_1, ...), whose matrix is
+ *               block diagonal (a band matrix of bandwidth 1 with the BAND solver);
  *   PER_MUSCLE  one 2-state system per muscle (each with its own step size).
  * The 2x2 blocks come from the analytic derivatives of the Thelen equations
  * (gs_thelen_derivative_jacobian), or optionally from forward differences of one muscle's
- * right-hand side (two extra muscle evaluations per block). The BANDED layout's Newton
- * systems are solved by a custom SUNLinearSolver that inverts each 2x2 block (or by
- * SUNLinSol_Band), and CVODE's error norm is the largest WRMS norm of one muscle, so that
- * every muscle meets the tolerance on its own. Everything is allocated at creation; a step
- * only calls CVodeReInit, CVodeSetStopTime and CVode. */
+ * right-hand side (two extra muscle evaluations per block). The Newton systems go to a
+ * block-diagonal SUNMatrix and a SUNLinearSolver that inverts each 2x2 block (or to
+ * SUNDIALS' band / dense LU), the state vector's operations are compiled loops (Debian's
+ * SUNDIALS is built without optimisation; src/cvode_block.c), and the BANDED layout's
+ * error norm is the largest WRMS norm of one muscle, so that every muscle meets the
+ * tolerance on its own. By default CVODE keeps its history across physics steps (a stop
+ * time at each step's end) and restarts only at excitation changes or outside state
+ * changes. Everything is allocated at creation; a step only calls CVodeReInit,
+ * CVodeSetStopTime and CVode. */
 #include "gaitsim/muscle.h"
 
 #include <math.h>
