@@ -1,14 +1,12 @@
 /* svg.c: a minimal SVG writer for the evaluation's figures (include/gaitsim/svg.h). */
 #include "gaitsim/svg.h"
+#include "gaitsim/atomic_file.h"
 
-#include <errno.h>
-#include <fcntl.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 struct gs_svg {
     char *buf;   /* the document so far, without the closing tag */
@@ -199,46 +197,6 @@ const char *gs_svg_color(int k)
     return P[(k % 8 + 8) % 8];
 }
 
-int gs_write_file_atomic(const char *path, const void *data, size_t len, char *err, size_t errsz)
-{
-    size_t tn = strlen(path) + 32;
-    char *tmp = malloc(tn);
-    if (!tmp) {
-        snprintf(err, errsz, "%s: out of memory", path);
-        return -1;
-    }
-    snprintf(tmp, tn, "%s.tmp.%ld", path, (long)getpid());
-    const char *step = "open";
-    int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0644), ok = fd >= 0;
-    for (size_t done = 0; ok && done < len;) {
-        ssize_t w = write(fd, (const char *)data + done, len - done);
-        if (w < 0 && errno == EINTR) continue;
-        if (w <= 0) ok = 0, step = "write";
-        else done += (size_t)w;
-    }
-    if (ok && fsync(fd)) ok = 0, step = "fsync";
-    if (fd >= 0 && close(fd) && ok) ok = 0, step = "close";
-    if (ok && rename(tmp, path)) ok = 0, step = "rename";
-    if (!ok) {
-        snprintf(err, errsz, "%s: %s of %s failed: %s", path, step, tmp, strerror(errno));
-        unlink(tmp);
-    } else {
-        char *dir = strdup(path);
-        if (dir) {
-            char *slash = strrchr(dir, '/');
-            const char *d = slash ? (slash == dir ? "/" : (*slash = 0, dir)) : ".";
-            int dfd = open(d, O_RDONLY | O_DIRECTORY);
-            if (dfd >= 0) {
-                fsync(dfd);
-                close(dfd);
-            }
-            free(dir);
-        }
-    }
-    free(tmp);
-    return ok ? 0 : -1;
-}
-
 int gs_svg_save(const gs_svg *s, const char *path, char *err, size_t errsz)
 {
     if (s->oom) {
@@ -253,7 +211,7 @@ int gs_svg_save(const gs_svg *s, const char *path, char *err, size_t errsz)
     }
     memcpy(doc, s->buf, s->len);
     memcpy(doc + s->len, "</svg>\n", 7);
-    int rc = gs_write_file_atomic(path, doc, s->len + 7, err, errsz);
+    int rc = gs_atomic_write(path, doc, s->len + 7, err, errsz);
     free(doc);
     return rc;
 }

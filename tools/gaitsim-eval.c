@@ -11,6 +11,7 @@
  *
  * Exit status: 0 done, 1 bad input file (model, reference, checkpoint, counts) or an
  * output that could not be written, 2 bad command line. */
+#include "gaitsim/atomic_file.h"
 #include "gaitsim/checkpoint.h"
 #include "gaitsim/eval.h"
 #include "gaitsim/stats.h"
@@ -580,7 +581,7 @@ static int flush_atomic(const char *dir, const char *file, FILE *mem, char **buf
     char path[4096], err[4400];
     fclose(mem);
     snprintf(path, sizeof path, "%s/%s", dir, file);
-    int rc = gs_write_file_atomic(path, *buf, *len, err, sizeof err);
+    int rc = gs_atomic_write(path, *buf, *len, err, sizeof err);
     if (rc) fprintf(stderr, "gaitsim-eval: %s\n", err);
     free(*buf);
     *buf = NULL;

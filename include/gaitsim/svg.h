@@ -1,6 +1,6 @@
 /* gaitsim/svg.h: just enough SVG 1.1 to draw the evaluation's figures: line plots in
  * axes with ticks and labels, bars, legends. A drawing is built in memory and written
- * atomically (temporary file, fsync, rename). Coordinates are SVG user units (pixels),
+ * atomically (gaitsim/atomic_file.h). Coordinates are SVG user units (pixels),
  * y down; gs_svg_axes maps data coordinates into a rectangle, y up. */
 #ifndef GAITSIM_SVG_H
 #define GAITSIM_SVG_H
@@ -50,9 +50,5 @@ void gs_svg_nice_range(double *lo, double *hi);
 
 /* Writes the drawing to path atomically. Returns 0, or -1 with a message naming the file. */
 int gs_svg_save(const gs_svg *s, const char *path, char *err, size_t errsz);
-
-/* Writes len bytes to path atomically (temporary file in the same folder, fsync, rename,
- * folder fsync). Returns 0, or -1 with a message naming the file and the failing step. */
-int gs_write_file_atomic(const char *path, const void *data, size_t len, char *err, size_t errsz);
 
 #endif
