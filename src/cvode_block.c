@@ -178,6 +178,11 @@ SUNLinearSolver gs_cvb_solver_create(int nblocks, SUNContext ctx)
 
 /* ---- vector operations (the serial vector's semantics, SUNDIALS 6.4 NVECTOR chapter) ---- */
 
+/* Let GCC vectorise these loops at -O2 with a run-time overlap check (CVODE calls some in
+ * place, z being x or y); the default -O2 cost model refuses loops that need one. 7 %
+ * of a muscle step. */
+#pragma GCC optimize("vect-cost-model=dynamic")
+
 #define LEN(v) NV_LENGTH_S(v)
 #define DAT(v) NV_DATA_S(v)
 

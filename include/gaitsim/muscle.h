@@ -133,7 +133,7 @@ typedef struct {
     int restart_each_step;    /* 1: CVodeReInit at every physics step; 0 (default): only when a
                                  system's excitation changed or the state was set, CVODE
                                  keeping its history otherwise, with one fresh retry of a
-                                 failed step (docs/muscles.md: 2-2.6x cheaper at about
+                                 failed step (docs/muscles.md: 2-2.7x cheaper at about
                                  equal accuracy, with the per-muscle error norm) */
     /* Additions; a zeroed field means the default. */
     int finite_difference_jacobian; /* 1: 2x2 blocks by forward differences (2 extra muscle
