@@ -525,13 +525,14 @@ TEST(eval_stats_end_to_end)
     rmdir(dir);
 }
 
-TEST(eval_usage_and_unavailable_scenarios)
+TEST(eval_usage_and_bad_arguments)
 {
     if (!tool_built()) return;
     static char out[65536];
     int status = run_tool("--model m.osim --policy ACT=act.ckpt --scenario slippery --out /tmp/x", out, sizeof out);
-    CHECK(status == 2 && strstr(out, "not yet available") && strstr(out, "--height-scale LIST"),
-          "scenario runs refused with the full usage: status %d: %s", status, out);
+    CHECK(status == 1 && strstr(out, "m.osim"), "a missing model is refused naming it: status %d: %s", status, out);
+    status = run_tool("--help", out, sizeof out);
+    CHECK(status == 0 && strstr(out, "--height-scale LIST"), "usage lists the scenario flags: %d", status);
     status = run_tool("--stats", out, sizeof out);
     CHECK(status == 2 && strstr(out, "needs a value"), "missing value: %d", status);
     status = run_tool("--stats data/paper_slippery_survival.csv --alpha 1.5", out, sizeof out);
@@ -601,7 +602,7 @@ int main(void)
     RUN(anova_nist_sirstv);
     RUN(anova_by_hand_and_degenerate);
     RUN(eval_stats_end_to_end);
-    RUN(eval_usage_and_unavailable_scenarios);
+    RUN(eval_usage_and_bad_arguments);
     RUN(paper_table2);
     return TEST_SUMMARY();
 }
