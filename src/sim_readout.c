@@ -92,6 +92,23 @@ void sim_slot_axes_world(const gs_sim *s, int j, const double RGF[9], const doub
     }
 }
 
+/* The same columns as sim_slot_axes_world when R_FM is known: w_1 = R_GF a_1,
+ * w_2 = R_GF R(a_1, t_1) a_2 (Rodrigues), and w_3 = R_GF R_FM a_3, since R(a_3, t_3)
+ * leaves a_3 where it is: one sine and cosine instead of three rotations. */
+static void slot_axes_from_frames(const gs_joint *J, const double RGF[9], const double RFM[9], double t1, double W[9])
+{
+    const double *a1 = J->axes[0].axis, *a2 = J->axes[1].axis;
+    double c = cos(t1), sn = sin(t1), x[3], r2[3], w[3][3], RGM[9];
+    gs_v3_cross(a1, a2, x);
+    double d = gs_v3_dot(a1, a2) * (1.0 - c);
+    for (int i = 0; i < 3; i++) r2[i] = c * a2[i] + sn * x[i] + d * a1[i];
+    gs_m3_mul(RGF, RFM, RGM);
+    gs_m3_apply(RGF, a1, w[0]);
+    gs_m3_apply(RGF, r2, w[1]);
+    gs_m3_apply(RGM, J->axes[2].axis, w[2]);
+    for (int k = 0; k < 3; k++) { W[k] = w[k][0]; W[3 + k] = w[k][1]; W[6 + k] = w[k][2]; }
+}
+
 /* Dual basis D of the columns of W (D^T W = I): column k of D is w_k+1 x w_k+2 / det. */
 static void dual_basis(const double W[9], double D[9])
 {
@@ -107,9 +124,11 @@ static void dual_basis(const double W[9], double D[9])
 
 static double unwrap(double a, double ref) { return a + 2.0 * M_PI * round((ref - a) / (2.0 * M_PI)); }
 
-/* q with f(q) = value, by Newton's method from q0 (one step for a linear function). */
+/* q with f(q) = value: directly for a linear function, else by Newton's method from q0. */
 static double invert_function(const gs_function *f, double value, double q0)
 {
+    if (f->type == GS_FN_LINEAR && f->scale * f->slope != 0.0)
+        return (value / f->scale - f->intercept) / f->slope;
     double q = q0;
     for (int it = 0; it < 50; it++) {
         double d = gs_function_deriv(f, q);
@@ -224,7 +243,7 @@ static void readout_joint(gs_sim *s, int j)
     } else {
         double prev[3] = { sj->theta[0], sj->theta[1], sj->theta[2] }, W[9];
         three_slot_angles(J, RFM, prev, sj->theta);
-        sim_slot_axes_world(s, j, RGF, sj->theta, W);
+        slot_axes_from_frames(J, RGF, RFM, sj->theta[0], W);
         dual_basis(W, sj->d_rot);
     }
 
@@ -326,12 +345,20 @@ void sim_apply_coord_forces(gs_sim *s)
 }
 
 /* User-mode angular motors: axes along the dual basis (so that each axis' rate is one
- * slot's angle rate) and the current slot angles, for the stops. */
+ * slot's angle rate) and the current slot angles, for the stops. ODE gives a motor rows
+ * only for the axes whose angle is at or beyond a stop at the start of the step (no
+ * motor force is set), so a motor with every angle strictly inside its stops is
+ * disabled for the step instead: the same dynamics, without the joint's cost. */
 void sim_update_motors(gs_sim *s)
 {
     for (int j = 0; j < s->m->njoint; j++) {
         const sim_joint *sj = &s->joints[j];
         if (sj->kind != SIM_BALL) continue;
+        int inside = 1;
+        for (int k = 0; k < 3; k++)
+            if (sj->lo[k] <= sj->hi[k] && !(sj->theta[k] > sj->lo[k] && sj->theta[k] < sj->hi[k])) inside = 0;
+        if (inside) { dJointDisable(sj->motor); continue; }
+        dJointEnable(sj->motor);
         for (int k = 0; k < 3; k++) {
             const double *D = sj->d_rot;
             dJointSetAMotorAxis(sj->motor, k, 1, D[k], D[3 + k], D[6 + k]);
