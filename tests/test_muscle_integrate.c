@@ -348,6 +348,8 @@ TEST(analytic_jacobian_matches_finite_differences)
     const double strains[] = {-0.01, 0.004, 0.012, 0.02, 0.04, 0.06}; /* tendon strain at l_M */
     const double exc[] = {0.0, 0.3, 1.0};
     long checked = 0, skipped = 0;
+    long regimes[5] = {0}; /* force-velocity: extrapolated below 0, concentric, eccentric,
+                              extrapolated above the threshold; fiber clamped at its minimum */
     double worst = 0;
     for (int i = 0; i < model.nmuscle; i++) {
         gs_thelen p;
@@ -360,6 +362,9 @@ TEST(analytic_jacobian_matches_finite_differences)
                         double L = x[1] * gs_thelen_cos_pennation(&p, x[1], NULL) +
                                    (1 + strains[is]) * p.tendon_slack_length;
                         double f[2], J[2][2], f0[2];
+                        gs_thelen_eval ev;
+                        gs_thelen_evaluate(&p, x[0], x[1], exc[iu], L, &ev);
+                        regimes[ev.clamped ? 4 : ev.fv <= 0 ? 0 : ev.fv <= 1 ? 1 : ev.fv < p.fv_threshold * p.Flen ? 2 : 3]++;
                         gs_thelen_derivative_jacobian(&p, x[0], x[1], exc[iu], L, f, J);
                         gs_thelen_derivative(&p, x[0], x[1], exc[iu], L, &f0[0], &f0[1]);
                         CHECK(f[0] == f0[0] && f[1] == f0[1], "%s: derivative differs from gs_thelen_derivative",
@@ -392,6 +397,9 @@ TEST(analytic_jacobian_matches_finite_differences)
                     }
     }
     CHECK(checked > 9 * skipped, "%ld entries checked, %ld at kinks skipped", checked, skipped);
+    for (int r = 0; r < 4; r++) CHECK(regimes[r] > 100, "force-velocity regime %d has %ld states", r, regimes[r]);
+    printf("  states per force-velocity regime (F < 0, concentric, eccentric, extrapolated, clamped): "
+           "%ld %ld %ld %ld %ld\n", regimes[0], regimes[1], regimes[2], regimes[3], regimes[4]);
     printf("  %ld Jacobian entries: worst relative difference %.2g (%ld at kinks skipped)\n", checked, worst, skipped);
 }
 
