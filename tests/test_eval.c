@@ -17,6 +17,10 @@
 #include "gaitsim/eval.h"
 #include "gaitsim/ppo.h"
 #include "gs_test.h"
+#include "gaitsim_episode_event.h"
+#include "gaitsim_eval_progress.h"
+
+#include <lcm/eventlog.h>
 
 #include <ctype.h>
 #include <errno.h>
@@ -620,6 +624,53 @@ TEST(bad_command_lines_are_refused)
     }
 }
 
+/* The same tiny run streamed into an LCM log file: one end event per trial, and the last
+ * survival table equals trials.csv's counts. */
+TEST(tiny_run_streams_events_and_the_table_over_lcm)
+{
+    CHECK(ensure_checkpoint(TMP "/ctrl.ckpt") == 0, "checkpoint A");
+    remove(TMP "/run.lcmlog");
+    int st = run_tool(RUN_ARGS("run_lcm", "2") " --lcm file://" TMP "/run.lcmlog?mode=w");
+    CHECK(st == 0, "gaitsim-eval --lcm exit %d", st);
+    lcm_eventlog_t *log = lcm_eventlog_create(TMP "/run.lcmlog", "r");
+    CHECK(log != NULL, "the log exists");
+    if (!log) return;
+    int ends = 0, tables = 0, last_done = 0, last_survived = 0;
+    lcm_eventlog_event_t *ev;
+    while ((ev = lcm_eventlog_read_next_event(log))) {
+        if (strstr(ev->channel, "/EVENT")) {
+            gaitsim_episode_event e;
+            if (gaitsim_episode_event_decode(ev->data, 0, ev->datalen, &e) >= 0) {
+                ends += e.kind == 3;
+                gaitsim_episode_event_decode_cleanup(&e);
+            }
+        } else if (strstr(ev->channel, "/EVAL")) {
+            gaitsim_eval_progress e;
+            if (gaitsim_eval_progress_decode(ev->data, 0, ev->datalen, &e) >= 0) {
+                tables++;
+                last_done = last_survived = 0;
+                for (int i = 0; i < e.ncontroller; i++)
+                    for (int j = 0; j < e.ncondition; j++) {
+                        last_done += e.done[i][j];
+                        last_survived += e.survived[i][j];
+                    }
+                gaitsim_eval_progress_decode_cleanup(&e);
+            }
+        }
+        lcm_eventlog_free_event(ev);
+    }
+    lcm_eventlog_destroy(log);
+    csv c;
+    int survived = 0;
+    if (read_csv(TMP "/run_lcm/trials.csv", &c) == 0)
+        for (int i = 0; i < c.nrow; i++) survived += atoi(c.cell[i][csv_col(&c, "survived")]);
+    printf("  streamed: %d end events, %d tables; last table %d done, %d survived\n", ends, tables, last_done,
+           last_survived);
+    CHECK(ends == 8 && tables == 8, "one end event and one table per trial (%d, %d)", ends, tables);
+    CHECK(last_done == 8 && last_survived == survived, "the last table is the run's (%d/%d vs %d)", last_survived,
+          last_done, survived);
+}
+
 int main(void)
 {
     char err[512];
@@ -638,6 +689,7 @@ int main(void)
     RUN(policy_acts_as_the_trainer_network);
     RUN(damaged_checkpoints_are_refused);
     RUN(tiny_run_writes_summary_and_trials);
+    RUN(tiny_run_streams_events_and_the_table_over_lcm);
     RUN(trials_do_not_depend_on_the_thread_count);
     RUN(bad_command_lines_are_refused);
     gs_reference_free(ref);

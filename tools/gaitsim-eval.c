@@ -15,6 +15,7 @@
 #include "gaitsim/checkpoint.h"
 #include "gaitsim/eval.h"
 #include "gaitsim/stats.h"
+#include "gaitsim/stream.h"
 #include "gaitsim/svg.h"
 #include "gaitsim/threadpool.h"
 
@@ -507,6 +508,7 @@ typedef struct {
     double duration, alpha;
     uint64_t seed;
     int rec_ctrl, rec_cond, rec_trial; /* the trial --record names, -1: none */
+    gs_stream_flags lcm;               /* --lcm: stream trial events and the survival table */
 } run_options;
 
 typedef struct {
@@ -521,7 +523,35 @@ typedef struct {
     int first_ok;          /* a trial that ran: the joint list comes from it */
     double simulated;      /* seconds simulated so far (falls end a trial early) */
     struct timespec t0;
+    gs_stream *lcm;        /* NULL without --lcm */
+    int *cell_done, *cell_survived; /* nctrl x ncond: the survival table so far */
+    const char *ctrl_names[MAX_POLICIES];
+    const char *cond_names[64];
+    char cond_text[64][32];
 } run_state;
+
+/* Trial i's end and the table so far, to gaitsim-monitor (under S->lock). */
+static void stream_trial(run_state *S, int i, int ok)
+{
+    const run_options *o = S->o;
+    if (!S->lcm) return;
+    int k = i % o->trials, j = (i / o->trials) % o->ncond, c = i / (o->trials * o->ncond);
+    const gs_trial_result *r = &S->res[i];
+    S->cell_done[c * o->ncond + j]++;
+    S->cell_survived[c * o->ncond + j] += ok && r->survived;
+    if (ok && !r->survived)
+        gs_stream_event(S->lcm, &(gs_stream_event_info){.kind = 2, .env = c, .episode = k, .time = r->fall_time,
+                                                         .cause = gs_fall_cause_name(r->cause), .controller = S->ctrl_names[c],
+                                                         .condition = S->cond_names[j]});
+    gs_stream_event(S->lcm, &(gs_stream_event_info){.kind = 3, .env = c, .episode = k,
+                                                     .time = ok && !r->survived ? r->fall_time : o->duration,
+                                                     .survived = ok && r->survived, .controller = S->ctrl_names[c],
+                                                     .condition = S->cond_names[j]});
+    gs_stream_eval(S->lcm, &(gs_stream_eval_info){.trials_done = S->done, .trials_total = S->total,
+                                                   .ncontroller = o->nctrl, .controllers = S->ctrl_names,
+                                                   .ncondition = o->ncond, .conditions = S->cond_names,
+                                                   .done = S->cell_done, .survived = S->cell_survived});
+}
 
 static double seconds_since(const struct timespec *t0)
 {
@@ -561,6 +591,7 @@ static void trial_job(void *ctx, int i)
     S->done++;
     S->falls += rc == 0 && !S->res[i].survived;
     if (rc == 0) S->simulated += S->res[i].survived ? o->duration : S->res[i].fall_time;
+    stream_trial(S, i, rc == 0);
     progress(S);
     pthread_mutex_unlock(&S->lock);
 }
@@ -980,6 +1011,20 @@ static int scenario_mode(run_options *o)
         gs_pool_destroy(pool);
         goto out;
     }
+    char lcm_err[512];
+    S.cell_done = calloc((size_t)(o->nctrl * o->ncond), sizeof *S.cell_done);
+    S.cell_survived = calloc((size_t)(o->nctrl * o->ncond), sizeof *S.cell_survived);
+    for (int c = 0; c < o->nctrl; c++) S.ctrl_names[c] = o->ctrl[c].name;
+    for (int j = 0; j < o->ncond; j++) {
+        cond_name(o, j, S.cond_text[j], sizeof S.cond_text[j]);
+        S.cond_names[j] = S.cond_text[j];
+    }
+    S.lcm = gs_stream_open_flags(&o->lcm, lcm_err, sizeof lcm_err);
+    if (o->lcm.enabled && !S.lcm) {
+        fprintf(stderr, "gaitsim-eval: %s\n", lcm_err);
+        if (o->lcm.required) goto out;
+    }
+    gs_stream_describe(S.lcm, m, 0, NULL, 0, NULL);
     pthread_mutex_init(&S.lock, NULL);
     clock_gettime(CLOCK_MONOTONIC, &S.t0);
     fprintf(stderr, "gaitsim-eval: %s, %d controller(s) x %d condition(s) x %d trial(s) of %g s on %d thread(s)\n",
@@ -1001,6 +1046,9 @@ static int scenario_mode(run_options *o)
     free(S.res);
     free(S.errs);
     free(S.failed);
+    free(S.cell_done);
+    free(S.cell_survived);
+    gs_stream_close(S.lcm);
     pthread_mutex_destroy(&S.lock);
 out:
     for (int c = 0; c < o->nctrl; c++) gs_policy_checkpoint_free(&o->ctrl[c].pol);
@@ -1093,10 +1141,17 @@ int main(int argc, char **argv)
     o.stiffness_every = 1;
     o.rec_ctrl = o.rec_cond = o.rec_trial = -1;
     o.emg_path = "data/electromyography.sto";
+    o.lcm = (gs_stream_flags)GS_STREAM_FLAGS_INIT;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
+        char lcm_err[512];
+        int lr = gs_stream_parse_flag(&o.lcm, argc, argv, &i, lcm_err, sizeof lcm_err);
+        if (lr < 0) return usage_error("%s", lcm_err);
+        if (lr > 0) { scenario_flags++; continue; }
         if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
             fputs(usage_text, stdout);
+            fputs("live streaming (docs/lcm.md):\n", stdout);
+            fputs(gs_stream_flags_usage, stdout);
             return 0;
         }
         if (strcmp(a, "--json") == 0) {
