@@ -432,8 +432,9 @@ gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_optio
     s->q_default = calloc((size_t)nc + 1, sizeof *s->q_default);
     s->coord_force = calloc((size_t)nc + 1, sizeof *s->coord_force);
     s->kin = gs_kin_alloc(m);
-    s->pose = calloc((size_t)nb + 1, sizeof *s->pose);
-    if (!s->pose || !has_sphere || !s->groups || !s->body_group || !s->body_R || !s->body_p || !s->joints ||
+    s->group_R = calloc(9 * (size_t)nb + 9, sizeof *s->group_R);
+    s->group_p = calloc(3 * (size_t)nb + 3, sizeof *s->group_p);
+    if (!s->group_R || !s->group_p || !has_sphere || !s->groups || !s->body_group || !s->body_R || !s->body_p || !s->joints ||
         !s->body_touch || !s->q || !s->qdot || !s->q_default || !s->coord_force || !s->kin) {
         snprintf(err, errsz, "out of memory");
         goto fail;
@@ -488,6 +489,7 @@ gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_optio
         else { dBodySetMass(s->groups[g].body, &mass); moving++; }
     }
     s->iterative = s->opt.solver_iterations > 0 && moving > s->opt.direct_max_bodies;
+    for (int j = 0; j < nb; j++) sim_joint_constants(s, j);
 
     /* collision spheres: the model's (feet), then segments of the other bodies */
     for (int i = 0; i < m->nsphere; i++) has_sphere[m->spheres[i].body] = 1;
@@ -542,7 +544,8 @@ void gs_sim_free(gs_sim *s)
     }
     if (s->threading) dThreadingFreeImplementation(s->threading);
     gs_kin_free(s->kin);
-    free(s->pose);
+    free(s->group_R);
+    free(s->group_p);
     free(s->groups); free(s->body_group); free(s->body_R); free(s->body_p); free(s->joints);
     free(s->body_touch); free(s->q); free(s->qdot); free(s->q_default); free(s->coord_force);
     free(s->geoms); free(s->contact_geom); free(s->contact_pos); free(s->contact_normal);

@@ -29,6 +29,8 @@ typedef struct {
     double hinge_theta0;           /* hinge: slot angle at the reset pose (rad) */
     double A_fix[9], B_fix[9];     /* hinge, planar: R_FM = A_fix R(a_i, theta_i) B_fix */
     double axis_F[3];              /* hinge, planar: A_fix a_i, the driven axis in F */
+    double F_R[9], F_p[3];         /* frame F in the parent's ODE body frame (m) */
+    double M_R[9], M_p[3];         /* frame M in the child's ODE body frame (m) */
     double lo[3], hi[3];           /* rotation slot stops (rad); lo > hi: none */
     /* the joint at the last readout */
     double theta[3];               /* rotation slot angles (rad) */
@@ -91,7 +93,7 @@ struct gs_sim {
     int non_foot_contacts;
 
     gs_kin *kin;       /* forward kinematics scratch for reset */
-    gs_pose *pose;     /* nbody: body frames in ground at the last readout */
+    double *group_R, *group_p; /* ngroup x 9, x 3: ODE body rotations and positions at the last readout */
     double *q, *qdot;  /* ncoord: state at the last readout */
     double *q_default; /* ncoord: defaults (locked coordinates stay there) */
     double *coord_force; /* ncoord: generalised forces for the next step */
@@ -112,6 +114,7 @@ int sim_rand_interposed(void);  /* 1: ODE's quickstep uses our dRandInt */
 void sim_readout(gs_sim *s);                    /* q, qdot and joint axes from the bodies */
 void sim_joint_frames(const gs_sim *s, int j, double RGF[9], double pGF[3], double RGM[9], double pGM[3]);
 void sim_hinge_constants(gs_sim *s, int j);     /* A_fix, B_fix, axis_F of a hinge or planar joint */
+void sim_joint_constants(gs_sim *s, int j);     /* F_R, F_p, M_R, M_p (after the groups' masses) */
 void sim_slot_axes_world(const gs_sim *s, int j, const double RGF[9], const double theta[3], double W[9]);
 double sim_slot_value(const gs_sim *s, int j, int slot, const double *q);
 void sim_apply_coord_forces(gs_sim *s);

@@ -25,32 +25,58 @@ void gs_sim_point_velocity(const gs_sim *s, int b, const double point[3], double
     for (int i = 0; i < 3; i++) v[i] = r[i];
 }
 
-/* Frames F and M of joint J in ground from the poses of its parent (NULL: ground) and
- * child bodies. */
-static void frames_from_poses(const gs_joint *J, const gs_pose *P, const gs_pose *C, double RGF[9],
-                              double pGF[3], double RGM[9], double pGM[3])
+/* Frames F and M of joint j in ground from the poses of the ODE bodies they ride on
+ * (rotation R, row-major, and position p of the parent's, NULL for ground, and the
+ * child's), with the joint's frames fixed in those bodies (sim_joint_constants). */
+static void joint_frames(const gs_sim *s, int j, const double *Rp, const double *pp, const double *Rc,
+                         const double *pc, double RGF[9], double pGF[3], double RGM[9], double pGM[3])
 {
-    if (!P) {
+    const gs_joint *J = &s->m->joints[j];
+    const sim_joint *sj = &s->joints[j];
+    if (!Rp) {
         memcpy(RGF, J->parent_rot, 9 * sizeof(double));
         memcpy(pGF, J->parent_pos, 3 * sizeof(double));
     } else {
-        gs_m3_mul(P->R, J->parent_rot, RGF);
-        gs_m3_apply(P->R, J->parent_pos, pGF);
-        for (int i = 0; i < 3; i++) pGF[i] += P->p[i];
+        gs_m3_mul(Rp, sj->F_R, RGF);
+        gs_m3_apply(Rp, sj->F_p, pGF);
+        for (int i = 0; i < 3; i++) pGF[i] += pp[i];
     }
-    gs_m3_mul(C->R, J->child_rot, RGM);
-    gs_m3_apply(C->R, J->child_pos, pGM);
-    for (int i = 0; i < 3; i++) pGM[i] += C->p[i];
+    gs_m3_mul(Rc, sj->M_R, RGM);
+    gs_m3_apply(Rc, sj->M_p, pGM);
+    for (int i = 0; i < 3; i++) pGM[i] += pc[i];
 }
 
 /* Frames F (in the parent) and M (in the child) of joint j, in ground. */
 void sim_joint_frames(const gs_sim *s, int j, double RGF[9], double pGF[3], double RGM[9], double pGM[3])
 {
+    const sim_joint *sj = &s->joints[j];
+    double Rp[9], pp[3], Rc[9], pc[3];
+    dBodyID child = s->groups[sj->child_group].body;
+    sim_rot_from_ode(dBodyGetRotation(child), Rc);
+    memcpy(pc, dBodyGetPosition(child), sizeof pc);
+    int has_parent = sj->parent_group >= 0;
+    if (has_parent) {
+        dBodyID parent = s->groups[sj->parent_group].body;
+        sim_rot_from_ode(dBodyGetRotation(parent), Rp);
+        memcpy(pp, dBodyGetPosition(parent), sizeof pp);
+    }
+    joint_frames(s, j, has_parent ? Rp : NULL, pp, Rc, pc, RGF, pGF, RGM, pGM);
+}
+
+/* Frames F and M of joint j fixed in the ODE bodies of its parent and child (which carry
+ * the model bodies at body_R, body_p). */
+void sim_joint_constants(gs_sim *s, int j)
+{
     const gs_joint *J = &s->m->joints[j];
-    gs_pose P, C;
-    if (J->parent >= 0) gs_sim_body_pose(s, J->parent, &P);
-    gs_sim_body_pose(s, j, &C);
-    frames_from_poses(J, J->parent >= 0 ? &P : NULL, &C, RGF, pGF, RGM, pGM);
+    sim_joint *sj = &s->joints[j];
+    int c = j, p = J->parent;
+    gs_m3_mul(&s->body_R[9 * c], J->child_rot, sj->M_R);
+    gs_m3_apply(&s->body_R[9 * c], J->child_pos, sj->M_p);
+    for (int i = 0; i < 3; i++) sj->M_p[i] += s->body_p[3 * c + i];
+    if (p < 0) return;
+    gs_m3_mul(&s->body_R[9 * p], J->parent_rot, sj->F_R);
+    gs_m3_apply(&s->body_R[9 * p], J->parent_pos, sj->F_p);
+    for (int i = 0; i < 3; i++) sj->F_p[i] += s->body_p[3 * p + i];
 }
 
 /* Hinge and planar joints: the constant rotations before (A) and after (B) the driven
@@ -122,7 +148,10 @@ static void dual_basis(const double W[9], double D[9])
     }
 }
 
-static double unwrap(double a, double ref) { return a + 2.0 * M_PI * round((ref - a) / (2.0 * M_PI)); }
+static double unwrap(double a, double ref)
+{
+    return fabs(ref - a) <= M_PI ? a : a + 2.0 * M_PI * round((ref - a) / (2.0 * M_PI));
+}
 
 /* q with f(q) = value: directly for a linear function, else by Newton's method from q0. */
 static double invert_function(const gs_function *f, double value, double q0)
@@ -229,7 +258,9 @@ static void readout_joint(gs_sim *s, int j)
     const gs_joint *J = &m->joints[j];
     sim_joint *sj = &s->joints[j];
     double RGF[9], pGF[3], RGM[9], pGM[3], RFM[9];
-    frames_from_poses(J, J->parent >= 0 ? &s->pose[J->parent] : NULL, &s->pose[j], RGF, pGF, RGM, pGM);
+    int pg = sj->parent_group;
+    joint_frames(s, j, pg >= 0 ? &s->group_R[9 * pg] : NULL, pg >= 0 ? &s->group_p[3 * pg] : NULL,
+                 &s->group_R[9 * sj->child_group], &s->group_p[3 * sj->child_group], RGF, pGF, RGM, pGM);
     gs_m3_tmul(RGF, RGM, RFM);
     memcpy(sj->pM, pGM, sizeof sj->pM);
 
@@ -296,7 +327,10 @@ static void readout_joint(gs_sim *s, int j)
 void sim_readout(gs_sim *s)
 {
     if (s->readout_valid) return;
-    for (int b = 0; b < s->m->nbody; b++) gs_sim_body_pose(s, b, &s->pose[b]);
+    for (int g = 0; g < s->ngroup; g++) {
+        sim_rot_from_ode(dBodyGetRotation(s->groups[g].body), &s->group_R[9 * g]);
+        memcpy(&s->group_p[3 * g], dBodyGetPosition(s->groups[g].body), 3 * sizeof(double));
+    }
     for (int j = 0; j < s->m->njoint; j++)
         if (s->joints[j].kind != SIM_MERGED && s->joints[j].kind != SIM_FIXED) readout_joint(s, j);
     s->readout_valid = 1;
