@@ -418,6 +418,14 @@ gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_optio
     if (t) s->terrain = *t; else gs_terrain_flat(&s->terrain, 0.8);
     if (o) s->opt = *o; else gs_sim_default_options(&s->opt);
     if (!(s->opt.dt > 0.0)) { snprintf(err, errsz, "time step %g s: expected > 0", s->opt.dt); free(s); return NULL; }
+    if (s->opt.solver_iterations < 0 || !(s->opt.sor_w > 0.0 && s->opt.sor_w < 2.0) ||
+        !(s->opt.warm_start >= 0.0 && s->opt.warm_start <= 1.0)) {
+        snprintf(err, errsz, "solver options: %d sweeps, over-relaxation %g, warm start %g: expected sweeps >= 0, "
+                 "0 < over-relaxation < 2, 0 <= warm start <= 1 (gs_sim_default_options sets them)",
+                 s->opt.solver_iterations, s->opt.sor_w, s->opt.warm_start);
+        free(s);
+        return NULL;
+    }
 
     int nb = m->nbody, nc = m->ncoord;
     unsigned char *has_sphere = calloc((size_t)nb + 1, 1);

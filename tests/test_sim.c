@@ -262,6 +262,23 @@ TEST(non_finite_and_explosion)
     gs_model_free(m);
 }
 
+/* Options left unset (zero over-relaxation) or out of range are refused with a reason. */
+TEST(bad_solver_options_refused)
+{
+    gs_model *m = load("tests/models/pendulum.osim");
+    if (!m) { CHECK(0, "load"); return; }
+    char err[512] = "";
+    gs_sim_options o;
+    memset(&o, 0, sizeof o);
+    o.dt = 1e-3;
+    CHECK(gs_sim_create(m, NULL, &o, err, sizeof err) == NULL, "zeroed options refused");
+    CHECK(strstr(err, "over-relaxation") != NULL, "reason: %s", err);
+    gs_sim_default_options(&o);
+    o.warm_start = 1.5;
+    CHECK(gs_sim_create(m, NULL, &o, err, sizeof err) == NULL, "warm start 1.5 refused");
+    gs_model_free(m);
+}
+
 /* Simulations in two threads, side by side, give the same trajectory as one alone. */
 typedef struct { const gs_model *m; double q_end[64]; int ok; } thread_job;
 
@@ -348,6 +365,7 @@ int main(void)
     RUN(non_finite_and_explosion);
     RUN(threads_side_by_side);
     RUN(iterative_solver_reproducible);
+    RUN(bad_solver_options_refused);
     RUN(round_trip_fullbody92);
     RUN(round_trip_planar18);
     RUN(round_trip_gait2392);
