@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 struct gs_msk {
     const gs_model *m;
@@ -27,13 +28,25 @@ struct gs_msk {
     double *pd_torque;       /* nactuator (N m) */
     double *point_vel;       /* npoint x 3: path point velocities (m/s) */
     double *k_mtu;           /* nmuscle: muscle-tendon stiffness scratch (N/m) */
+    gs_msk_timing timing;
 };
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 void gs_msk_default_options(gs_msk_options *o)
 {
     memset(o, 0, sizeof *o);
     gs_sim_default_options(&o->sim);
     gs_muscle_options_default(&o->muscle);
+    /* In the coupled simulation the muscles see the skeleton's jolts (contacts, falls) and
+     * CVODE takes 10-25 internal steps per millisecond: rtol 1e-5 halves that cost
+     * against 1e-6 for a force error near 3e-3 F_max (docs/muscles.md, bench_msk). */
+    o->muscle.rtol = 1e-5;
     o->pd_kp = 300.0;
     o->pd_kd = 20.0;
 }
@@ -328,17 +341,27 @@ void gs_msk_set_pd_targets(gs_msk *s, const double *target)
 gs_msk_status gs_msk_step(gs_msk *s)
 {
     if (s->status != GS_MSK_OK) return s->status;
+    double t0 = now();
     measure_paths(s);
+    double t1 = now(), t2 = t1;
     if (s->mus) {
         if (gs_muscles_step(s->mus, s->mtu_length, s->mtu_speed, s->excitation, s->opt.sim.dt) != 0) {
             s->status = GS_MSK_MUSCLE_FAILED;
             return s->status;
         }
         gs_muscles_tendon_forces(s->mus, s->tendon_force);
+        t2 = now();
         apply_muscle_forces(s);
     }
     apply_pd_torques(s);
+    double t3 = now();
     s->status = from_sim(gs_sim_step(s->sim));
+    double t4 = now();
+    s->timing.geometry += t1 - t0;
+    s->timing.muscles += t2 - t1;
+    s->timing.forces += t3 - t2;
+    s->timing.physics += t4 - t3;
+    s->timing.steps++;
     return s->status;
 }
 
@@ -374,3 +397,5 @@ int gs_msk_joint_stiffness(gs_msk *s, const int *coords, int n, double *K)
     gs_path_lengths(m, s->kin);
     return gs_joint_stiffness_at(m, s->kin, s->q, force, s->k_mtu, coords, n, K);
 }
+
+gs_msk_timing gs_msk_get_timing(const gs_msk *s) { return s->timing; }

@@ -26,7 +26,7 @@
 
 typedef struct {
     gs_sim_options sim;
-    gs_muscle_options muscle;
+    gs_muscle_options muscle;   /* gs_muscle_options_default, but rtol 1e-5 (see msk.c) */
     double pd_kp;         /* stable-PD stiffness (N m/rad); 300 */
     double pd_kd;         /* stable-PD damping (N m s/rad); 20 */
     int init_equilibrium; /* 0: fibers at optimal length, zero velocity (the paper); 1: static equilibrium */
@@ -75,6 +75,15 @@ const double *gs_msk_mtu_length(const gs_msk *s);
 const double *gs_msk_mtu_speed(const gs_msk *s);
 const double *gs_msk_tendon_force(const gs_msk *s);
 const double *gs_msk_pd_torque(const gs_msk *s); /* per actuator (N m), last step */
+
+/* Wall time spent in each stage since creation (s), for benchmarks: path geometry
+ * (lengths and speeds), muscle integration, force application (muscles and PD) and the
+ * physics step; and the steps taken. */
+typedef struct {
+    double geometry, muscles, forces, physics;
+    long steps;
+} gs_msk_timing;
+gs_msk_timing gs_msk_get_timing(const gs_msk *s);
 
 /* Geometry of the current state (gs_kin with poses, lengths), for stiffness and rewards. */
 gs_kin *gs_msk_kin(gs_msk *s);
