@@ -1,5 +1,6 @@
 /* train_config.c: settings of a training run from `key = value` entries, and back
  * (include/gaitsim/train.h; docs/training.md lists the keys). */
+#include "gaitsim/atomic_file.h"
 #include "gaitsim/train.h"
 
 #include <errno.h>
@@ -369,13 +370,9 @@ static void put_list(FILE *f, const char *key, const double *v, int n)
 
 int gs_train_write_config(const gs_train_settings *s, const char *path, char *err, size_t errsz)
 {
-    char tmp[GS_TRAIN_ORIGIN];
-    snprintf(tmp, sizeof tmp, "%.1000s.tmp", path);
-    FILE *f = fopen(tmp, "w");
-    if (!f) {
-        snprintf(err, errsz, "%s: cannot write: %s", tmp, strerror(errno));
-        return -1;
-    }
+    gs_atomic_file a;
+    FILE *f = gs_atomic_open(&a, path, err, errsz);
+    if (!f) return -1;
     const gs_ppo_config *p = &s->ppo;
     const gs_objective *o = &s->gait.objective;
     fprintf(f, "# gaitsim-train run settings (docs/training.md); --resume reads them back\n");
@@ -403,12 +400,5 @@ int gs_train_write_config(const gs_train_settings *s, const char *path, char *er
             p->gamma, p->lambda, p->clip, p->value_clip);
     fprintf(f, "vf_coef = %.17g\nent_coef = %.17g\ntarget_kl = %.17g\nmax_grad_norm = %.17g\nnormalise_obs = %d\n",
             p->vf_coef, p->ent_coef, p->target_kl, p->max_grad_norm, p->normalise_obs);
-    int ok = !ferror(f) && !fflush(f) && !fsync(fileno(f));
-    ok = !fclose(f) && ok;
-    if (!ok || rename(tmp, path)) {
-        snprintf(err, errsz, "%s: cannot write: %s", path, strerror(errno));
-        unlink(tmp);
-        return -1;
-    }
-    return 0;
+    return gs_atomic_commit(&a, err, errsz);
 }

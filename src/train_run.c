@@ -1,5 +1,6 @@
 /* train_run.c: a training run in its folder: task, trainer, progress rows, checkpoints,
  * resume and fine-tuning (include/gaitsim/train.h, docs/training.md). */
+#include "gaitsim/atomic_file.h"
 #include "gaitsim/checkpoint.h"
 #include "gaitsim/train.h"
 
@@ -107,12 +108,10 @@ static int trim_progress(const char *csv, long last, char *err, size_t errsz)
 {
     FILE *in = fopen(csv, "r");
     if (!in) return 0;
-    char tmp[PATH_MAX + 8];
-    snprintf(tmp, sizeof tmp, "%s.tmp", csv);
-    FILE *out = fopen(tmp, "w");
+    gs_atomic_file a;
+    FILE *out = gs_atomic_open(&a, csv, err, errsz);
     if (!out) {
         fclose(in);
-        snprintf(err, errsz, "%s: cannot write: %s", tmp, strerror(errno));
         return -1;
     }
     fputs(GS_TRAIN_CSV_HEADER, out);
@@ -125,13 +124,7 @@ static int trim_progress(const char *csv, long last, char *err, size_t errsz)
         if (end != line && *end == ',' && u >= 1 && u <= last) fputs(line, out);
     }
     fclose(in);
-    int ok = !ferror(out) && !fflush(out) && !fsync(fileno(out));
-    ok = !fclose(out) && ok;
-    if (!ok || rename(tmp, csv)) {
-        snprintf(err, errsz, "%s: cannot replace: %s", csv, strerror(errno));
-        return -1;
-    }
-    return 0;
+    return gs_atomic_commit(&a, err, errsz);
 }
 
 static int write_all(int fd, const char *s, size_t n)
