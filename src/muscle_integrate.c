@@ -332,11 +332,14 @@ static void mark_fresh(gs_muscles *g)
     for (int k = 0; k < g->nsys; k++) g->sys[k].fresh = 1;
 }
 
+/* A new start (init): nothing of the previous run may carry over, not even CVODE's step
+ * size hint, so that a reused object behaves exactly as a fresh one. */
 static void clear_status(gs_muscles *g)
 {
     g->t0 = 0.0;
     g->status = 0;
     g->message[0] = 0;
+    for (int k = 0; k < g->nsys; k++) g->sys[k].h_next = 0.0;
     mark_fresh(g);
 }
 

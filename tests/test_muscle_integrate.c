@@ -121,7 +121,10 @@ TEST(one_muscle_matches_rk4_per_muscle)
 }
 
 /* Runs all 92 muscles for nsteps with the prescribed histories; final states into x (2n). */
-static int run_all(gs_muscle_layout layout, double rtol, int nsteps, double *x, gs_muscle_stats *stats)
+/* The prescribed run of every muscle over nsteps; with `repeats` > 1 the same object runs
+ * it that many times, each from a fresh init, and x holds the last run's end state. */
+static int run_all_repeated(gs_muscle_layout layout, double rtol, int nsteps, int repeats, double *x,
+                            gs_muscle_stats *stats)
 {
     gs_muscle_options opt;
     gs_muscle_options_default(&opt);
@@ -134,16 +137,18 @@ static int run_all(gs_muscle_layout layout, double rtol, int nsteps, double *x, 
     if (!g) return -1;
     int n = model.nmuscle, flag = 0;
     double L[128], V[128], u[128];
-    for (int i = 0; i < n; i++) L[i] = prescribed_length(&model.muscles[i], i, 0);
-    gs_muscles_init_equilibrium(g, L, NULL);
-    for (int k = 0; k < nsteps && !flag; k++) {
-        double t = k * DT;
-        for (int i = 0; i < n; i++) {
-            L[i] = prescribed_length(&model.muscles[i], i, t);
-            V[i] = (prescribed_length(&model.muscles[i], i, t + DT) - L[i]) / DT;
-            u[i] = prescribed_excitation(i, t);
+    for (int rep = 0; rep < repeats && !flag; rep++) {
+        for (int i = 0; i < n; i++) L[i] = prescribed_length(&model.muscles[i], i, 0);
+        gs_muscles_init_equilibrium(g, L, NULL);
+        for (int k = 0; k < nsteps && !flag; k++) {
+            double t = k * DT;
+            for (int i = 0; i < n; i++) {
+                L[i] = prescribed_length(&model.muscles[i], i, t);
+                V[i] = (prescribed_length(&model.muscles[i], i, t + DT) - L[i]) / DT;
+                u[i] = prescribed_excitation(i, t);
+            }
+            flag = gs_muscles_step(g, L, V, u, DT);
         }
-        flag = gs_muscles_step(g, L, V, u, DT);
     }
     for (int i = 0; i < n; i++) {
         x[2 * i] = gs_muscles_activation(g, i);
@@ -152,6 +157,24 @@ static int run_all(gs_muscle_layout layout, double rtol, int nsteps, double *x, 
     if (stats) *stats = gs_muscles_get_stats(g);
     gs_muscles_free(g);
     return flag;
+}
+
+static int run_all(gs_muscle_layout layout, double rtol, int nsteps, double *x, gs_muscle_stats *stats)
+{
+    return run_all_repeated(layout, rtol, nsteps, 1, x, stats);
+}
+
+/* An object initialised again after a run behaves bit for bit as a fresh one (nothing of
+ * the previous episode, such as CVODE's step-size hint, carries over), so a reused
+ * training environment does not depend on its history. */
+TEST(reinitialised_object_equals_a_fresh_one)
+{
+    double fresh[256], reused[256];
+    int f1 = run_all(GS_MUSCLE_LAYOUT_BANDED, 1e-6, 60, fresh, NULL);
+    int f2 = run_all_repeated(GS_MUSCLE_LAYOUT_BANDED, 1e-6, 60, 2, reused, NULL);
+    CHECK(f1 == 0 && f2 == 0, "flags %d %d", f1, f2);
+    CHECK(memcmp(fresh, reused, 2 * (size_t)model.nmuscle * sizeof(double)) == 0,
+          "a second run on the same object differs from a run on a fresh object");
 }
 
 TEST(layouts_agree_on_all_muscles)
@@ -416,6 +439,7 @@ int main(void)
     RUN(history_mode_matches_reference);
     RUN(failure_is_reported_not_a_crash);
     RUN(parallel_simulations_are_independent);
+    RUN(reinitialised_object_equals_a_fresh_one);
     free(model.muscles);
     return TEST_SUMMARY();
 }
