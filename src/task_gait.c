@@ -2,6 +2,7 @@
  * observation, action, reward, episode, fall). */
 #include "gaitsim/task_gait.h"
 #include "gaitsim/rng.h"
+#include "gaitsim/stream_sim.h"
 #include "mat3.h"
 
 #include <math.h>
@@ -39,6 +40,8 @@ typedef struct {
     double *pd_target;      /* nactuator */
     double last_stiffness[6];
     gs_gait_stats stats;
+    gs_stream *lcm;         /* NULL: not streamed */
+    int lcm_id, episode;    /* environment id and episode count on the stream */
 } gait;
 
 const char *gs_fall_cause_name(gs_fall_cause c)
@@ -317,6 +320,7 @@ static void start_episode(gait *g, double t_ref, double mu, float *obs)
     gs_sim_set_terrain(gs_msk_sim(g->sim), &terrain);
     gs_msk_reset(g->sim, g->q0, g->qdot0, NULL);
     write_obs(g, obs);
+    gs_stream_episode_start(g->lcm, g->lcm_id, ++g->episode);
 }
 
 void gs_gait_reset_at(gs_env *env, double t_ref, double mu, float *obs)
@@ -372,10 +376,13 @@ static gs_step_status gait_step(gs_env *env, const float *action, float *obs, fl
     st->sum.r_track += r.r_track; st->sum.r_act += r.r_act; st->sum.r_stiff += r.r_stiff; st->sum.r_total += r.r_total;
     st->steps++;
     int done_time = g->t >= g->cfg.episode_s - 1e-9;
+    gs_stream_publish_sim(g->lcm, g->lcm_id, g->episode, m, gs_msk_sim(g->sim), g->sim, g->excitation);
     if (fall != GS_FALL_NONE || done_time) {
         st->episodes++;
         st->falls += fall != GS_FALL_NONE;
         st->episode_steps += g->steps;
+        if (fall != GS_FALL_NONE) gs_stream_episode_fall(g->lcm, g->lcm_id, g->episode, g->t, gs_fall_cause_name(fall));
+        gs_stream_episode_end(g->lcm, g->lcm_id, g->episode, g->t, fall == GS_FALL_NONE);
     }
     if (fall != GS_FALL_NONE) return GS_STEP_TERMINATED;
     return done_time ? GS_STEP_TRUNCATED : GS_STEP_CONTINUE;
@@ -404,6 +411,13 @@ void gs_gait_take_stats(gs_env *env, gs_gait_stats *into)
 }
 
 gs_msk *gs_gait_msk(gs_env *env) { return ((gait *)env->data)->sim; }
+
+void gs_gait_set_stream(gs_env *env, gs_stream *lcm, int id)
+{
+    gait *g = env->data;
+    g->lcm = lcm;
+    g->lcm_id = id;
+}
 
 void gs_gait_last_stiffness(gs_env *env, double out[6])
 {

@@ -4,6 +4,10 @@
 #include "gaitsim/checkpoint.h"
 #include "gaitsim/train.h"
 #include "gs_test.h"
+#include "gaitsim_sim_state.h"
+#include "gaitsim_train_progress.h"
+
+#include <lcm/eventlog.h>
 
 #include <math.h>
 
@@ -491,6 +495,49 @@ TEST(act_fine_tuning_lowers_squared_activations)
     free(states);
 }
 
+/* gaitsim-train --lcm into a log file: one TRAIN message per update with the reward
+ * components by name, and the selected environment's states, at most 50 per simulated s. */
+TEST(training_streams_progress_and_one_environment)
+{
+    if (access("build/gaitsim-train", X_OK)) { CHECK(0, "build/gaitsim-train not built"); return; }
+    char cmd[1200], log[400];
+    snprintf(log, sizeof log, "%s/train.lcmlog", tmpdir);
+    snprintf(cmd, sizeof cmd,
+             "build/gaitsim-train --model models/planar18.osim --out %s/lcm_run --envs 3 --steps-per-env 40 "
+             "--updates 2 --hidden 16,16 --lcm 'file://%s?mode=w' --lcm-env 2 > %s/lcm_run.log 2>&1",
+             tmpdir, log, tmpdir);
+    CHECK(system(cmd) == 0, "%s", cmd);
+    lcm_eventlog_t *l = lcm_eventlog_create(log, "r");
+    CHECK(l != NULL, "the log exists");
+    if (!l) return;
+    int train = 0, states = 0, wrong_env = 0, named = 0;
+    lcm_eventlog_event_t *ev;
+    while ((ev = lcm_eventlog_read_next_event(l))) {
+        if (strstr(ev->channel, "/TRAIN")) {
+            gaitsim_train_progress m;
+            if (gaitsim_train_progress_decode(ev->data, 0, ev->datalen, &m) >= 0) {
+                train++;
+                named += m.nreward > 0 && !strcmp(m.reward_name[0], "r_track") && m.reward[0] > 0 && m.reward[0] <= 1;
+                gaitsim_train_progress_decode_cleanup(&m);
+            }
+        } else if (strstr(ev->channel, "/SIM_STATE")) {
+            gaitsim_sim_state m;
+            if (gaitsim_sim_state_decode(ev->data, 0, ev->datalen, &m) >= 0) {
+                states++;
+                wrong_env += m.env != 2;
+                gaitsim_sim_state_decode_cleanup(&m);
+            }
+        }
+        lcm_eventlog_free_event(ev);
+    }
+    lcm_eventlog_destroy(l);
+    printf("  streamed %d updates and %d states of env 2\n", train, states);
+    CHECK(train == 2 && named == 2, "one TRAIN message per update with r_track first (%d, %d)", train, named);
+    /* 2 updates x 40 control steps of 10 ms: at most 0.8 s x 50 Hz (+1 per episode start) */
+    CHECK(states >= 10 && states <= 50 && wrong_env == 0, "env 2's states only, at 50 Hz (%d, %d others)", states,
+          wrong_env);
+}
+
 int main(void)
 {
     if (!mkdtemp(tmpdir)) {
@@ -503,6 +550,7 @@ int main(void)
     RUN(resume_from_a_mid_run_checkpoint_is_bitwise_identical);
     RUN(short_planar18_run_raises_r_track);
     RUN(act_fine_tuning_lowers_squared_activations);
+    RUN(training_streams_progress_and_one_environment);
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
     if (system(cmd)) printf("could not remove %s\n", tmpdir);

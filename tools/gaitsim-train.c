@@ -15,6 +15,8 @@
 
 #include <limits.h>
 #include <math.h>
+#include "gaitsim/stream_sim.h"
+
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -43,7 +45,8 @@ static void usage(FILE *f)
             "  --seed S                 random seed (default 1)\n"
             "  --checkpoint-every K     checkpoint every K updates (default 10) and at the end\n"
             "  --config FILE            `key = value` lines; flags override them\n"
-            "  --KEY VALUE              any other config key (docs/training.md), dashes for underscores\n");
+            "  --KEY VALUE              any other config key (docs/training.md), dashes for underscores\n"
+            "live streaming (docs/lcm.md):\n%s", gs_stream_flags_usage);
 }
 
 /* "--steps-per-env" -> "steps_per_env"; the old spellings --env and --steps are kept. */
@@ -61,12 +64,16 @@ static void flag_key(const char *flag, char *key, size_t n)
 typedef struct {
     const char *out, *resume, *config;
     gs_train_conf flags; /* settings given as flags */
+    gs_stream_flags lcm; /* --lcm ...: stream progress and one environment's state */
 } options;
 
 static int parse_args(int argc, char **argv, options *o, char *err, size_t errsz)
 {
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
+        int lr = gs_stream_parse_flag(&o->lcm, argc, argv, &i, err, errsz);
+        if (lr < 0) return -1;
+        if (lr > 0) continue;
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
             usage(stdout);
             exit(0);
@@ -142,7 +149,7 @@ static void show(const gs_train_progress *g, int total, int gait, int tty)
 
 int main(int argc, char **argv)
 {
-    static options o;
+    static options o = {.lcm = GS_STREAM_FLAGS_INIT};
     static gs_train_conf conf;
     char err[2048];
     if (parse_args(argc, argv, &o, err, sizeof err)) {
@@ -188,6 +195,17 @@ int main(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
 
+    gs_stream *lcm = gs_stream_open_flags(&o.lcm, err, sizeof err);
+    if (o.lcm.enabled && !lcm) {
+        fprintf(stderr, "gaitsim-train: %s\n", err);
+        if (o.lcm.required) { gs_train_close(t); return 1; }
+    }
+    static const char *const reward_names[] = {"r_track", "r_pos", "r_vel", "r_end", "r_com", "r_act", "r_stiff", "r_total"};
+    enum { NREWARD = sizeof reward_names / sizeof reward_names[0] };
+    if (lcm && gait) {
+        gs_stream_describe_sim(lcm, gs_train_model(t), NREWARD, reward_names);
+        if (o.lcm.env >= 0 && o.lcm.env < p->cfg.n_envs) gs_gait_set_stream(p->envs[o.lcm.env], lcm, o.lcm.env);
+    }
     int tty = isatty(fileno(stderr));
     fprintf(stderr, "gaitsim-train: %s%s%s%s%s, %d envs x %d steps, %d threads, updates %ld..%d -> %s\n",
             rs->task, gait ? " " : "", gait ? rs->model : "", gait ? " objective " : "",
@@ -202,6 +220,15 @@ int main(int argc, char **argv)
             break;
         }
         show(&g, p->cfg.total_updates, gait, tty);
+        const gs_gait_reward *r = &g.mean;
+        double rewards[NREWARD] = {r->r_track, r->r_pos, r->r_vel, r->r_end, r->r_com, r->r_act, r->r_stiff, r->r_total};
+        double losses[2] = {g.ppo.policy_loss, g.ppo.value_loss};
+        gs_stream_train(lcm, &(gs_stream_train_info){
+            .update = (int)g.ppo.update, .samples = g.ppo.samples, .samples_per_second = g.samples_per_s,
+            .nreward = gait ? NREWARD : 0, .reward_names = reward_names, .rewards = rewards, .nloss = 2,
+            .loss_names = (const char *[]){"policy", "value"}, .losses = losses, .kl = g.ppo.approx_kl,
+            .entropy = g.ppo.entropy, .mean_episode_length = g.mean_episode_length});
+        gs_stream_poll(lcm);
     }
     if (tty) fputc('\n', stderr);
     if (rc == 0 && gs_train_checkpoint(t, err, sizeof err)) {
@@ -214,5 +241,6 @@ int main(int argc, char **argv)
     else if (rc == 0)
         fprintf(stderr, "gaitsim-train: done, %ld updates, checkpoint %s/checkpoint.bin\n", p->update, o.out);
     gs_train_close(t);
+    gs_stream_close(lcm);
     return rc;
 }

@@ -111,6 +111,13 @@ const char *gs_gait_action_name(const gs_model *m, int i, char *buf, size_t n);
 /* Adds this env's stats since the last call into *into and clears its own. */
 void gs_gait_take_stats(gs_env *env, gs_gait_stats *into);
 
+/* Streams this env's state over LCM (gaitsim/stream.h) as environment `id`, once per
+ * control step when due, with episode start and fall/end events; NULL stops it. The
+ * stream must be published from one thread at a time: the trainer steps one env in one
+ * thread at a time, and publishes its own messages only between rollouts. */
+struct gs_stream;
+void gs_gait_set_stream(gs_env *env, struct gs_stream *lcm, int id);
+
 /* The env's simulation (for evaluation and tests). */
 gs_msk *gs_gait_msk(gs_env *env);
 
