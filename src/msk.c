@@ -18,15 +18,16 @@ struct gs_msk {
     gs_kin *kin;
     gs_msk_status status;
     double *q, *qdot;        /* ncoord: state at the start of the step */
-    double *mtu_length;      /* nmuscle (m) */
-    double *mtu_speed;       /* nmuscle (m/s) */
+    double *mtu_length;      /* nmuscle: L at the start of the step (m) */
+    double *prev_length;     /* nmuscle: L at the start of the previous step (m) */
+    double *mtu_speed;       /* nmuscle: (L - prev_length) / dt (m/s) */
+    int muscles_current;     /* 1 right after a reset: the muscle states are already at t */
     double *tendon_force;    /* nmuscle (N) */
     double *excitation;      /* nmuscle, in [0, 1] */
     double *pd_target;       /* nactuator (rad) */
     double *pd_matrix;       /* nactuator^2: LU of M + dt kd over the actuated coordinates */
     double *pd_rhs, *pd_x;   /* nactuator: stable-PD scratch */
     double *pd_torque;       /* nactuator (N m) */
-    double *point_vel;       /* npoint x 3: path point velocities (m/s) */
     double *k_mtu;           /* nmuscle: muscle-tendon stiffness scratch (N/m) */
     gs_msk_timing timing;
 };
@@ -69,7 +70,7 @@ void gs_msk_free(gs_msk *s)
     gs_muscles_free(s->mus);
     gs_kin_free(s->kin);
     free(s->q); free(s->qdot); free(s->mtu_length); free(s->mtu_speed); free(s->tendon_force);
-    free(s->excitation); free(s->pd_target); free(s->pd_matrix); free(s->pd_rhs); free(s->pd_x); free(s->pd_torque); free(s->point_vel);
+    free(s->excitation); free(s->pd_target); free(s->pd_matrix); free(s->pd_rhs); free(s->pd_x); free(s->pd_torque); free(s->prev_length);
     free(s->k_mtu);
     free(s);
 }
@@ -92,11 +93,11 @@ gs_msk *gs_msk_create(const gs_model *m, const gs_terrain *t, const gs_msk_optio
     s->pd_rhs = calloc(na, sizeof(double));
     s->pd_x = calloc(na, sizeof(double));
     s->pd_torque = calloc(na, sizeof(double));
-    s->point_vel = calloc(3 * (size_t)m->npoint + 1, sizeof(double));
+    s->prev_length = calloc(nm, sizeof(double));
     s->k_mtu = calloc(nm, sizeof(double));
     s->kin = gs_kin_alloc(m);
     if (!s->q || !s->qdot || !s->mtu_length || !s->mtu_speed || !s->tendon_force || !s->excitation || !s->pd_target ||
-        !s->pd_matrix || !s->pd_rhs || !s->pd_x || !s->pd_torque || !s->point_vel || !s->k_mtu || !s->kin) {
+        !s->pd_matrix || !s->pd_rhs || !s->pd_x || !s->pd_torque || !s->prev_length || !s->k_mtu || !s->kin) {
         snprintf(err, errsz, "out of memory");
         gs_msk_free(s);
         return NULL;
@@ -111,7 +112,7 @@ gs_msk *gs_msk_create(const gs_model *m, const gs_terrain *t, const gs_msk_optio
 }
 
 /* Path geometry of the current ODE state: body poses from the sim, coordinates (for
- * moving and conditional points) from its joints; lengths and lengthening speeds. */
+ * moving and conditional points) from its joints; muscle-tendon lengths. */
 static void measure_paths(gs_msk *s)
 {
     const gs_model *m = s->m;
@@ -120,36 +121,9 @@ static void measure_paths(gs_msk *s)
     memcpy(k->q, s->q, (size_t)m->ncoord * sizeof *s->q);
     for (int b = 0; b < m->nbody; b++) gs_sim_body_pose(s->sim, b, &k->body[b]);
     gs_path_lengths(m, k);
-    for (int i = 0; i < m->nmuscle; i++) {
-        const gs_muscle *mu = &m->muscles[i];
-        const double *prev = NULL, *prev_v = NULL;
-        double V = 0.0;
-        for (int p = mu->point_begin; p < mu->point_begin + mu->npoint; p++) {
-            if (!k->point_active[p]) continue;
-            const gs_path_point *pt = &m->points[p];
-            double *pos = &k->point_pos[3 * p], *vel = &s->point_vel[3 * p];
-            gs_sim_point_velocity(s->sim, pt->body, pos, vel);
-            if (pt->type == GS_POINT_MOVING) {
-                /* the point also slides in its body as its coordinates change */
-                double dl[3] = {0, 0, 0}, dv[3];
-                for (int d = 0; d < 3; d++)
-                    if (pt->loc_coord[d] >= 0)
-                        dl[d] = gs_function_deriv(&pt->loc_fn[d], s->q[pt->loc_coord[d]]) * s->qdot[pt->loc_coord[d]];
-                gs_m3_apply(k->body[pt->body].R, dl, dv);
-                for (int d = 0; d < 3; d++) vel[d] += dv[d];
-            }
-            if (prev) {
-                double u[3] = {pos[0] - prev[0], pos[1] - prev[1], pos[2] - prev[2]};
-                double len = sqrt(gs_v3_dot(u, u));
-                if (len > 0)
-                    V += ((vel[0] - prev_v[0]) * u[0] + (vel[1] - prev_v[1]) * u[1] + (vel[2] - prev_v[2]) * u[2]) / len;
-            }
-            prev = pos;
-            prev_v = vel;
-        }
-        s->mtu_length[i] = k->mtu_length[i];
-        s->mtu_speed[i] = V;
-    }
+    memcpy(s->prev_length, s->mtu_length, (size_t)m->nmuscle * sizeof *s->mtu_length);
+    memcpy(s->mtu_length, k->mtu_length, (size_t)m->nmuscle * sizeof *s->mtu_length);
+    for (int i = 0; i < m->nmuscle; i++) s->mtu_speed[i] = (s->mtu_length[i] - s->prev_length[i]) / s->opt.sim.dt;
 }
 
 /* A moving path point also slides in its body as its coordinates change; the tension
@@ -310,6 +284,9 @@ gs_msk_status gs_msk_reset(gs_msk *s, const double *q, const double *qdot, const
     s->status = from_sim(gs_sim_reset(s->sim, q, qdot));
     if (s->status != GS_MSK_OK) return s->status;
     measure_paths(s);
+    memcpy(s->prev_length, s->mtu_length, (size_t)m->nmuscle * sizeof *s->mtu_length);
+    memset(s->mtu_speed, 0, (size_t)m->nmuscle * sizeof *s->mtu_speed);
+    s->muscles_current = 1;
     if (s->mus) {
         if (s->opt.init_equilibrium) gs_muscles_init_equilibrium(s->mus, s->mtu_length, activation);
         else gs_muscles_init_optimal(s->mus, s->mtu_length, activation);
@@ -345,10 +322,14 @@ gs_msk_status gs_msk_step(gs_msk *s)
     measure_paths(s);
     double t1 = now(), t2 = t1;
     if (s->mus) {
-        if (gs_muscles_step(s->mus, s->mtu_length, s->mtu_speed, s->excitation, s->opt.sim.dt) != 0) {
+        /* the muscles catch up with the skeleton over the step just taken, along the lengths
+         * it went through (so the input is continuous from step to step) */
+        if (!s->muscles_current &&
+            gs_muscles_step(s->mus, s->prev_length, s->mtu_speed, s->excitation, s->opt.sim.dt) != 0) {
             s->status = GS_MSK_MUSCLE_FAILED;
             return s->status;
         }
+        s->muscles_current = 0;
         gs_muscles_tendon_forces(s->mus, s->tendon_force);
         t2 = now();
         apply_muscle_forces(s);

@@ -69,8 +69,12 @@ TEST(muscle_work_equals_energy_change)
     double W1, W4;
     double e1 = work_energy_mismatch(m, 1e-3, &W1);
     double e4 = work_energy_mismatch(m, 0.25e-3, &W4);
+    /* The force of each step is held over the step (explicit coupling), so the balance is
+     * first order in dt: measured 9.9 % at 1 ms and 3.7 % at 0.25 ms with the coupling of
+     * msk.c; a sign error or a missing force term leaves most of the work unaccounted. */
     CHECK(fabs(W1) > 5.0, "the muscles did work (%.3f J)", W1);
-    CHECK(e1 < 0.10, "energy change within 10 %% of the muscle work at 1 ms (%.1f %%)", 100 * e1);
+    CHECK(e4 < 0.05, "energy change within 5 %% of the muscle work at 0.25 ms (%.1f %%)", 100 * e4);
+    CHECK(e1 < 0.15, "and within 15 %% at 1 ms (%.1f %%)", 100 * e1);
     CHECK(e4 < 0.6 * e1, "the mismatch shrinks with the step: %.1f %% at 0.25 ms vs %.1f %% at 1 ms", 100 * e4, 100 * e1);
     gs_model_free(m);
 }

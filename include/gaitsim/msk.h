@@ -2,10 +2,14 @@
  * ODE (gs_sim), the muscle states integrated by CVODE (gs_muscles) and the stable-PD
  * coordinate actuators (the arms of fullbody92), coupled once per physics step:
  *
- *   1. muscle-tendon lengths L from the ODE body poses (and the coordinates, for moving
- *      path points); lengthening speeds V from the ODE point velocities;
- *   2. CVODE integrates every muscle over [t, t + dt] with L + V (s - t);
- *   3. the tendon force F of each muscle pulls along its path: at each segment between
+ *   1. muscle-tendon lengths L_k from the ODE body poses at t_k (and the coordinates, for
+ *      moving and conditional path points);
+ *   2. CVODE brings every muscle from t_k-1 to t_k along the lengths the skeleton went
+ *      through, L_k-1 + (L_k - L_k-1) (s - t_k-1) / dt, so that the muscles' input is
+ *      continuous from step to step (an extrapolated L + V dt, with V from the ODE
+ *      velocities, jumps at every step: CVODE then took twice the internal steps);
+ *   3. the tendon force F of each muscle at t_k, from its state and L_k, pulls along its
+ *      path over the coming step: at each segment between
  *      points on different bodies, F u on the first body and -F u on the second (u the
  *      unit vector from the first point to the second), which is the generalised force
  *      -F dL/dq (with the share of moving path points, which slide in their body, given
@@ -68,7 +72,8 @@ gs_muscles *gs_msk_muscles(gs_msk *s);
 const gs_model *gs_msk_model(const gs_msk *s);
 
 /* State at the start of the last step (after reset: the reset state): coordinates and
- * speeds (ncoord), muscle-tendon lengths and speeds, tendon forces applied (nmuscle). */
+ * speeds (ncoord), muscle-tendon lengths and their mean speed over the step before
+ * (nmuscle), tendon forces applied over the last step (nmuscle). */
 const double *gs_msk_q(const gs_msk *s);
 const double *gs_msk_qdot(const gs_msk *s);
 const double *gs_msk_mtu_length(const gs_msk *s);
