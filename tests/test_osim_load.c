@@ -186,11 +186,105 @@ TEST(scaling_to_the_paper_subject)
     gs_model_free(a); gs_model_free(b);
 }
 
+
+/* FreeJoint, BallJoint, UniversalJoint, PinJoint and WeldJoint, read from a hand-written
+ * file, place their children as OpenSim defines them: body-fixed X-Y-Z rotations (Ball,
+ * Free), X then Y (Universal), Z of the joint frames (Pin), translations along the parent
+ * frame (Free); checked against rotation matrices multiplied out in the test. */
+static void rot_axis(int axis, double a, double R[9])
+{
+    double c = cos(a), s = sin(a);
+    double X[9] = {1, 0, 0, 0, c, -s, 0, s, c}, Y[9] = {c, 0, s, 0, 1, 0, -s, 0, c}, Z[9] = {c, -s, 0, s, c, 0, 0, 0, 1};
+    memcpy(R, axis == 0 ? X : axis == 1 ? Y : Z, sizeof X);
+}
+
+static void mul3(const double A[9], const double B[9], double C[9])
+{
+    double T[9];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) T[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
+    memcpy(C, T, sizeof T);
+}
+
+TEST(other_joint_types_follow_opensim)
+{
+    const char *path = "/tmp/gaitsim_test_joints.osim";
+    FILE *f = fopen(path, "w");
+    fprintf(f,
+            "<?xml version=\"1.0\"?>\n<OpenSimDocument Version=\"40000\"><Model name=\"joints\">\n"
+            "<BodySet><objects>\n"
+            "<Body name=\"a\"><mass>1</mass><mass_center>0 0 0</mass_center><inertia>1 1 1 0 0 0</inertia></Body>\n"
+            "<Body name=\"b\"><mass>1</mass><mass_center>0 0 0</mass_center><inertia>1 1 1 0 0 0</inertia></Body>\n"
+            "<Body name=\"c\"><mass>1</mass><mass_center>0 0 0</mass_center><inertia>1 1 1 0 0 0</inertia></Body>\n"
+            "<Body name=\"d\"><mass>1</mass><mass_center>0 0 0</mass_center><inertia>1 1 1 0 0 0</inertia></Body>\n"
+            "<Body name=\"e\"><mass>2</mass><mass_center>0 0 0</mass_center><inertia>1 1 1 0 0 0</inertia></Body>\n"
+            "</objects></BodySet>\n<JointSet><objects>\n"
+            "<FreeJoint name=\"free\"><socket_parent_frame>/ground</socket_parent_frame><socket_child_frame>a</socket_child_frame>"
+            "<coordinates><Coordinate name=\"rx\"/><Coordinate name=\"ry\"/><Coordinate name=\"rz\"/>"
+            "<Coordinate name=\"tx\"/><Coordinate name=\"ty\"/><Coordinate name=\"tz\"/></coordinates></FreeJoint>\n"
+            "<BallJoint name=\"ball\"><socket_parent_frame>a_off</socket_parent_frame><socket_child_frame>b</socket_child_frame>"
+            "<coordinates><Coordinate name=\"b1\"/><Coordinate name=\"b2\"/><Coordinate name=\"b3\"/></coordinates>"
+            "<frames><PhysicalOffsetFrame name=\"a_off\"><socket_parent>/bodyset/a</socket_parent>"
+            "<translation>0.1 0.2 0.3</translation><orientation>0.3 -0.2 0.1</orientation></PhysicalOffsetFrame></frames></BallJoint>\n"
+            "<UniversalJoint name=\"uni\"><socket_parent_frame>/bodyset/b</socket_parent_frame><socket_child_frame>c_off</socket_child_frame>"
+            "<coordinates><Coordinate name=\"u1\"/><Coordinate name=\"u2\"/></coordinates>"
+            "<frames><PhysicalOffsetFrame name=\"c_off\"><socket_parent>/bodyset/c</socket_parent>"
+            "<translation>0 -0.4 0</translation><orientation>0 0 0</orientation></PhysicalOffsetFrame></frames></UniversalJoint>\n"
+            "<PinJoint name=\"pin\"><socket_parent_frame>/bodyset/c</socket_parent_frame><socket_child_frame>d</socket_child_frame>"
+            "<coordinates><Coordinate name=\"p\"/></coordinates></PinJoint>\n"
+            "<WeldJoint name=\"weld\"><socket_parent_frame>d_off</socket_parent_frame><socket_child_frame>e</socket_child_frame>"
+            "<frames><PhysicalOffsetFrame name=\"d_off\"><socket_parent>/bodyset/d</socket_parent>"
+            "<translation>0.05 0 0</translation><orientation>0 0 0.5</orientation></PhysicalOffsetFrame></frames></WeldJoint>\n"
+            "</objects></JointSet></Model></OpenSimDocument>\n");
+    fclose(f);
+    char err[512];
+    gs_model *m = gs_model_load(path, NULL, err, sizeof err);
+    CHECK(m != NULL, "%s", err);
+    if (!m) return;
+    CHECK(m->ncoord == 12 && gs_model_ndof(m) == 12, "12 coordinates (%d)", m->ncoord);
+    double q[12] = {0.3, -0.5, 0.7, 1.0, 2.0, -0.5, 0.2, 0.4, -0.6, 0.8, -0.3, 1.1};
+    gs_kin *k = gs_kin_alloc(m);
+    gs_kin_forward(m, k, q);
+    double Ra[9], Rb[9], Rc[9], Rd[9], Re[9], T[9], pa[3] = {1.0, 2.0, -0.5}, pb[3], pc[3], pd[3], pe[3];
+    /* a: body-fixed X-Y-Z rotations, translation in ground */
+    rot_axis(0, q[0], Ra); rot_axis(1, q[1], T); mul3(Ra, T, Ra); rot_axis(2, q[2], T); mul3(Ra, T, Ra);
+    /* b: offset frame (translation, X-Y-Z orientation) then body-fixed X-Y-Z ball */
+    double Roff[9];
+    rot_axis(0, 0.3, Roff); rot_axis(1, -0.2, T); mul3(Roff, T, Roff); rot_axis(2, 0.1, T); mul3(Roff, T, Roff);
+    mul3(Ra, Roff, Rb);
+    rot_axis(0, q[6], T); mul3(Rb, T, Rb); rot_axis(1, q[7], T); mul3(Rb, T, Rb); rot_axis(2, q[8], T); mul3(Rb, T, Rb);
+    double off[3] = {0.1, 0.2, 0.3};
+    for (int i = 0; i < 3; i++) pb[i] = pa[i] + Ra[3 * i] * off[0] + Ra[3 * i + 1] * off[1] + Ra[3 * i + 2] * off[2];
+    /* c: universal X then Y at b's origin; c's frame M sits at (0, -0.4, 0) in c */
+    rot_axis(0, q[9], T); mul3(Rb, T, Rc); rot_axis(1, q[10], T); mul3(Rc, T, Rc);
+    for (int i = 0; i < 3; i++) pc[i] = pb[i] - (Rc[3 * i] * 0 + Rc[3 * i + 1] * -0.4 + Rc[3 * i + 2] * 0);
+    /* d: pin about z at c's origin */
+    rot_axis(2, q[11], T); mul3(Rc, T, Rd);
+    memcpy(pd, pc, sizeof pd);
+    /* e: welded at (0.05, 0, 0) rotated 0.5 about z in d */
+    rot_axis(2, 0.5, T); mul3(Rd, T, Re);
+    for (int i = 0; i < 3; i++) pe[i] = pd[i] + Rd[3 * i] * 0.05;
+    const double *R[5] = {Ra, Rb, Rc, Rd, Re}, *P[5] = {pa, pb, pc, pd, pe};
+    const char *names[5] = {"a", "b", "c", "d", "e"};
+    double worst = 0;
+    for (int n = 0; n < 5; n++) {
+        int b = gs_model_body(m, names[n]);
+        for (int i = 0; i < 9; i++) worst = fmax(worst, fabs(k->body[b].R[i] - R[n][i]));
+        for (int i = 0; i < 3; i++) worst = fmax(worst, fabs(k->body[b].p[i] - P[n][i]));
+    }
+    printf("  Free, Ball, Universal, Pin, Weld: worst pose error %.3g\n", worst);
+    CHECK(worst < 1e-12, "poses as OpenSim defines the joints (%.3g)", worst);
+    gs_kin_free(k);
+    gs_model_free(m);
+    remove(path);
+}
+
 int main(void)
 {
     RUN(malformed_files_give_clear_errors);
     RUN(loads_the_shared_models_as_the_files_say);
     RUN(splines_reproduce_exact_functions);
     RUN(scaling_to_the_paper_subject);
+    RUN(other_joint_types_follow_opensim);
     return TEST_SUMMARY();
 }
