@@ -327,23 +327,36 @@ int gs_checkpoint_read_config(const char *path, gs_ppo_config *cfg, char *err, s
     return 0;
 }
 
+/* Reads and verifies the file, then its configuration, sizes and architectures; on
+ * success *data holds the file (caller frees) and *b continues after them. */
+static int read_head(const char *path, unsigned char **data, rbuf *b, gs_ppo_config *cfg, int *obs, int *act,
+                     gs_mlp_arch *pa, gs_mlp_arch *va, char *err, size_t errsz)
+{
+    if (read_verified(path, data, b, err, errsz)) return -1;
+    get_config(b, cfg);
+    *obs = get_i32(b);
+    *act = get_i32(b);
+    get_arch(b, pa);
+    get_arch(b, va);
+    if (b->bad) {
+        snprintf(err, errsz, "%s: corrupted: payload too short", path);
+        free(*data);
+        *data = NULL;
+        return -1;
+    }
+    return 0;
+}
+
 int gs_checkpoint_load(gs_ppo *p, const char *path, char *err, size_t errsz)
 {
     unsigned char *d;
     rbuf b;
-    if (read_verified(path, &d, &b, err, errsz)) return -1;
     gs_ppo_config cfg;
     gs_mlp_arch pa, va;
-    get_config(&b, &cfg);
-    int obs = get_i32(&b), act = get_i32(&b);
-    get_arch(&b, &pa);
-    get_arch(&b, &va);
+    int obs, act;
+    if (read_head(path, &d, &b, &cfg, &obs, &act, &pa, &va, err, errsz)) return -1;
     int rc = -1;
     char have[160], want[160];
-    if (b.bad) {
-        snprintf(err, errsz, "%s: corrupted: payload too short", path);
-        goto out;
-    }
     if (strcmp(cfg.env, p->cfg.env)) {
         snprintf(err, errsz, "%s: wrong task: the file is for \"%s\", this trainer runs \"%s\"", path,
                  cfg.env, p->cfg.env);
@@ -435,19 +448,12 @@ int gs_checkpoint_load_policy(const char *path, const char *expect_task, int exp
     memset(out, 0, sizeof *out);
     unsigned char *d;
     rbuf b;
-    if (read_verified(path, &d, &b, err, errsz)) return -1;
     gs_ppo_config cfg;
     gs_mlp_arch pa, va;
-    get_config(&b, &cfg);
-    int obs = get_i32(&b), act = get_i32(&b);
-    get_arch(&b, &pa);
-    get_arch(&b, &va);
+    int obs, act;
+    if (read_head(path, &d, &b, &cfg, &obs, &act, &pa, &va, err, errsz)) return -1;
     int rc = -1;
     char have[160], check[160];
-    if (b.bad) {
-        snprintf(err, errsz, "%s: corrupted: payload too short", path);
-        goto out;
-    }
     if (expect_task && strcmp(cfg.env, expect_task)) {
         snprintf(err, errsz, "%s: wrong task: the file is for \"%s\", expected \"%s\"", path, cfg.env,
                  expect_task);
