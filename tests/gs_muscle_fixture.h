@@ -1,5 +1,5 @@
 /* gs_muscle_fixture.h: Gait2392's 92 Thelen muscles for the muscle tests, read from
- * ../shared/opensim/derived/gait2392_muscles.csv (a table generated from the .osim), so
+ * data/opensim/gait2392_muscles.csv (a copy of ../shared/opensim/derived/gait2392_muscles.csv, (a table generated from the .osim), so
  * that the muscle model can be tested without the .osim loader. Optional properties that
  * the file leaves out take OpenSim 4's Thelen2003Muscle defaults. */
 #ifndef GS_MUSCLE_FIXTURE_H
@@ -12,7 +12,7 @@
 
 #include "gaitsim/model.h"
 
-#define FIXTURE_MUSCLES_CSV "../shared/opensim/derived/gait2392_muscles.csv"
+#define FIXTURE_MUSCLES_CSV "data/opensim/gait2392_muscles.csv"
 #define FIXTURE_MAX_COLS 64
 
 /* Splits a CSV line in place (no quoting in these files); returns the field count. */

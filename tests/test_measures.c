@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define GAIT2392 "../shared/opensim/gait2392/gait2392_thelen2003muscle.osim"
+#define GAIT2392 "models/opensim/gait2392_thelen2003muscle.osim"
 
 TEST(coactivation_known_answers)
 {

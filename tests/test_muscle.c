@@ -15,7 +15,7 @@
 
 #define ORACLE_MUSCLES "tests/oracle/gait2392_public_muscles.csv"
 #define ORACLE_POSES "tests/oracle/gait2392_public_poses.csv"
-#define GAIT2392_OSIM "../shared/opensim/gait2392/gait2392_thelen2003muscle.osim"
+#define GAIT2392_OSIM "models/opensim/gait2392_thelen2003muscle.osim"
 
 static gs_model model; /* muscles only */
 

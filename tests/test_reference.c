@@ -12,7 +12,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#define SHARED "../shared/opensim/"
+#define IK "data/opensim/subject_walk_armless_coordinates.mot"
 #define DEG (M_PI / 180.0)
 
 static int is_translation(const char *name)
@@ -314,7 +314,7 @@ TEST(load_onto_model_coordinates)
 /* The data/ files are the Rajagopal IK cycle mapped as documented. */
 TEST(data_match_the_rajagopal_ik)
 {
-    gs_table *src = read_table(SHARED "rajagopal/subject_walk_armless_coordinates.mot");
+    gs_table *src = read_table(IK);
     gs_table *fb = read_table("data/walk_fullbody92.mot"), *pl = read_table("data/walk_planar18.mot");
     if (!src || !fb || !pl) goto done;
     /* Between two source samples a cubic differs from the straight line by at most
@@ -371,12 +371,12 @@ TEST(tool_rebuilds_the_data)
         char out[256], cmd[1024], committed[256];
         snprintf(out, sizeof out, "/tmp/gs_test_reference_%d_%s.mot", (int)getpid(), sets[k]);
         snprintf(committed, sizeof committed, "data/walk_%s.mot", sets[k]);
-        snprintf(cmd, sizeof cmd, "%s %srajagopal/subject_walk_armless_coordinates.mot 0.248 1.3925 %s %s "
-                 "--ground models/%s.osim >/dev/null && cmp -s %s %s", tool, SHARED, sets[k], out, sets[k], out, committed);
+        snprintf(cmd, sizeof cmd, "%s " IK " 0.248 1.3925 %s %s "
+                 "--ground models/%s.osim >/dev/null && cmp -s %s %s", tool, sets[k], out, sets[k], out, committed);
         CHECK(system(cmd) == 0, "%s differs from a rebuild", committed);
         unlink(out);
     }
-    CHECK(system("build/gaitsim-make-reference " SHARED "rajagopal/subject_walk_armless_coordinates.mot 0.248 9 planar18 /tmp/x.mot 2>/dev/null") != 0,
+    CHECK(system("build/gaitsim-make-reference " IK " 0.248 9 planar18 /tmp/x.mot 2>/dev/null") != 0,
           "a window past the file's end is an error");
 }
 
@@ -406,7 +406,7 @@ static double lowest_sphere_bottom(const gs_model *m, const gs_table *t)
 /* The shared planar model with four foot spheres (radius r), written to path. */
 static int write_model_with_spheres(const char *path, double r)
 {
-    FILE *in = fopen(SHARED "gait10dof18musc/gait10dof18musc.osim", "r");
+    FILE *in = fopen("models/opensim/gait10dof18musc.osim", "r");
     if (!in) return -1;
     static char text[400000];
     size_t n = fread(text, 1, sizeof text - 1, in);
@@ -442,8 +442,8 @@ TEST(tool_puts_the_feet_on_the_ground)
         snprintf(model[k], sizeof model[k], "/tmp/gs_test_reference_%d_model%d.osim", (int)getpid(), k);
         snprintf(out[k], sizeof out[k], "/tmp/gs_test_reference_%d_ground%d.mot", (int)getpid(), k);
         CHECK(write_model_with_spheres(model[k], 0.02 + 0.01 * k) == 0, "test model %s", model[k]);
-        snprintf(cmd, sizeof cmd, "build/gaitsim-make-reference %srajagopal/subject_walk_armless_coordinates.mot "
-                 "0.248 1.3925 planar18 %s --ground %s >/dev/null", SHARED, out[k], model[k]);
+        snprintf(cmd, sizeof cmd, "build/gaitsim-make-reference " IK " "
+                 "0.248 1.3925 planar18 %s --ground %s >/dev/null", out[k], model[k]);
         CHECK(system(cmd) == 0, "%s", cmd);
         gs_table *t = read_table(out[k]);
         gs_model *m = gs_model_load(model[k], NULL, err, sizeof err);

@@ -58,7 +58,7 @@ static double value(const gs_table *t, int r, int c)
 TEST(reads_rajagopal_ik)
 {
     char err[512] = "";
-    gs_table *t = gs_storage_read(SHARED "rajagopal/subject_walk_armless_coordinates.mot", err, sizeof err);
+    gs_table *t = gs_storage_read("data/opensim/subject_walk_armless_coordinates.mot", err, sizeof err);
     CHECK(t != NULL, "%s", err);
     if (!t) return;
     CHECK(t->nrow == 238, "rows %d", t->nrow);
@@ -79,7 +79,7 @@ TEST(reads_rajagopal_ik)
 TEST(reads_coordinates_sto_with_wrong_ncolumns)
 {
     char err[512] = "";
-    gs_table *t = gs_storage_read(SHARED "rajagopal/coordinates.sto", err, sizeof err);
+    gs_table *t = gs_storage_read("data/opensim/coordinates.sto", err, sizeof err);
     CHECK(t != NULL, "%s", err);
     if (!t) return;
     CHECK(t->nrow == 1350, "rows %d", t->nrow);
@@ -100,6 +100,11 @@ TEST(reads_coordinates_sto_with_wrong_ncolumns)
 TEST(reads_header_with_free_text)
 {
     char err[512] = "";
+    if (access(SHARED "gait10dof18musc/subject01_walk_IK.mot", R_OK)) {
+        /* no license is stated for this file, so the repository does not carry a copy */
+        printf("  skipped: " SHARED "gait10dof18musc/subject01_walk_IK.mot is absent\n");
+        return;
+    }
     gs_table *t = gs_storage_read(SHARED "gait10dof18musc/subject01_walk_IK.mot", err, sizeof err);
     CHECK(t != NULL, "%s", err);
     if (!t) return;
