@@ -8,6 +8,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
 
 #include "../tests/gs_muscle_fixture.h"
@@ -112,8 +113,10 @@ static double run(const gs_model *model, const gs_muscle_options *opt, gs_muscle
     return median(us, repeats);
 }
 
-/* Nanoseconds per muscle right-hand side (gs_thelen_derivative). */
-static double rhs_cost(const gs_model *model)
+/* Nanoseconds per muscle right-hand side: gs_thelen_derivative (jacobian 0) or
+ * gs_thelen_derivative_jacobian (jacobian 1), all 92 muscles at one state each (a = 0.2,
+ * l_M = 1.01 l_opt, u = 0.3: shortening against a slightly stretched tendon). */
+static double rhs_cost(const gs_model *model, int jacobian)
 {
     int n = model->nmuscle, reps = 20000;
     gs_thelen par[128];
@@ -128,9 +131,12 @@ static double rhs_cost(const gs_model *model)
         double t0 = now();
         for (int k = 0; k < reps; k++)
             for (int i = 0; i < n; i++) {
-                double ad, ld;
-                gs_thelen_derivative(&par[i], a[i], l[i] + 1e-9 * k, 0.3, L[i], &ad, &ld);
-                sink += ad + ld;
+                double f[2], J[2][2] = {{0, 0}, {0, 0}};
+                if (jacobian)
+                    gs_thelen_derivative_jacobian(&par[i], a[i], l[i] + 1e-9 * k, 0.3, L[i], f, J);
+                else
+                    gs_thelen_derivative(&par[i], a[i], l[i] + 1e-9 * k, 0.3, L[i], &f[0], &f[1]);
+                sink += f[0] + f[1] + J[1][1];
             }
         ns[r] = (now() - t0) / ((double)reps * n) * 1e9;
     }
@@ -167,15 +173,24 @@ static gs_muscle_options variant_options(const variant *v)
     return o;
 }
 
-int main(void)
+/* No argument: every variant. "rhs": the right-hand side costs only; "default": those and
+ * the default variant. */
+int main(int argc, char **argv)
 {
+    int only_rhs = argc > 1 && strcmp(argv[1], "rhs") == 0;
+    int only_default = argc > 1 && strcmp(argv[1], "default") == 0;
     gs_model model;
     if (fixture_load_muscles(&model) != 0) {
         fprintf(stderr, "bench_muscle: cannot read %s (run from the repository root)\n", FIXTURE_MUSCLES_CSV);
         return 1;
     }
-    double rhs = rhs_cost(&model);
-    printf("muscle right-hand side (Thelen 2003, one muscle): %.1f ns (median of %d)\n", rhs, REPEATS);
+    double rhs = rhs_cost(&model, 0), rhs_jac = rhs_cost(&model, 1);
+    printf("muscle right-hand side (Thelen 2003, one muscle): %.1f ns, with its Jacobian %.1f ns (median of %d)\n",
+           rhs, rhs_jac, REPEATS);
+    if (only_rhs) {
+        free(model.muscles);
+        return 0;
+    }
     printf("92 muscles, 1 ms physics steps, %d steps x %d repeats, prescribed MTU lengths, excitations at 100 Hz\n",
            STEPS, REPEATS);
     const gs_muscle_layout B = GS_MUSCLE_LAYOUT_BANDED, P = GS_MUSCLE_LAYOUT_PER_MUSCLE;
@@ -219,6 +234,7 @@ int main(void)
     printf("%-48s %-6s %9s %10s %10s %7s %9s %11s\n", "variant", "rtol", "us/step", "CVODE st", "muscle RHS",
            "Jac", "RHS share", "force error");
     for (size_t k = 0; k < sizeof variants / sizeof variants[0]; k++) {
+        if (only_default && strcmp(variants[k].name, "history (the default)") != 0) continue;
         gs_muscle_options o = variant_options(&variants[k]);
         double ferr = 0;
         double us = run(&model, &o, &st, NULL, ref, &ferr);

@@ -19,7 +19,18 @@
  * default maximum is acos(0.1)). */
 #define PENNATION_CAP_COS 0.01
 
-static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+/* The right-hand side inlines the position-level stage, so that the curve derivatives it
+ * does not use are never computed (4 ns of 48 in bench_muscle). */
+#if defined(__GNUC__)
+#define ALWAYS_INLINE __attribute__((always_inline)) inline
+#else
+#define ALWAYS_INLINE inline
+#endif
+
+/* Branch-free bounds (minsd/maxsd). at_least(x, lo) is fmax(x, lo) for every x when lo is
+ * not NaN (a NaN x gives lo, as fmax does), without the libm call. */
+static inline double at_least(double x, double lo) { return x > lo ? x : lo; }
+static inline double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
 void gs_thelen_init(gs_thelen *p, const gs_muscle *m)
 {
@@ -63,224 +74,285 @@ void gs_thelen_init(gs_thelen *p, const gs_muscle *m)
     /* OpenSim's minimum: the length at maximum pennation (0 for a straight muscle); gaitsim
      * also keeps 1 % of optimal, the bound Thelen2003Muscle's documentation states. */
     p->min_fiber_length = fmax(p->height / sin(maxpen), 0.01 * m->optimal_fiber_length);
+
+    /* Derived constants of the right-hand side (same equations, multiplied out once). */
+    p->inv_optimal_fiber_length = 1.0 / p->optimal_fiber_length;
+    p->inv_tendon_slack_length = 1.0 / p->tendon_slack_length;
+    p->inv_kshape_active = 1.0 / p->kshape_active;
+    p->passive_rate = p->kshape_passive / p->passive_strain;
+    p->tendon_toe_rate = TENDON_KTOE / p->tendon_toe_strain;
+    p->tendon_toe_scale = TENDON_FTOE / (e3 - 1.0);
+    p->inv_Af = 1.0 / p->Af;
+    p->fv_ecc_slope = (2.0 + 2.0 / p->Af) / (p->Flen - 1.0);
+    p->fv_extrap_force = p->fv_threshold * p->Flen;
+    p->inv_tau_deactivation = 1.0 / p->tau_deactivation;
+    p->height_sq = p->height * p->height;
+    double s_min = p->height / p->min_fiber_length;
+    p->cos_at_min = sqrt(1.0 - s_min * s_min);
+    p->inv_cos_at_min = 1.0 / p->cos_at_min;
 }
 
+/* The curves with their derivatives always computed: inlined into the right-hand side,
+ * where the compiler drops what is not used. */
+
 /* Thelen 2003 eq. 2: f_AL = exp(-(lN - 1)^2 / KshapeActive). */
-double gs_thelen_fal(const gs_thelen *p, double lN, double *d)
+static inline double fal_curve(const gs_thelen *p, double lN, double *d)
 {
     double x = lN - 1.0;
-    double f = exp(-x * x / p->kshape_active);
-    if (d) *d = -2.0 * x / p->kshape_active * f;
+    double f = exp(-x * x * p->inv_kshape_active);
+    *d = -2.0 * x * p->inv_kshape_active * f;
     return f;
 }
 
 /* Thelen 2003 eq. 3: f_PE = (exp(kPE (lN - 1) / e0M) - 1) / (exp(kPE) - 1), 0 below lN = 1
  * (OpenSim). */
-double gs_thelen_fpe(const gs_thelen *p, double lN, double *d)
+static inline double fpe_curve(const gs_thelen *p, double lN, double *d)
 {
     if (lN <= 1.0) {
-        if (d) *d = 0.0;
+        *d = 0.0;
         return 0.0;
     }
-    double k = p->kshape_passive / p->passive_strain;
-    double e = exp(k * (lN - 1.0));
-    if (d) *d = k * e * p->passive_scale;
+    double e = exp(p->passive_rate * (lN - 1.0));
+    *d = p->passive_rate * p->passive_scale * e;
     return (e - 1.0) * p->passive_scale;
 }
 
 /* Thelen 2003 eq. 5 (tendon): FTOE (exp(kToe e / e_toe) - 1) / (exp(kToe) - 1) in the toe,
  * klin (e - e_toe) + FTOE above it, 0 when slack. */
-double gs_thelen_fse(const gs_thelen *p, double tlN, double *d)
+static inline double fse_curve(const gs_thelen *p, double tlN, double *d)
 {
     double e = tlN - 1.0, et = p->tendon_toe_strain;
     if (e <= 0.0) {
-        if (d) *d = 0.0;
+        *d = 0.0;
         return 0.0;
     }
     if (e > et) {
-        if (d) *d = p->tendon_klin;
+        *d = p->tendon_klin;
         return p->tendon_klin * (e - et) + TENDON_FTOE;
     }
-    double c = TENDON_FTOE / (exp(TENDON_KTOE) - 1.0);
-    double x = exp(TENDON_KTOE * e / et);
-    if (d) *d = c * TENDON_KTOE / et * x;
-    return c * (x - 1.0);
+    double x = exp(p->tendon_toe_rate * e);
+    *d = p->tendon_toe_scale * p->tendon_toe_rate * x;
+    return p->tendon_toe_scale * (x - 1.0);
 }
 
-/* b of Thelen 2003 eq. 7 and db/dF: concentric (F <= afl) or eccentric. */
-static void fv_denominator(const gs_thelen *p, double afl, double F, double *b, double *db)
+double gs_thelen_fal(const gs_thelen *p, double lN, double *d)
 {
-    if (F <= afl) {
-        *b = afl + F / p->Af;
-        *db = 1.0 / p->Af;
-    } else {
-        double c = (2.0 + 2.0 / p->Af) / (p->Flen - 1.0);
-        *b = c * (afl * p->Flen - F);
-        *db = -c;
-    }
+    double dd, f = fal_curve(p, lN, &dd);
+    if (d) *d = dd;
+    return f;
 }
 
-/* Thelen 2003 eq. 6 solved for the velocity: vN = (0.25 + 0.75 a) (F - afl) / b, valid for
- * 0 < F < fv_threshold Flen afl; outside, OpenSim's tangent-line extrapolation from the
- * end of the valid range, which keeps the relation invertible. */
+double gs_thelen_fpe(const gs_thelen *p, double lN, double *d)
+{
+    double dd, f = fpe_curve(p, lN, &dd);
+    if (d) *d = dd;
+    return f;
+}
+
+double gs_thelen_fse(const gs_thelen *p, double tlN, double *d)
+{
+    double dd, f = fse_curve(p, tlN, &dd);
+    if (d) *d = dd;
+    return f;
+}
+
+/* Thelen 2003 eq. 6 solved for the velocity: vN = s (F - afl) / b with s = 0.25 + 0.75 a and
+ * b of eq. 7 (concentric F <= afl: b = afl + F / Af; eccentric: b = c (afl Flen - F), c =
+ * (2 + 2/Af) / (Flen - 1)), valid for 0 < F < fv_threshold Flen afl; outside, OpenSim's
+ * tangent-line extrapolation from the end of the valid range, which keeps the relation
+ * invertible. vN is proportional to s, so this returns vN / s, with *q_F = d(vN/s)/dF and
+ * *q_afl = d(vN/s)/dafl (F held; outside the valid range the tangent line's anchor F0 moves
+ * with afl too). One division. */
+static inline double fv_inverse(const gs_thelen *p, double afl, double F, double *q_F, double *q_afl)
+{
+    double Fecc = p->fv_extrap_force * afl;
+    double F0 = F <= 0.0 ? 0.0 : (F >= Fecc ? Fecc : F);
+    double dF0 = F >= Fecc && F > 0.0 ? p->fv_extrap_force : 0.0; /* dF0/dafl */
+    int concentric = F0 <= afl;
+    double b = concentric ? afl + F0 * p->inv_Af : p->fv_ecc_slope * (afl * p->Flen - F0);
+    double bF = concentric ? p->inv_Af : -p->fv_ecc_slope;                 /* db/dF0 */
+    double ba = concentric ? 1.0 : p->fv_ecc_slope * p->Flen;              /* db/dafl */
+    double rb = 1.0 / b, N = F0 - afl, dF = F - F0;
+    double v0 = N * rb;                      /* (F0 - afl) / b */
+    double slope = rb - N * bF * rb * rb;    /* d v0 / dF0 */
+    double rb2 = rb * rb, rb3 = rb2 * rb;
+    double dv0_dafl = -rb - N * ba * rb2 + slope * dF0;
+    double dslope_dafl = -ba * rb2 + bF * rb2 + 2.0 * N * bF * ba * rb3;
+    double dslope_dF0 = -2.0 * bF * rb2 + 2.0 * N * bF * bF * rb3;
+    *q_F = slope;
+    *q_afl = dv0_dafl + (dslope_dafl + dslope_dF0 * dF0) * dF - slope * dF0;
+    return v0 + slope * dF;
+}
+
 double gs_thelen_fiber_velocity(const gs_thelen *p, double a, double afl, double F, double *dv_dF)
 {
-    double s = 0.25 + 0.75 * a;
-    double Fecc = p->fv_threshold * p->Flen * afl;
-    double F0 = F <= 0.0 ? 0.0 : (F >= Fecc ? Fecc : F);
-    double b, db;
-    fv_denominator(p, afl, F0, &b, &db);
-    double v0 = s * (F0 - afl) / b;
-    double slope = s / b - s * (F0 - afl) * db / (b * b);
-    if (dv_dF) *dv_dF = slope;
-    return v0 + slope * (F - F0);
+    double s = 0.25 + 0.75 * a, q_F, q_afl;
+    double q = fv_inverse(p, afl, F, &q_F, &q_afl);
+    if (dv_dF) *dv_dF = s * q_F;
+    return s * q;
 }
 
 /* Thelen 2003 eq. 1-2 with OpenSim's bounds: tau = tau_a (0.5 + 1.5 a) when u > a, else
  * tau_d / (0.5 + 1.5 a). Excitation is held in [min_activation, 1] so that activation,
- * starting inside, never leaves that range. */
+ * starting inside, never leaves that range. Returns da/dt = (u - a) / tau and writes
+ * *dadot = its derivative d/da at the clamped a (-1/tau - (u - a) tau'(a) / tau^2; 0 where a
+ * itself is clamped). Both branches are computed and one is selected (no jump). */
+static inline double activation_rate(const gs_thelen *p, double a, double u, double *dadot)
+{
+    double ac = clamp(a, p->min_activation, 1.0), uc = clamp(u, p->min_activation, 1.0);
+    double k = 0.5 + 1.5 * ac, du = uc - ac;
+    double inv_tau_act = 1.0 / (p->tau_activation * k);
+    /* activating: 1/tau = 1/(tau_a k), tau'/tau^2 = 1.5 tau_a / tau^2;
+     * deactivating: 1/tau = k / tau_d, tau'/tau^2 = -1.5 / tau_d */
+    double dtau_act = 1.5 * p->tau_activation * inv_tau_act * inv_tau_act;
+    double dtau_deact = -1.5 * p->inv_tau_deactivation;
+    int activating = uc > ac;
+    double inv_tau = activating ? inv_tau_act : k * p->inv_tau_deactivation;
+    double dtau_tau2 = activating ? dtau_act : dtau_deact;
+    int a_clamped = a < p->min_activation || a > 1.0;
+    *dadot = a_clamped ? 0.0 : -inv_tau - du * dtau_tau2;
+    return du * inv_tau;
+}
+
 double gs_thelen_activation_rate(const gs_thelen *p, double a, double u)
 {
-    a = clamp(a, p->min_activation, 1.0);
-    u = clamp(u, p->min_activation, 1.0);
-    double tau = u > a ? p->tau_activation * (0.5 + 1.5 * a)
-                       : p->tau_deactivation / (0.5 + 1.5 * a);
-    return (u - a) / tau;
+    double d;
+    return activation_rate(p, a, u, &d);
+}
+
+/* Constant-thickness pennation at a fiber length lM >= min_fiber_length: with the width
+ * along the tendon w = l_M cos(phi) = sqrt(l_M^2 - h^2), cos = w / l_M, 1/cos = l_M / w and
+ * d cos / d l_M = h^2 / (l_M^2 w), all from one reciprocal r = 1 / (l_M w). At the minimum
+ * (and for height <= 0) the cosine is the constant cos_at_min. */
+typedef struct {
+    double cos, inv_cos, dcos, width; /* cos(phi), 1/cos(phi), d cos/d l_M (1/m), l_M cos(phi) (m) */
+} pennation;
+
+static inline void pennation_at(const gs_thelen *p, double lM, pennation *pn)
+{
+    if (p->height <= 0.0 || lM <= p->min_fiber_length) {
+        pn->cos = p->cos_at_min;
+        pn->inv_cos = p->inv_cos_at_min;
+        pn->dcos = 0.0;
+        pn->width = lM * p->cos_at_min;
+        return;
+    }
+    double w = sqrt(lM * lM - p->height_sq);
+    double r = 1.0 / (lM * w);
+    double inv_lM = w * r;
+    pn->width = w;
+    pn->cos = w * inv_lM;
+    pn->inv_cos = lM * lM * r;
+    pn->dcos = p->height_sq * inv_lM * inv_lM * (lM * r);
 }
 
 double gs_thelen_cos_pennation(const gs_thelen *p, double lM, double *dcos)
 {
-    if (p->height <= 0.0 || lM <= p->min_fiber_length) {
-        double s = p->height / p->min_fiber_length;
-        if (dcos) *dcos = 0.0;
-        return sqrt(1.0 - s * s);
-    }
-    double s = p->height / lM;
-    double c = sqrt(1.0 - s * s);
-    if (dcos) *dcos = p->height * p->height / (lM * lM * lM * c);
-    return c;
+    pennation pn;
+    pennation_at(p, lM, &pn);
+    if (dcos) *dcos = pn.dcos;
+    return pn.cos;
 }
 
 /* Position-level quantities shared by the right-hand side and the full evaluation. */
 typedef struct {
-    double lM, cos, dcos, tl, fal, dfal, fpe, dfpe, fse, dfse;
+    double lM;                    /* fiber length clamped to >= min_fiber_length (m) */
+    pennation pn;
+    double tl;                    /* tendon length (m) */
+    double fal, dfal, fpe, dfpe;  /* curves of lN and d/dlN */
+    double fse, dfse;             /* tendon curve of tlN and d/dtlN */
 } thelen_geometry;
 
-static void geometry(const gs_thelen *p, double lM, double L, thelen_geometry *g)
+static ALWAYS_INLINE void geometry(const gs_thelen *p, double lM, double L, thelen_geometry *g)
 {
-    g->lM = fmax(lM, p->min_fiber_length);
-    g->cos = gs_thelen_cos_pennation(p, g->lM, &g->dcos);
-    g->tl = L - g->lM * g->cos;
-    double lN = g->lM / p->optimal_fiber_length;
-    g->fal = gs_thelen_fal(p, lN, &g->dfal);
-    g->fpe = gs_thelen_fpe(p, lN, &g->dfpe);
-    g->fse = gs_thelen_fse(p, g->tl / p->tendon_slack_length, &g->dfse);
+    g->lM = at_least(lM, p->min_fiber_length);
+    pennation_at(p, g->lM, &g->pn);
+    g->tl = L - g->pn.width;
+    double lN = g->lM * p->inv_optimal_fiber_length;
+    g->fal = fal_curve(p, lN, &g->dfal);
+    g->fpe = fpe_curve(p, lN, &g->dfpe);
+    g->fse = fse_curve(p, g->tl * p->inv_tendon_slack_length, &g->dfse);
 }
 
 /* Fiber velocity from the equilibrium f_SE = (a f_AL f_V + f_PE) cos(phi) (Thelen 2003
- * with OpenSim's equilibrium form), 0 while the fiber is at its minimum and shortening.
- * Writes the force-velocity multiplier into *fv. */
-static double fiber_velocity(const gs_thelen *p, double a, double lM_state, const thelen_geometry *g,
-                             double *fv, int *clamped)
+ * with OpenSim's equilibrium form) at the clamped activation ac, 0 while the fiber is at
+ * its minimum and shortening. */
+typedef struct {
+    double s;                     /* 0.25 + 0.75 a */
+    double afl;                   /* a f_AL, floored at AFL_FLOOR */
+    int floored;                  /* 1: the floor holds afl */
+    double F;                     /* a f_AL f_V = f_SE / cos - f_PE */
+    double q, q_F, q_afl;         /* vN / s and its derivatives (fv_inverse) */
+    double v;                     /* dl_M/dt (m/s) */
+    int clamped;                  /* 1: held at the minimum length */
+} thelen_velocity;
+
+static inline void fiber_velocity(const gs_thelen *p, double ac, double lM_state,
+                                  const thelen_geometry *g, thelen_velocity *fv)
 {
-    double afl = fmax(a * g->fal, AFL_FLOOR);
-    double F = g->fse / g->cos - g->fpe; /* a f_AL f_V */
-    double v = gs_thelen_fiber_velocity(p, a, afl, F, NULL) * p->max_fiber_velocity;
-    *fv = F / afl;
-    *clamped = lM_state <= p->min_fiber_length && v <= 0.0;
-    if (*clamped) {
-        v = 0.0;
-        *fv = 1.0;
-    }
-    return v;
+    double afl_raw = ac * g->fal;
+    fv->s = 0.25 + 0.75 * ac;
+    fv->afl = at_least(afl_raw, AFL_FLOOR);
+    fv->floored = afl_raw < AFL_FLOOR;
+    fv->F = g->fse * g->pn.inv_cos - g->fpe;
+    fv->q = fv_inverse(p, fv->afl, fv->F, &fv->q_F, &fv->q_afl);
+    double v = fv->s * fv->q * p->max_fiber_velocity;
+    fv->clamped = lM_state <= p->min_fiber_length && v <= 0.0;
+    fv->v = fv->clamped ? 0.0 : v;
 }
 
 void gs_thelen_derivative(const gs_thelen *p, double a, double lM, double u, double L,
                           double *adot, double *lMdot)
 {
     thelen_geometry g;
-    double fv;
-    int clamped;
+    thelen_velocity fv;
+    double dadot;
     geometry(p, lM, L, &g);
-    *adot = gs_thelen_activation_rate(p, a, u);
-    *lMdot = fiber_velocity(p, clamp(a, p->min_activation, 1.0), lM, &g, &fv, &clamped);
-}
-
-/* Partial derivatives of the normalized velocity vN = v0 + slope (F - F0) of
- * gs_thelen_fiber_velocity with respect to afl = a f_AL (F held) and to s = 0.25 + 0.75 a.
- * Inside the valid range F0 = F and only v0 = s (F - afl) / b varies; outside, F0 is 0 or
- * fv_threshold Flen afl, so the tangent line's anchor moves with afl too. */
-static double fiber_velocity_dafl(const gs_thelen *p, double s, double afl, double F)
-{
-    double Fecc = p->fv_threshold * p->Flen * afl;
-    double F0 = F <= 0.0 ? 0.0 : (F >= Fecc ? Fecc : F);
-    double dF0 = F >= Fecc && F > 0.0 ? p->fv_threshold * p->Flen : 0.0; /* dF0/dafl */
-    double b, bF, ba; /* b, db/dF0, db/dafl (fv_denominator's two branches) */
-    fv_denominator(p, afl, F0, &b, &bF);
-    ba = F0 <= afl ? 1.0 : (2.0 + 2.0 / p->Af) / (p->Flen - 1.0) * p->Flen;
-    double N = F0 - afl, b2 = b * b, b3 = b2 * b;
-    double slope = s / b - s * N * bF / b2;
-    double dv0_dafl = -s / b - s * N * ba / b2 + slope * dF0;
-    double dslope_dafl = -s * ba / b2 + s * bF / b2 + 2.0 * s * N * bF * ba / b3;
-    double dslope_dF0 = -2.0 * s * bF / b2 + 2.0 * s * N * bF * bF / b3;
-    return dv0_dafl + (dslope_dafl + dslope_dF0 * dF0) * (F - F0) - slope * dF0;
+    *adot = activation_rate(p, a, u, &dadot);
+    fiber_velocity(p, clamp(a, p->min_activation, 1.0), lM, &g, &fv);
+    *lMdot = fv.v;
 }
 
 void gs_thelen_derivative_jacobian(const gs_thelen *p, double a, double lM, double u, double L,
                                    double f[2], double J[2][2])
 {
     thelen_geometry g;
-    double fv;
-    int clamped;
+    thelen_velocity fv;
     geometry(p, lM, L, &g);
-    double ac = clamp(a, p->min_activation, 1.0), uc = clamp(u, p->min_activation, 1.0);
-    f[0] = gs_thelen_activation_rate(p, a, u);
-    f[1] = fiber_velocity(p, ac, lM, &g, &fv, &clamped);
+    double ac = clamp(a, p->min_activation, 1.0);
     /* Activation (Thelen 2003 eqs. 1-2): d/da of (u - a) / tau(a); 0 where a is clamped. */
+    f[0] = activation_rate(p, a, u, &J[0][0]);
     J[0][1] = 0.0;
-    if (a < p->min_activation || a > 1.0) {
-        J[0][0] = 0.0;
-    } else {
-        double tau, dtau;
-        if (uc > ac) {
-            tau = p->tau_activation * (0.5 + 1.5 * ac);
-            dtau = 1.5 * p->tau_activation;
-        } else {
-            double k = 0.5 + 1.5 * ac;
-            tau = p->tau_deactivation / k;
-            dtau = -1.5 * p->tau_deactivation / (k * k);
-        }
-        J[0][0] = -1.0 / tau - (uc - ac) * dtau / (tau * tau);
-    }
-    if (clamped) { /* fiber held at its minimum: dl_M/dt = 0 nearby */
+    fiber_velocity(p, ac, lM, &g, &fv);
+    f[1] = fv.v;
+    if (fv.clamped) { /* fiber held at its minimum: dl_M/dt = 0 nearby */
         J[1][0] = J[1][1] = 0.0;
         return;
     }
-    /* Fiber velocity vmax vN(s(a), afl(a, l_M), F(l_M)) with F = f_SE / cos - f_PE. */
-    double s = 0.25 + 0.75 * ac, afl_raw = ac * g.fal, afl = fmax(afl_raw, AFL_FLOOR);
-    double F = g.fse / g.cos - g.fpe, dv_dF;
-    double vN = gs_thelen_fiber_velocity(p, ac, afl, F, &dv_dF);
-    double dv_dafl = fiber_velocity_dafl(p, s, afl, F);
-    int floored = afl_raw < AFL_FLOOR;
-    double vmax = p->max_fiber_velocity, lopt = p->optimal_fiber_length;
+    /* Fiber velocity vmax s(a) q(afl(a, l_M), F(l_M)) with q = vN / s. */
+    double vmax = p->max_fiber_velocity, inv_lopt = p->inv_optimal_fiber_length;
+    double dv_dafl = fv.s * fv.q_afl, dv_dF = fv.s * fv.q_F;
     int a_free = a >= p->min_activation && a <= 1.0;
-    J[1][0] = a_free ? vmax * (0.75 * vN / s + (floored ? 0.0 : dv_dafl * g.fal)) : 0.0;
+    J[1][0] = a_free ? vmax * (0.75 * fv.q + (fv.floored ? 0.0 : dv_dafl * g.fal)) : 0.0;
     if (lM < p->min_fiber_length) { /* evaluated at the bound: no dependence on l_M */
         J[1][1] = 0.0;
         return;
     }
-    double dtl = -(g.cos + g.lM * g.dcos);                 /* d l_T / d l_M */
-    double dfse = g.dfse / p->tendon_slack_length * dtl;  /* d f_SE / d l_M (1/m) */
-    double dF = dfse / g.cos - g.fse * g.dcos / (g.cos * g.cos) - g.dfpe / lopt;
-    double dafl = floored ? 0.0 : ac * g.dfal / lopt;
+    const pennation *pn = &g.pn;
+    double dtl = -(pn->cos + g.lM * pn->dcos);                     /* d l_T / d l_M */
+    double dfse = g.dfse * p->inv_tendon_slack_length * dtl;       /* d f_SE / d l_M (1/m) */
+    double dF = dfse * pn->inv_cos - g.fse * pn->dcos * pn->inv_cos * pn->inv_cos - g.dfpe * inv_lopt;
+    double dafl = fv.floored ? 0.0 : ac * g.dfal * inv_lopt;
     J[1][1] = vmax * (dv_dF * dF + dv_dafl * dafl);
 }
 
 double gs_thelen_tendon_force(const gs_thelen *p, double lM, double L)
 {
-    lM = fmax(lM, p->min_fiber_length);
-    double c = gs_thelen_cos_pennation(p, lM, NULL);
-    return p->max_isometric_force * gs_thelen_fse(p, (L - lM * c) / p->tendon_slack_length, NULL);
+    pennation pn;
+    double d;
+    lM = at_least(lM, p->min_fiber_length);
+    pennation_at(p, lM, &pn);
+    return p->max_isometric_force * fse_curve(p, (L - pn.width) * p->inv_tendon_slack_length, &d);
 }
 
 /* Series stiffness 1/(1/K_M + 1/K_T) (the paper's Methods); 0 when either is 0, and a
@@ -297,26 +369,27 @@ void gs_thelen_evaluate(const gs_thelen *p, double a, double lM, double u, doubl
                         gs_thelen_eval *out)
 {
     thelen_geometry g;
+    thelen_velocity fv;
+    double dadot;
     geometry(p, lM, L, &g);
     double ac = clamp(a, p->min_activation, 1.0);
-    double fv;
-    int clamped;
-    double fiso = p->max_isometric_force, lopt = p->optimal_fiber_length;
+    double fiso = p->max_isometric_force;
+    fiber_velocity(p, ac, lM, &g, &fv);
     out->activation = ac;
     out->fiber_length = g.lM;
-    out->cos_pennation = g.cos;
-    out->fiber_length_along_tendon = g.lM * g.cos;
+    out->cos_pennation = g.pn.cos;
+    out->fiber_length_along_tendon = g.pn.width;
     out->tendon_length = g.tl;
     out->fal = g.fal;
     out->fpe = g.fpe;
     out->fse = g.fse;
-    out->fiber_velocity = fiber_velocity(p, ac, lM, &g, &fv, &clamped);
-    out->fv = fv;
-    out->clamped = clamped;
-    out->activation_rate = gs_thelen_activation_rate(p, a, u);
+    out->fiber_velocity = fv.v;
+    out->fv = fv.clamped ? 1.0 : fv.F / fv.afl;
+    out->clamped = fv.clamped;
+    out->activation_rate = activation_rate(p, a, u, &dadot);
     out->tendon_force = fiso * g.fse;
-    out->tendon_stiffness = fiso / p->tendon_slack_length * g.dfse;
-    if (clamped) {
+    out->tendon_stiffness = fiso * p->inv_tendon_slack_length * g.dfse;
+    if (fv.clamped) {
         /* The fiber is rigid at its bound: length changes go to the tendon alone. */
         out->fiber_stiffness = 0.0;
         out->mtu_stiffness = out->tendon_stiffness;
@@ -324,10 +397,10 @@ void gs_thelen_evaluate(const gs_thelen *p, double a, double lM, double u, doubl
     }
     /* F_M = F_max (a f_AL f_V + f_PE); K_M = dF_M,AT/dl_M,AT with a and f_V held, where
      * F_M,AT = F_M cos(phi) and dl_M,AT/dl_M = cos + l_M dcos/dl_M (= 1/cos). */
-    double Fm = fiso * (ac * g.fal * fv + g.fpe);
-    double dFm = fiso / lopt * (ac * fv * g.dfal + g.dfpe);
-    double dFmAT = dFm * g.cos + Fm * g.dcos;
-    out->fiber_stiffness = dFmAT / (g.cos + g.lM * g.dcos);
+    double Fm = fiso * (ac * g.fal * out->fv + g.fpe);
+    double dFm = fiso * p->inv_optimal_fiber_length * (ac * out->fv * g.dfal + g.dfpe);
+    double dFmAT = dFm * g.pn.cos + Fm * g.pn.dcos;
+    out->fiber_stiffness = dFmAT / (g.pn.cos + g.lM * g.pn.dcos);
     out->mtu_stiffness = series_stiffness(out->fiber_stiffness, out->tendon_stiffness);
 }
 
@@ -337,12 +410,12 @@ static double equilibrium_residual(const gs_thelen *p, double a, double lM, doub
 {
     thelen_geometry g;
     geometry(p, lM, L, &g);
-    double fiso = p->max_isometric_force, lopt = p->optimal_fiber_length;
+    double fiso = p->max_isometric_force;
     double fm = a * g.fal + g.fpe;
-    double dfm = (a * g.dfal + g.dfpe) / lopt;
-    double dlAT = g.cos + g.lM * g.dcos;
-    *dr = fiso * (dfm * g.cos + fm * g.dcos) + fiso * g.dfse / p->tendon_slack_length * dlAT;
-    return fiso * (fm * g.cos - g.fse);
+    double dfm = (a * g.dfal + g.dfpe) * p->inv_optimal_fiber_length;
+    double dlAT = g.pn.cos + g.lM * g.pn.dcos;
+    *dr = fiso * (dfm * g.pn.cos + fm * g.pn.dcos) + fiso * g.dfse * p->inv_tendon_slack_length * dlAT;
+    return fiso * (fm * g.pn.cos - g.fse);
 }
 
 /* Bracket [l_min, length at which the tendon is slack]: the residual is negative at the

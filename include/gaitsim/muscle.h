@@ -40,6 +40,21 @@ typedef struct {
     double max_pennation;         /* largest pennation angle used (rad) */
     double cos_max_pennation;     /* cos(max_pennation) */
     double min_fiber_length;      /* l_M lower bound (m) */
+    /* Derived once by gs_thelen_init so that the right-hand side multiplies instead of
+     * dividing (docs/muscles.md, "Cost of one right-hand side"). */
+    double inv_optimal_fiber_length; /* 1 / l_opt (1/m) */
+    double inv_tendon_slack_length;  /* 1 / l_ts (1/m) */
+    double inv_kshape_active;     /* 1 / KshapeActive */
+    double passive_rate;          /* KshapePassive / FmaxMuscleStrain */
+    double tendon_toe_rate;       /* kToe / e_toe (Thelen 2003 eq. 5, kToe = 3) */
+    double tendon_toe_scale;      /* FTOE / (exp(kToe) - 1) */
+    double inv_Af;                /* 1 / Af */
+    double fv_ecc_slope;          /* (2 + 2/Af) / (Flen - 1), Thelen 2003 eq. 7 (lengthening) */
+    double fv_extrap_force;       /* fv_threshold * Flen: start of the lengthening extrapolation */
+    double inv_tau_deactivation;  /* 1 / tau_deactivation (1/s) */
+    double height_sq;             /* height^2 (m^2) */
+    double cos_at_min;            /* cos(pennation) at min_fiber_length (and for height <= 0) */
+    double inv_cos_at_min;        /* 1 / cos_at_min */
 } gs_thelen;
 
 /* Fills p from m. Invalid or missing optional values take OpenSim's Thelen2003Muscle
