@@ -13,6 +13,7 @@
 #include "mat3.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #define PATH_MAX_BODIES 16
@@ -141,39 +142,57 @@ static int crosses(const gs_model *m, const gs_muscle *mu, int c)
     return 0;
 }
 
-/* Moment arms about c of the muscles crossing c, at coordinates q, into r (nmuscle). */
-static void moment_arms_about(const gs_model *m, gs_kin *k, const double *q, int c, double *r, double *grad)
+/* Which of muscle mus's conditional points are on its path (bit i: its i-th point). */
+static uint64_t active_set(const gs_model *m, const gs_kin *k, int mus)
+{
+    const gs_muscle *mu = &m->muscles[mus];
+    uint64_t bits = 0;
+    for (int i = 0; i < mu->npoint && i < 64; i++) bits |= (uint64_t)k->point_active[mu->point_begin + i] << i;
+    return bits;
+}
+
+/* Moment arms about c of the muscles crossing c, at coordinates q, into r (nmuscle), and
+ * their active point sets. */
+static void moment_arms_about(const gs_model *m, gs_kin *k, const double *q, int c, double *r, uint64_t *set,
+                              double *grad)
 {
     gs_kin_forward(m, k, q);
     gs_kin_partials(m, k);
     for (int mus = 0; mus < m->nmuscle; mus++) {
-        if (!crosses(m, &m->muscles[mus], c)) { r[mus] = 0.0; continue; }
+        if (!crosses(m, &m->muscles[mus], c)) { r[mus] = 0.0; set[mus] = 0; continue; }
         k->mtu_length[mus] = muscle_length(m, k, mus);
         muscle_length_gradient(m, k, mus, grad);
         r[mus] = -grad[c];
+        set[mus] = active_set(m, k, mus);
     }
 }
 
+/* A conditional point that joins or leaves the path between q - h and q + h makes the
+ * moment arm jump; the difference is then taken on the side where the path is that of q
+ * (one-sided), or, when it changes on both sides, the derivative of the smooth part is
+ * taken as 0. */
 void gs_path_moment_arm_derivs(const gs_model *m, gs_kin *k, const double *q, int c, double h, double *dr)
 {
-    double qq[512], grad[512], rp[1024];
-    if (m->ncoord > 512 || m->nmuscle > 1024) {
+    enum { MAXC = 512, MAXM = 1024 };
+    double qq[MAXC], grad[MAXC], rp[MAXM], rm[MAXM], r0[MAXM];
+    uint64_t sp[MAXM], sm[MAXM], s0[MAXM];
+    if (m->ncoord > MAXC || m->nmuscle > MAXM) {
         for (int i = 0; i < m->nmuscle; i++) dr[i] = NAN;
         return;
     }
     memcpy(qq, q, (size_t)m->ncoord * sizeof *q);
     qq[c] = q[c] + h;
-    moment_arms_about(m, k, qq, c, rp, grad);
+    moment_arms_about(m, k, qq, c, rp, sp, grad);
     qq[c] = q[c] - h;
-    moment_arms_about(m, k, qq, c, dr, grad);
-    for (int i = 0; i < m->nmuscle; i++) dr[i] = (rp[i] - dr[i]) / (2.0 * h);
-    gs_kin_forward(m, k, q);
-    gs_kin_partials(m, k);
-    gs_path_lengths(m, k);
-    for (int mus = 0; mus < m->nmuscle; mus++) {
-        k->moment_arm[(size_t)mus * m->ncoord + c] = 0.0;
-        if (!crosses(m, &m->muscles[mus], c)) continue;
-        muscle_length_gradient(m, k, mus, grad);
-        k->moment_arm[(size_t)mus * m->ncoord + c] = -grad[c];
+    moment_arms_about(m, k, qq, c, rm, sm, grad);
+    moment_arms_about(m, k, q, c, r0, s0, grad);
+    for (int i = 0; i < m->nmuscle; i++) {
+        int same_p = sp[i] == s0[i], same_m = sm[i] == s0[i];
+        dr[i] = same_p && same_m ? (rp[i] - rm[i]) / (2.0 * h)
+              : same_p           ? (rp[i] - r0[i]) / h
+              : same_m           ? (r0[i] - rm[i]) / h
+                                 : 0.0;
+        k->moment_arm[(size_t)i * m->ncoord + c] = r0[i];
     }
+    gs_path_lengths(m, k);
 }

@@ -228,11 +228,41 @@ TEST(moment_arm_derivatives_equal_second_differences_of_length)
     gs_model_free(m);
 }
 
+/* At a conditional path point's switching angle the moment arm jumps; its derivative
+ * must come from the side where the path is the pose's own, not from the jump (which
+ * would give |dr/dq| of thousands of metres per radian, and joint stiffness with it). */
+TEST(moment_arm_derivatives_at_a_conditional_switch)
+{
+    gs_model *m = load("models/fullbody92.osim");
+    if (!m) { CHECK(0, "model"); return; }
+    gs_kin *k = gs_kin_alloc(m);
+    double *q = calloc((size_t)m->ncoord, sizeof *q), *dr = calloc((size_t)m->nmuscle, sizeof *dr), worst = 0;
+    int switches = 0;
+    for (int p = 0; p < m->npoint; p++) {
+        const gs_path_point *pt = &m->points[p];
+        if (pt->type != GS_POINT_CONDITIONAL) continue;
+        for (int side = 0; side < 2; side++) {
+            gs_model_default_q(m, q);
+            q[pt->coord] = pt->range[side] + (side ? -3e-7 : 3e-7); /* 0.3 h inside the edge */
+            gs_path_moment_arm_derivs(m, k, q, pt->coord, 1e-6, dr);
+            for (int i = 0; i < m->nmuscle; i++) worst = fmax(worst, fabs(dr[i]));
+            switches++;
+        }
+    }
+    printf("  %d conditional switches: largest |dr/dq| next to one %.3g m/rad\n", switches, worst);
+    CHECK(switches >= 26, "every conditional point's edges visited (%d)", switches);
+    CHECK(worst < 0.5, "no jump in the difference (%.3g m/rad)", worst);
+    free(q); free(dr);
+    gs_kin_free(k);
+    gs_model_free(m);
+}
+
 int main(void)
 {
     RUN(body_origins_and_com_match_opensim);
     RUN(muscle_lengths_and_moment_arms_match_opensim);
     RUN(moment_arms_equal_finite_differences_of_length);
     RUN(moment_arm_derivatives_equal_second_differences_of_length);
+    RUN(moment_arm_derivatives_at_a_conditional_switch);
     return TEST_SUMMARY();
 }

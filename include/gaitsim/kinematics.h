@@ -53,8 +53,9 @@ void gs_path_speeds(const gs_model *m, const gs_kin *k, const double *qdot, doub
 
 /* dr/dq_c of every muscle about coordinate c at coordinates q (dr: nmuscle; 0 for the
  * muscles that do not cross c), by a central difference of the analytic moment arms
- * (step h; 1e-6 rad is a good choice). Uses k as scratch: afterwards k holds the poses,
- * partials, lengths and the moment arms about c (only) at q. */
+ * (step h; 1e-6 rad is a good choice), one-sided where a conditional path point switches
+ * within the stencil. Uses k as scratch: afterwards k holds the poses, partials, lengths
+ * and the moment arms about c (only) at q. */
 void gs_path_moment_arm_derivs(const gs_model *m, gs_kin *k, const double *q, int c, double h, double *dr);
 
 /* Default coordinates of the model (ncoord). */
