@@ -172,16 +172,17 @@ static inline double fv_inverse(const gs_thelen *p, double afl, double F, double
     double b = concentric ? afl + F0 * p->inv_Af : p->fv_ecc_slope * (afl * p->Flen - F0);
     double bF = concentric ? p->inv_Af : -p->fv_ecc_slope;                 /* db/dF0 */
     double ba = concentric ? 1.0 : p->fv_ecc_slope * p->Flen;              /* db/dafl */
-    double rb = 1.0 / b, N = F0 - afl, dF = F - F0;
-    double v0 = N * rb;                      /* (F0 - afl) / b */
-    double slope = rb - N * bF * rb * rb;    /* d v0 / dF0 */
-    double rb2 = rb * rb, rb3 = rb2 * rb;
+    /* v0 = N / b and its slope (b - N bF) / b^2 over the common denominator b^2: the
+     * numerator is formed while the one division runs. */
+    double N = F0 - afl, dF = F - F0, slope_num = b - N * bF;
+    double rb2 = 1.0 / (b * b), rb = b * rb2, rb3 = rb2 * rb;
+    double slope = slope_num * rb2;          /* d v0 / dF0 */
     double dv0_dafl = -rb - N * ba * rb2 + slope * dF0;
     double dslope_dafl = -ba * rb2 + bF * rb2 + 2.0 * N * bF * ba * rb3;
     double dslope_dF0 = -2.0 * bF * rb2 + 2.0 * N * bF * bF * rb3;
     *q_F = slope;
     *q_afl = dv0_dafl + (dslope_dafl + dslope_dF0 * dF0) * dF - slope * dF0;
-    return v0 + slope * dF;
+    return (N * b + slope_num * dF) * rb2;
 }
 
 double gs_thelen_fiber_velocity(const gs_thelen *p, double a, double afl, double F, double *dv_dF)
