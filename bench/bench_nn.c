@@ -69,6 +69,40 @@ static gs_env *dummy_create(void)
     return e;
 }
 
+/* The learning phase by stage: forward of policy and value, their backward, gradient
+ * clipping + Adam, each timed on one minibatch of random data (median of REPS) and scaled
+ * by the number of minibatches; "other" (gathers, loss, shuffles) is the rest of learn_s. */
+static void stage_times(gs_ppo *p, double learn_s)
+{
+    const gs_ppo_config *c = &p->cfg;
+    gs_agent *ag = &p->agent;
+    int n = c->minibatch, A = p->action_size;
+    double mbs = (double)c->epochs * ((c->n_envs * c->n_steps + n - 1) / n);
+    gs_rng r;
+    gs_rng_seed(&r, 3, 0);
+    for (int i = 0; i < n * p->obs_size; i++) p->mb_obs[i] = (float)gs_rng_normal(&r);
+    for (int i = 0; i < n * A; i++) p->dmean[i] = (float)gs_rng_normal(&r) / n;
+    for (int i = 0; i < n; i++) p->dvalue[i] = (float)gs_rng_normal(&r) / n;
+    double tf[REPS], tb[REPS], to[REPS];
+    for (int k = 0; k < REPS; k++) {
+        double t0 = seconds();
+        gs_mlp_forward(&ag->pi, &p->pi_cache, p->mb_obs, n);
+        gs_mlp_forward(&ag->v, &p->v_cache, p->mb_obs, n);
+        double t1 = seconds();
+        gs_mlp_backward(&ag->pi, &p->pi_cache, p->mb_obs, n, p->dmean, NULL);
+        gs_mlp_backward(&ag->v, &p->v_cache, p->mb_obs, n, p->dvalue, NULL);
+        double t2 = seconds();
+        gs_clip_grad_norm(ag->grads, ag->n_params, c->max_grad_norm);
+        gs_adam_step(ag->params, ag->grads, ag->adam_m, ag->adam_v, ag->n_params, 1e-7f, 0.9f, 0.999f, 1e-5f,
+                     ag->adam_t + 1 + k);
+        to[k] = seconds() - t2;
+        tf[k] = t1 - t0, tb[k] = t2 - t1;
+    }
+    double f = median(tf, REPS) * mbs, b = median(tb, REPS) * mbs, o = median(to, REPS) * mbs;
+    printf("             stages: forward %.2f s, backward %.2f s, clip + Adam %.2f s, other %.2f s\n", f, b, o,
+           learn_s - f - b - o);
+}
+
 int main(void)
 {
     const gs_mlp_arch arch = {.n_layers = 3, .sizes = {72, 512, 256, 100}, .hidden = GS_ACT_ELU};
@@ -164,6 +198,7 @@ int main(void)
         gs_ppo_update(p, &st);
         printf("  %d thread%s: learning %6.2f s (%.1f GFLOP/s), rollout of the dummy task %.2f s\n", threads,
                threads > 1 ? "s" : " ", st.learn_s, learn_flops / st.learn_s * 1e-9, st.rollout_s);
+        stage_times(p, st.learn_s);
         gs_ppo_destroy(p);
     }
     gs_mlp_cache_free(&c);

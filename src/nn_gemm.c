@@ -23,6 +23,12 @@ static void pack_a(int mc, int kc, const float *a, long rs, long cs, float *rest
 {
     for (int i0 = 0; i0 < mc; i0 += MR) {
         int mr = mc - i0 < MR ? mc - i0 : MR;
+        if (mr == MR) { /* fixed-size copies the compiler unrolls (contiguous when rs = 1) */
+            const float *src = a + (long)i0 * rs;
+            for (int k = 0; k < kc; k++, out += MR)
+                for (int i = 0; i < MR; i++) out[i] = src[(long)k * cs + (long)i * rs];
+            continue;
+        }
         for (int k = 0; k < kc; k++) {
             const float *src = a + (long)i0 * rs + (long)k * cs;
             for (int i = 0; i < mr; i++) out[i] = src[(long)i * rs];
@@ -55,9 +61,24 @@ static void pack_b(int kc, int nc, const float *b, long rs, long cs, float *rest
 
 typedef float v8f __attribute__((vector_size(32), aligned(4)));
 
-/* acc = sum over k of a[k] (MR) outer b[k] (NR); then C[0:mr, 0:nr] += acc. */
-static void micro_kernel(int kc, const float *restrict a, const float *restrict b,
-                         float *restrict c, long ldc, int mr, int nr)
+/* Where a register tile goes and what happens to it there. Kernel element (i, j) is
+ * C element c[i * rs + j * cs] (rs and cs are swapped when the product is computed as
+ * C^T = B^T A^T); its bias is bias[i * bias_is + j * bias_js]; y has C's layout. */
+typedef struct {
+    float *c;
+    long rs, cs;
+    const float *bias;
+    long bias_is, bias_js;
+    const float *y;
+    gs_activation act;
+    int set;
+} gemm_out;
+
+/* acc = sum over k of a[k] (MR) outer b[k] (NR); then the tile at kernel position
+ * (i0, j0) becomes start + acc, where start is C, 0 or the bias (first k block of a set
+ * product), and on the last k block the activation (or its derivative) is applied. */
+static void micro_kernel(int kc, const float *restrict a, const float *restrict b, const gemm_out *o,
+                         long i0, long j0, int mr, int nr, int first, int last)
 {
     v8f acc[MR][NR / 8];
     for (int i = 0; i < MR; i++)
@@ -71,10 +92,68 @@ static void micro_kernel(int kc, const float *restrict a, const float *restrict 
             acc[i][1] += ai * b1;
         }
     }
+    const long rs = o->rs, cs = o->cs;
+    float *restrict c = o->c + i0 * rs + j0 * cs;
+    const int full = mr == MR && nr == NR && cs == 1;
+    if (full && !(last && o->act != GS_ACT_IDENTITY)) { /* most tiles: add in registers */
+        int from_c = !(first && o->set);
+        v8f s0 = {0}, s1 = {0};
+        if (!from_c && o->bias) {
+            s0 = *(const v8f *)(o->bias + j0);
+            s1 = *(const v8f *)(o->bias + j0 + 8);
+        }
+        for (int i = 0; i < MR; i++) {
+            v8f *row = (v8f *)(c + i * rs);
+            if (from_c) {
+                s0 = row[0];
+                s1 = row[1];
+            }
+            row[0] = s0 + acc[i][0];
+            row[1] = s1 + acc[i][1];
+        }
+        return;
+    }
     float tile[MR][NR];
     memcpy(tile, acc, sizeof tile);
-    for (int i = 0; i < mr; i++)
-        for (int j = 0; j < nr; j++) c[i * ldc + j] += tile[i][j];
+    if (first && o->set) {
+        const float *bias = o->bias ? o->bias + i0 * o->bias_is + j0 * o->bias_js : NULL;
+        if (bias && full) {
+            for (int i = 0; i < MR; i++)
+                for (int j = 0; j < NR; j++) tile[i][j] = bias[j] + tile[i][j];
+        } else if (bias) {
+            for (int i = 0; i < mr; i++)
+                for (int j = 0; j < nr; j++) tile[i][j] = bias[i * o->bias_is + j * o->bias_js] + tile[i][j];
+        }
+    } else if (full) {
+        for (int i = 0; i < MR; i++)
+            for (int j = 0; j < NR; j++) tile[i][j] = c[i * rs + j] + tile[i][j];
+    } else {
+        for (int i = 0; i < mr; i++)
+            for (int j = 0; j < nr; j++) tile[i][j] = c[i * rs + j * cs] + tile[i][j];
+    }
+    if (last && o->act != GS_ACT_IDENTITY) {
+        if (o->y) {
+            float yt[MR][NR] = {{0}};
+            const float *y = o->y + i0 * rs + j0 * cs;
+            if (full) {
+                for (int i = 0; i < MR; i++)
+                    for (int j = 0; j < NR; j++) yt[i][j] = y[i * rs + j];
+            } else {
+                for (int i = 0; i < mr; i++)
+                    for (int j = 0; j < nr; j++) yt[i][j] = y[i * rs + j * cs];
+            }
+            gs_activation_backward(o->act, &tile[0][0], &tile[0][0], &yt[0][0], MR * NR);
+        } else {
+            gs_activation_forward(o->act, &tile[0][0], &tile[0][0], MR * NR);
+        }
+    }
+    if (full) {
+        for (int i = 0; i < MR; i++)
+            for (int j = 0; j < NR; j++) c[i * rs + j] = tile[i][j];
+    } else {
+        for (int i = 0; i < mr; i++)
+            for (int j = 0; j < nr; j++) c[i * rs + j * cs] = tile[i][j];
+    }
 }
 
 typedef struct {
@@ -111,16 +190,42 @@ static gemm_scratch *scratch_get(void)
     return s;
 }
 
-int gs_gemm(int m, int n, int k, const float *a, long a_rs, long a_cs, const float *b,
-            long b_rs, long b_cs, float *c, long ldc)
+/* Packed zero-padded tiles cost as if full: the orientation (C, or C^T = B^T A^T) with
+ * less padding is computed. The tile's product over k is the same either way (a b = b a),
+ * so the choice changes no bit of the result. */
+static long padded(int m, int n) { return (long)((m + MR - 1) / MR * MR) * ((n + NR - 1) / NR * NR); }
+
+static int gemm_serial(int m, int n, int k, const float *a, long a_rs, long a_cs, const float *b, long b_rs,
+                       long b_cs, float *c, long ldc, const gs_gemm_epilogue *ep)
 {
-    if (m <= 0 || n <= 0 || k <= 0) return 0;
+    if (m <= 0 || n <= 0) return 0;
+    gemm_out o = {c, ldc, 1, NULL, 0, 1, NULL, GS_ACT_IDENTITY, 0};
+    if (ep) {
+        o.bias = ep->bias;
+        o.y = ep->dact_y;
+        o.act = ep->act;
+        o.set = ep->set || ep->bias;
+    }
+    if (k <= 0) {
+        if (!o.set && o.act == GS_ACT_IDENTITY) return 0;
+        k = 0; /* still write the start value and the activation: one empty k block */
+    }
+    if (padded(n, m) < padded(m, n)) {
+        const float *t = a;
+        a = b, b = t;
+        long ars = a_rs, acs = a_cs;
+        a_rs = b_cs, a_cs = b_rs, b_rs = acs, b_cs = ars;
+        int tm = m;
+        m = n, n = tm;
+        o.rs = 1, o.cs = ldc, o.bias_is = 1, o.bias_js = 0;
+    }
     gemm_scratch *sc = scratch_get();
     if (!sc) return -1;
     for (int jc = 0; jc < n; jc += NC) {
         int nc = n - jc < NC ? n - jc : NC;
-        for (int pc = 0; pc < k; pc += KC) {
+        for (int pc = 0; pc < k || pc == 0; pc += KC) {
             int kc = k - pc < KC ? k - pc : KC;
+            int first = pc == 0, last = pc + KC >= k;
             pack_b(kc, nc, b + (long)pc * b_rs + (long)jc * b_cs, b_rs, b_cs, sc->b);
             for (int ic = 0; ic < m; ic += MC) {
                 int mc = m - ic < MC ? m - ic : MC;
@@ -130,8 +235,7 @@ int gs_gemm(int m, int n, int k, const float *a, long a_rs, long a_cs, const flo
                     const float *bp = sc->b + (long)jr * kc;
                     for (int ir = 0; ir < mc; ir += MR) {
                         int mr = mc - ir < MR ? mc - ir : MR;
-                        micro_kernel(kc, sc->a + (long)ir * kc, bp,
-                                     c + (long)(ic + ir) * ldc + jc + jr, ldc, mr, nr);
+                        micro_kernel(kc, sc->a + (long)ir * kc, bp, &o, ic + ir, jc + jr, mr, nr, first, last);
                     }
                 }
             }
@@ -140,14 +244,21 @@ int gs_gemm(int m, int n, int k, const float *a, long a_rs, long a_cs, const flo
     return 0;
 }
 
+int gs_gemm(int m, int n, int k, const float *a, long a_rs, long a_cs, const float *b,
+            long b_rs, long b_cs, float *c, long ldc)
+{
+    return gemm_serial(m, n, k, a, a_rs, a_cs, b, b_rs, b_cs, c, ldc, NULL);
+}
+
 /* Parallel form: C is cut into one slab of rows (or of columns, when C is wide and short)
- * per thread, each a whole gs_gemm of its own. Every element is still summed over k in
- * the same blocks and order, so the result is bitwise the serial one. */
+ * per thread, each a whole serial product of its own. Every element is still summed over
+ * k in the same blocks and order, so the result is bitwise the serial one. */
 typedef struct {
     int m, n, k, parts, by_rows;
     const float *a, *b;
     long a_rs, a_cs, b_rs, b_cs, ldc;
     float *c;
+    const gs_gemm_epilogue *ep;
     int failed;
 } gemm_job;
 
@@ -159,23 +270,37 @@ static void gemm_part(void *ctx, int t)
     int lo = (int)((long)units * t / j->parts) * unit, hi = (int)((long)units * (t + 1) / j->parts) * unit;
     if (hi > total) hi = total;
     if (lo >= hi) return;
+    gs_gemm_epilogue ep, *epp = NULL;
+    if (j->ep) {
+        ep = *j->ep;
+        if (j->by_rows && ep.dact_y) ep.dact_y += (long)lo * j->ldc;
+        if (!j->by_rows && ep.dact_y) ep.dact_y += lo;
+        if (!j->by_rows && ep.bias) ep.bias += lo;
+        epp = &ep;
+    }
     int rc;
     if (j->by_rows)
-        rc = gs_gemm(hi - lo, j->n, j->k, j->a + (long)lo * j->a_rs, j->a_rs, j->a_cs, j->b, j->b_rs, j->b_cs,
-                     j->c + (long)lo * j->ldc, j->ldc);
+        rc = gemm_serial(hi - lo, j->n, j->k, j->a + (long)lo * j->a_rs, j->a_rs, j->a_cs, j->b, j->b_rs, j->b_cs,
+                         j->c + (long)lo * j->ldc, j->ldc, epp);
     else
-        rc = gs_gemm(j->m, hi - lo, j->k, j->a, j->a_rs, j->a_cs, j->b + (long)lo * j->b_cs, j->b_rs, j->b_cs,
-                     j->c + lo, j->ldc);
+        rc = gemm_serial(j->m, hi - lo, j->k, j->a, j->a_rs, j->a_cs, j->b + (long)lo * j->b_cs, j->b_rs, j->b_cs,
+                         j->c + lo, j->ldc, epp);
     if (rc) j->failed = 1;
+}
+
+int gs_gemm_ex(gs_pool *pool, int m, int n, int k, const float *a, long a_rs, long a_cs,
+               const float *b, long b_rs, long b_cs, float *c, long ldc, const gs_gemm_epilogue *ep)
+{
+    int threads = pool ? gs_pool_threads(pool) : 1;
+    /* below ~4 MFLOP a split costs more than it saves */
+    if (threads == 1 || (double)m * n * k < 2e6) return gemm_serial(m, n, k, a, a_rs, a_cs, b, b_rs, b_cs, c, ldc, ep);
+    gemm_job j = {m, n, k, threads, m / MR >= n / NR, a, b, a_rs, a_cs, b_rs, b_cs, ldc, c, ep, 0};
+    gs_pool_run(pool, threads, gemm_part, &j);
+    return j.failed ? -1 : 0;
 }
 
 int gs_gemm_pool(gs_pool *pool, int m, int n, int k, const float *a, long a_rs, long a_cs,
                  const float *b, long b_rs, long b_cs, float *c, long ldc)
 {
-    int threads = pool ? gs_pool_threads(pool) : 1;
-    /* below ~4 MFLOP a split costs more than it saves */
-    if (threads == 1 || (double)m * n * k < 2e6) return gs_gemm(m, n, k, a, a_rs, a_cs, b, b_rs, b_cs, c, ldc);
-    gemm_job j = {m, n, k, threads, m / MR >= n / NR, a, b, a_rs, a_cs, b_rs, b_cs, ldc, c, 0};
-    gs_pool_run(pool, threads, gemm_part, &j);
-    return j.failed ? -1 : 0;
+    return gs_gemm_ex(pool, m, n, k, a, a_rs, a_cs, b, b_rs, b_cs, c, ldc, NULL);
 }

@@ -1,5 +1,5 @@
 /* nn_mlp.c: activations, linear layers and the multilayer perceptron (forward/backward). */
-#pragma GCC optimize("O3", "no-trapping-math")
+#pragma GCC optimize("O3", "no-trapping-math", "fp-contract=fast")
 #include "gaitsim/nn.h"
 
 #include <math.h>
@@ -83,23 +83,36 @@ void gs_activation_backward(gs_activation a, float *dx, const float *dy, const f
     }
 }
 
+/* out (B x nout) = f(inp (B x nin) W^T + b), f applied to each tile of the product while
+ * it is in cache: W^T(k, j) = w[j * nin + k]. */
+static void linear_act_forward(gs_pool *pool, float *out, const float *inp, const float *w, const float *b,
+                               int B, int nin, int nout, gs_activation f)
+{
+    gs_gemm_epilogue ep = {b, 1, f, NULL};
+    gs_gemm_ex(pool, B, nout, nin, inp, nin, 1, w, 1, nin, out, nout, &ep);
+}
+
 void gs_linear_forward(gs_pool *pool, float *out, const float *inp, const float *w, const float *b,
                        int B, int nin, int nout)
 {
-    for (int r = 0; r < B; r++) memcpy(out + (size_t)r * nout, b, (size_t)nout * sizeof *out);
-    /* out (B x nout) += inp (B x nin) W^T: W^T(k, j) = w[j * nin + k]. */
-    gs_gemm_pool(pool, B, nout, nin, inp, nin, 1, w, 1, nin, out, nout);
+    linear_act_forward(pool, out, inp, w, b, B, nin, nout, GS_ACT_IDENTITY);
 }
 
-void gs_linear_backward(gs_pool *pool, float *dinp, float *dw, float *db, const float *dout,
-                        const float *inp, const float *w, int B, int nin, int nout)
+/* dW (nout x nin) += dout^T (nout x B) inp (B x nin); db += column sums of dout. */
+static void linear_param_grads(gs_pool *pool, float *dw, float *db, const float *dout, const float *inp, int B,
+                               int nin, int nout)
 {
-    /* dW (nout x nin) += dout^T (nout x B) inp (B x nin). */
     gs_gemm_pool(pool, nout, nin, B, dout, 1, nout, inp, nin, 1, dw, nin);
     for (int r = 0; r < B; r++) {
         const float *row = dout + (size_t)r * nout;
         for (int j = 0; j < nout; j++) db[j] += row[j];
     }
+}
+
+void gs_linear_backward(gs_pool *pool, float *dinp, float *dw, float *db, const float *dout,
+                        const float *inp, const float *w, int B, int nin, int nout)
+{
+    linear_param_grads(pool, dw, db, dout, inp, B, nin, nout);
     /* dinp (B x nin) += dout (B x nout) W (nout x nin). */
     if (dinp) gs_gemm_pool(pool, B, nin, nout, dout, nout, 1, w, nin, 1, dinp, nin);
 }
@@ -191,10 +204,8 @@ const float *gs_mlp_forward(const gs_mlp *m, gs_mlp_cache *c, const float *x, in
     const gs_mlp_arch *a = &m->arch;
     const float *in = x;
     for (int l = 0; l < a->n_layers; l++) {
-        int nout = a->sizes[l + 1];
-        gs_linear_forward(c->pool, c->out[l], in, m->w[l], m->b[l], B, a->sizes[l], nout);
-        if (l < a->n_layers - 1)
-            gs_activation_forward(a->hidden, c->out[l], c->out[l], (size_t)B * nout);
+        gs_activation f = l < a->n_layers - 1 ? a->hidden : GS_ACT_IDENTITY;
+        linear_act_forward(c->pool, c->out[l], in, m->w[l], m->b[l], B, a->sizes[l], a->sizes[l + 1], f);
         in = c->out[l];
     }
     return in;
@@ -207,18 +218,14 @@ void gs_mlp_backward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B, co
     const float *d = dy; /* gradient wrt the pre-activation of layer l */
     for (int l = a->n_layers - 1; l >= 0; l--) {
         int nin = a->sizes[l], nout = a->sizes[l + 1];
-        const float *in = l ? c->out[l - 1] : x;
-        float *din = NULL;
+        linear_param_grads(c->pool, m->dw[l], m->db[l], d, l ? c->out[l - 1] : x, B, nin, nout);
         if (l) {
-            din = c->dout[l - 1];
-            memset(din, 0, (size_t)B * nin * sizeof *din);
-        } else {
-            din = dx;
-        }
-        gs_linear_backward(c->pool, din, m->dw[l], m->db[l], d, in, m->w[l], B, nin, nout);
-        if (l) {
-            gs_activation_backward(a->hidden, din, din, c->out[l - 1], (size_t)B * nin);
-            d = din;
+            /* gradient wrt the previous pre-activation: (d W) * f'(x), one pass */
+            gs_gemm_epilogue ep = {NULL, 1, a->hidden, c->out[l - 1]};
+            gs_gemm_ex(c->pool, B, nin, nout, d, nout, 1, m->w[l], nin, 1, c->dout[l - 1], nin, &ep);
+            d = c->dout[l - 1];
+        } else if (dx) {
+            gs_gemm_pool(c->pool, B, nin, nout, d, nout, 1, m->w[l], nin, 1, dx, nin);
         }
     }
 }

@@ -32,6 +32,24 @@ int gs_gemm_pool(gs_pool *pool, int m, int n, int k, const float *a, long a_rs, 
 
 typedef enum { GS_ACT_TANH, GS_ACT_RELU, GS_ACT_ELU, GS_ACT_IDENTITY } gs_activation;
 
+/* What gs_gemm_ex does with the product P = A B, applied to each register tile while it
+ * is in cache (no separate pass over C):
+ *   start: C += P (set = 0, bias = NULL), C = P (set = 1), or C = bias + P (bias != NULL,
+ *          bias (n) added to every row; the bias is the first term of the sum);
+ *   then:  C = f(C) with f = act (dact_y = NULL, act != GS_ACT_IDENTITY), or
+ *          C = C * f'(x) from the activation outputs y = f(x) (dact_y, m x n with row
+ *          stride ldc), as gs_activation_forward / _backward would do afterwards. */
+typedef struct {
+    const float *bias;   /* (n) or NULL */
+    int set;             /* 1: overwrite C instead of adding to it */
+    gs_activation act;   /* GS_ACT_IDENTITY: nothing after the product */
+    const float *dact_y; /* NULL: forward activation; else the outputs whose derivative scales C */
+} gs_gemm_epilogue;
+
+/* gs_gemm_pool with an epilogue (NULL: C += A B). Bitwise independent of the thread count. */
+int gs_gemm_ex(gs_pool *pool, int m, int n, int k, const float *a, long a_rs, long a_cs,
+               const float *b, long b_rs, long b_cs, float *c, long ldc, const gs_gemm_epilogue *ep);
+
 const char *gs_activation_name(gs_activation a);
 int gs_activation_parse(const char *name, gs_activation *out); /* 0 ok, -1 unknown */
 
