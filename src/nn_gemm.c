@@ -8,6 +8,7 @@
  * ascending inside a block) whatever the shapes of the other operands, so the result is
  * bitwise reproducible. */
 #include "gaitsim/nn.h"
+#include "nn_simd.h"
 
 #include <stdlib.h>
 #include <math.h>
@@ -59,7 +60,7 @@ static void pack_b(int kc, int nc, const float *b, long rs, long cs, float *rest
     }
 }
 
-typedef float v8f __attribute__((vector_size(32), aligned(4)));
+typedef gs_v8f v8f;
 
 /* Where a register tile goes and what happens to it there. Kernel element (i, j) is
  * C element c[i * rs + j * cs] (rs and cs are swapped when the product is computed as
@@ -95,7 +96,8 @@ static void micro_kernel(int kc, const float *restrict a, const float *restrict 
     const long rs = o->rs, cs = o->cs;
     float *restrict c = o->c + i0 * rs + j0 * cs;
     const int full = mr == MR && nr == NR && cs == 1;
-    if (full && !(last && o->act != GS_ACT_IDENTITY)) { /* most tiles: add in registers */
+    const int elu = last && o->act == GS_ACT_ELU;
+    if (full && (elu || !(last && o->act != GS_ACT_IDENTITY))) { /* most tiles: all in registers */
         int from_c = !(first && o->set);
         v8f s0 = {0}, s1 = {0};
         if (!from_c && o->bias) {
@@ -108,8 +110,17 @@ static void micro_kernel(int kc, const float *restrict a, const float *restrict 
                 s0 = row[0];
                 s1 = row[1];
             }
-            row[0] = s0 + acc[i][0];
-            row[1] = s1 + acc[i][1];
+            v8f r0 = s0 + acc[i][0], r1 = s1 + acc[i][1];
+            if (elu && o->y) {
+                const v8f *y = (const v8f *)(o->y + (i0 + i) * rs + j0);
+                r0 *= gs_elu_grad8(y[0]);
+                r1 *= gs_elu_grad8(y[1]);
+            } else if (elu) {
+                r0 = gs_elu8(r0);
+                r1 = gs_elu8(r1);
+            }
+            row[0] = r0;
+            row[1] = r1;
         }
         return;
     }

@@ -1,6 +1,7 @@
 /* nn_mlp.c: activations, linear layers and the multilayer perceptron (forward/backward). */
 #pragma GCC optimize("O3", "no-trapping-math", "fp-contract=fast")
 #include "gaitsim/nn.h"
+#include "nn_simd.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -25,46 +26,17 @@ int gs_activation_parse(const char *name, gs_activation *out)
     return -1;
 }
 
-typedef float v8f __attribute__((vector_size(32)));
-typedef int32_t v8i __attribute__((vector_size(32)));
-
-/* ELU with alpha = 1 (Clevert, Unterthiner & Hochreiter, ICLR 2016) on 8 lanes:
- * f(x) = x for x > 0, exp(x) - 1 otherwise; f'(x) = 1 or f(x) + 1.
- * exp(x) for x <= 0 without branches: x = n ln2 + r with |r| <= ln2 / 2, exp(r) by its
- * degree-6 Taylor polynomial (relative error < 2e-7 on that interval), 2^n put into the
- * exponent bits. Below -87 the result flushes to 0. Written with vector types so that
- * one code path serves every element (the tail goes through the same lanes). */
-static v8f elu8(v8f v)
-{
-    const v8f zero = {0}, lo = zero - 87.0f;
-    v8i neg = v < zero, under = v < lo;
-    v8f x = (v8f)((v8i)v & neg);                        /* min(v, 0) */
-    x = (v8f)(((v8i)x & ~under) | ((v8i)lo & under));    /* max(x, -87) */
-    v8i ni = -__builtin_convertvector(0.5f - x * 1.44269504f, v8i); /* nearest integer to x / ln2 */
-    v8f n = __builtin_convertvector(ni, v8f);
-    v8f r = x - n * 0.693145752f - n * 1.42860677e-6f; /* ln2 split in two parts */
-    v8f p = 1.0f + r * (1.0f + r * (0.5f + r * (1.0f / 6 + r * (1.0f / 24 + r * (1.0f / 120 + r * (1.0f / 720))))));
-    v8f e = p * (v8f)((ni + 127) << 23) - 1.0f;
-    v8i pos = v > zero;
-    return (v8f)(((v8i)v & pos) | ((v8i)e & ~pos));
-}
-
 static void elu_forward(float *y, const float *x, size_t n)
 {
     size_t i = 0;
     for (; i + 8 <= n; i += 8) {
-        v8f v;
-        memcpy(&v, x + i, sizeof v);
-        v = elu8(v);
-        memcpy(y + i, &v, sizeof v);
+        gs_v8f v = gs_elu8(*(const gs_v8f *)(x + i));
+        *(gs_v8f *)(y + i) = v;
     }
     if (i < n) {
         float t[8] = {0};
         memcpy(t, x + i, (n - i) * sizeof *t);
-        v8f v;
-        memcpy(&v, t, sizeof v);
-        v = elu8(v);
-        memcpy(t, &v, sizeof v);
+        *(gs_v8f *)t = gs_elu8(*(const gs_v8f *)t);
         memcpy(y + i, t, (n - i) * sizeof *t);
     }
 }
@@ -97,9 +69,13 @@ void gs_activation_backward(gs_activation a, float *dx, const float *dy, const f
     case GS_ACT_RELU:
         for (size_t i = 0; i < n; i++) dx[i] = y[i] > 0.0f ? dy[i] : 0.0f;
         break;
-    case GS_ACT_ELU:
-        for (size_t i = 0; i < n; i++) dx[i] = y[i] > 0.0f ? dy[i] : dy[i] * (y[i] + 1.0f);
+    case GS_ACT_ELU: {
+        size_t i = 0;
+        for (; i + 8 <= n; i += 8)
+            *(gs_v8f *)(dx + i) = *(const gs_v8f *)(dy + i) * gs_elu_grad8(*(const gs_v8f *)(y + i));
+        for (; i < n; i++) dx[i] = dy[i] * ((y[i] < 0.0f ? y[i] : 0.0f) + 1.0f);
         break;
+    }
     case GS_ACT_IDENTITY:
         if (dx != dy) memmove(dx, dy, n * sizeof *dx);
         break;
