@@ -197,7 +197,7 @@ double gs_thelen_fiber_velocity(const gs_thelen *p, double a, double afl, double
  * tau_d / (0.5 + 1.5 a). Excitation is held in [min_activation, 1] so that activation,
  * starting inside, never leaves that range. Returns da/dt = (u - a) / tau and writes
  * *dadot = its derivative d/da at the clamped a (-1/tau - (u - a) tau'(a) / tau^2; 0 where a
- * itself is clamped). Both branches are computed and one is selected (no jump). */
+ * itself is clamped). The deactivating branch needs no division. */
 static inline double activation_rate(const gs_thelen *p, double a, double u, double *dadot)
 {
     double ac = clamp(a, p->min_activation, 1.0), uc = clamp(u, p->min_activation, 1.0);
