@@ -198,33 +198,50 @@ void gs_mlp_cache_free(gs_mlp_cache *c)
     memset(c, 0, sizeof *c);
 }
 
+/* Forward and backward run over blocks of ROWS_PER_PASS rows, every layer in turn, so a
+ * block's activations are still in cache when the next layer (or the weight gradient)
+ * reads them. Rows are independent in the forward pass; in the backward pass the weight
+ * and bias gradients sum over rows in ascending blocks whose size is a multiple of the
+ * product's k block (256 in nn_gemm.c), so every sum is bitwise the one over all rows at once. */
+enum { ROWS_PER_PASS = 512 };
+
 const float *gs_mlp_forward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B)
 {
     const gs_mlp_arch *a = &m->arch;
-    const float *in = x;
-    for (int l = 0; l < a->n_layers; l++) {
-        gs_activation f = l < a->n_layers - 1 ? a->hidden : GS_ACT_IDENTITY;
-        linear_act_forward(c->pool, c->out[l], in, m->w[l], m->b[l], B, a->sizes[l], a->sizes[l + 1], f);
-        in = c->out[l];
+    for (int r0 = 0; r0 < B; r0 += ROWS_PER_PASS) {
+        int rows = B - r0 < ROWS_PER_PASS ? B - r0 : ROWS_PER_PASS;
+        const float *in = x + (size_t)r0 * a->sizes[0];
+        for (int l = 0; l < a->n_layers; l++) {
+            int nout = a->sizes[l + 1];
+            gs_activation f = l < a->n_layers - 1 ? a->hidden : GS_ACT_IDENTITY;
+            float *out = c->out[l] + (size_t)r0 * nout;
+            linear_act_forward(c->pool, out, in, m->w[l], m->b[l], rows, a->sizes[l], nout, f);
+            in = out;
+        }
     }
-    return in;
+    return c->out[a->n_layers - 1];
 }
 
 void gs_mlp_backward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B, const float *dy,
                      float *dx)
 {
     const gs_mlp_arch *a = &m->arch;
-    const float *d = dy; /* gradient wrt the pre-activation of layer l */
-    for (int l = a->n_layers - 1; l >= 0; l--) {
-        int nin = a->sizes[l], nout = a->sizes[l + 1];
-        linear_param_grads(c->pool, m->dw[l], m->db[l], d, l ? c->out[l - 1] : x, B, nin, nout);
-        if (l) {
-            /* gradient wrt the previous pre-activation: (d W) * f'(x), one pass */
-            gs_gemm_epilogue ep = {NULL, 1, a->hidden, c->out[l - 1]};
-            gs_gemm_ex(c->pool, B, nin, nout, d, nout, 1, m->w[l], nin, 1, c->dout[l - 1], nin, &ep);
-            d = c->dout[l - 1];
-        } else if (dx) {
-            gs_gemm_pool(c->pool, B, nin, nout, d, nout, 1, m->w[l], nin, 1, dx, nin);
+    for (int r0 = 0; r0 < B; r0 += ROWS_PER_PASS) {
+        int rows = B - r0 < ROWS_PER_PASS ? B - r0 : ROWS_PER_PASS;
+        const float *d = dy + (size_t)r0 * a->sizes[a->n_layers]; /* gradient wrt layer l's pre-activation */
+        for (int l = a->n_layers - 1; l >= 0; l--) {
+            int nin = a->sizes[l], nout = a->sizes[l + 1];
+            const float *in = l ? c->out[l - 1] + (size_t)r0 * nin : x + (size_t)r0 * nin;
+            linear_param_grads(c->pool, m->dw[l], m->db[l], d, in, rows, nin, nout);
+            if (l) {
+                /* gradient wrt the previous pre-activation: (d W) * f'(x), one pass */
+                float *din = c->dout[l - 1] + (size_t)r0 * nin;
+                gs_gemm_epilogue ep = {NULL, 1, a->hidden, in};
+                gs_gemm_ex(c->pool, rows, nin, nout, d, nout, 1, m->w[l], nin, 1, din, nin, &ep);
+                d = din;
+            } else if (dx) {
+                gs_gemm_pool(c->pool, rows, nin, nout, d, nout, 1, m->w[l], nin, 1, dx + (size_t)r0 * nin, nin);
+            }
         }
     }
 }
