@@ -5,9 +5,13 @@
  *    are not counted but are timed).
  * 2. The same matrix products through OpenBLAS's cblas_sgemm, single-threaded, loaded at
  *    run time with dlopen (the product itself never links BLAS), and the ratio.
- * 3. One PPO learning phase on 40,000 samples (200 envs x 200 steps, 4 epochs of
- *    4,000-sample minibatches, policy and value 512-256), and one rollout of a dummy
- *    72-input, 100-output task, in seconds.
+ * 3. The PPO learning phase on 40,000 samples (200 envs x 200 steps, 4 epochs of
+ *    4,000-sample minibatches, policy and value 512-256; median of UPDATES updates) and
+ *    the rollout of a dummy 72-input, 100-output task, in seconds, with 1 and 2 threads;
+ *    for each, the learning phase by stage (forward, backward, clip + Adam, other).
+ * 4. The core's FMA peak at its current clock (12 independent 8-lane FMA chains), since
+ *    the clock here moves with the load of the other core: the figures above as a
+ *    fraction of it say more than the seconds alone.
  * Figures are medians of several repetitions. */
 #include "gaitsim/ppo.h"
 
@@ -17,7 +21,7 @@
 #include <string.h>
 #include <time.h>
 
-enum { BATCH = 4096, REPS = 5 };
+enum { BATCH = 4096, REPS = 5, UPDATES = 3 };
 
 static double seconds(void)
 {
@@ -67,6 +71,30 @@ static gs_env *dummy_create(void)
     if (!e) return NULL;
     *e = (gs_env){"dummy", 72, 100, NULL, dummy_reset, dummy_step, dummy_destroy};
     return e;
+}
+
+typedef float v8f __attribute__((vector_size(32)));
+
+/* 12 independent chains of 8-lane multiply-adds, enough to cover the FMA latency. */
+__attribute__((optimize("O3", "fp-contract=fast"))) static double fma_peak(void)
+{
+    enum { CHAINS = 12 };
+    const long iters = 50000000;
+    v8f acc[CHAINS], x = (v8f){0} + 1.0000001f, y = (v8f){0} + 1e-7f;
+    for (int i = 0; i < CHAINS; i++) acc[i] = (v8f){0} + (float)i;
+    double t[REPS];
+    for (int k = 0; k < REPS; k++) {
+        double t0 = seconds();
+        for (long n = 0; n < iters; n++) {
+#pragma GCC unroll 12
+            for (int i = 0; i < CHAINS; i++) acc[i] = acc[i] * x + y;
+        }
+        t[k] = seconds() - t0;
+    }
+    float s = 0;
+    for (int i = 0; i < CHAINS; i++) s += acc[i][0];
+    if (s != s) printf("(peak probe overflowed)\n");
+    return 16.0 * CHAINS * iters / median(t, REPS) * 1e-9;
 }
 
 /* The learning phase by stage: forward of policy and value, their backward, gradient
@@ -195,12 +223,18 @@ int main(void)
             return 1;
         }
         gs_ppo_stats st;
-        gs_ppo_update(p, &st);
-        printf("  %d thread%s: learning %6.2f s (%.1f GFLOP/s), rollout of the dummy task %.2f s\n", threads,
-               threads > 1 ? "s" : " ", st.learn_s, learn_flops / st.learn_s * 1e-9, st.rollout_s);
-        stage_times(p, st.learn_s);
+        double tl[UPDATES], tr[UPDATES];
+        for (int u = 0; u < UPDATES; u++) {
+            gs_ppo_update(p, &st);
+            tl[u] = st.learn_s, tr[u] = st.rollout_s;
+        }
+        double learn_s = median(tl, UPDATES);
+        printf("  %d thread%s: learning %6.2f s (%.1f GFLOP/s), rollout of the dummy task %.2f s (medians of %d)\n",
+               threads, threads > 1 ? "s" : " ", learn_s, learn_flops / learn_s * 1e-9, median(tr, UPDATES), UPDATES);
+        stage_times(p, learn_s);
         gs_ppo_destroy(p);
     }
+    printf("FMA peak of one core at its current clock: %.1f GFLOP/s\n", fma_peak());
     gs_mlp_cache_free(&c);
     free(params), free(grads), free(x), free(dy);
     return 0;
