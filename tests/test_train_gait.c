@@ -16,7 +16,7 @@
 #include <unistd.h>
 
 #ifndef FT_UPDATES
-#define FT_UPDATES 2
+#define FT_UPDATES 3 /* fine-tuning updates of the ACT test */
 #endif
 
 static char tmpdir[] = "/tmp/gs_test_train_XXXXXX";
