@@ -551,6 +551,7 @@ static void stream_trial(run_state *S, int i, int ok)
                                                    .ncontroller = o->nctrl, .controllers = S->ctrl_names,
                                                    .ncondition = o->ncond, .conditions = S->cond_names,
                                                    .done = S->cell_done, .survived = S->cell_survived});
+    gs_stream_poll(S->lcm); /* answer model requests */
 }
 
 static double seconds_since(const struct timespec *t0)
