@@ -29,6 +29,8 @@ struct gs_msk {
     double *pd_rhs, *pd_x;   /* nactuator: stable-PD scratch */
     double *pd_torque;       /* nactuator (N m) */
     double *k_mtu;           /* nmuscle: muscle-tendon stiffness scratch (N/m) */
+    double *body_wrench;     /* nbody x 6: path forces summed per body (N) and their moment
+                                about the body's origin (N m), applied once per body */
     gs_msk_timing timing;
 };
 
@@ -70,7 +72,7 @@ void gs_msk_free(gs_msk *s)
     gs_muscles_free(s->mus);
     gs_kin_free(s->kin);
     free(s->q); free(s->qdot); free(s->mtu_length); free(s->mtu_speed); free(s->tendon_force);
-    free(s->excitation); free(s->pd_target); free(s->pd_matrix); free(s->pd_rhs); free(s->pd_x); free(s->pd_torque); free(s->prev_length);
+    free(s->excitation); free(s->pd_target); free(s->pd_matrix); free(s->pd_rhs); free(s->pd_x); free(s->pd_torque); free(s->prev_length); free(s->body_wrench);
     free(s->k_mtu);
     free(s);
 }
@@ -94,10 +96,11 @@ gs_msk *gs_msk_create(const gs_model *m, const gs_terrain *t, const gs_msk_optio
     s->pd_x = calloc(na, sizeof(double));
     s->pd_torque = calloc(na, sizeof(double));
     s->prev_length = calloc(nm, sizeof(double));
+    s->body_wrench = calloc((size_t)m->nbody * 6, sizeof(double));
     s->k_mtu = calloc(nm, sizeof(double));
     s->kin = gs_kin_alloc(m);
     if (!s->q || !s->qdot || !s->mtu_length || !s->mtu_speed || !s->tendon_force || !s->excitation || !s->pd_target ||
-        !s->pd_matrix || !s->pd_rhs || !s->pd_x || !s->pd_torque || !s->prev_length || !s->k_mtu || !s->kin) {
+        !s->pd_matrix || !s->pd_rhs || !s->pd_x || !s->pd_torque || !s->prev_length || !s->body_wrench || !s->k_mtu || !s->kin) {
         snprintf(err, errsz, "out of memory");
         gs_msk_free(s);
         return NULL;
@@ -163,11 +166,24 @@ static void apply_moving_point_forces(gs_msk *s, int mus, double F)
     }
 }
 
-/* Tendon force F_i along each path segment that joins two bodies. */
+/* Adds force f (N), acting at point (m, ground), to body b's wrench about its origin. */
+static void wrench_add(double *w, const double origin[3], const double f[3], const double point[3])
+{
+    double r[3] = {point[0] - origin[0], point[1] - origin[1], point[2] - origin[2]}, m[3];
+    gs_v3_cross(r, f, m);
+    for (int i = 0; i < 3; i++) { w[i] += f[i]; w[3 + i] += m[i]; }
+}
+
+/* Tendon force F_i along each path segment that joins two bodies, equal and opposite at
+ * the segment's ends. The point forces are summed per body into a force at the body's
+ * origin and a moment about it (the same wrench), so ODE gets two calls per body instead
+ * of two per segment. */
 static void apply_muscle_forces(gs_msk *s)
 {
     const gs_model *m = s->m;
     const gs_kin *k = s->kin;
+    double *W = s->body_wrench;
+    memset(W, 0, (size_t)m->nbody * 6 * sizeof *W);
     for (int i = 0; i < m->nmuscle; i++) {
         const gs_muscle *mu = &m->muscles[i];
         double F = s->tendon_force[i];
@@ -176,19 +192,26 @@ static void apply_muscle_forces(gs_msk *s)
         int prev = -1;
         for (int p = mu->point_begin; p < mu->point_begin + mu->npoint; p++) {
             if (!k->point_active[p]) continue;
-            if (prev >= 0 && m->points[prev].body != m->points[p].body) {
+            int ba = prev >= 0 ? m->points[prev].body : -1, bb = m->points[p].body;
+            if (ba >= 0 && ba != bb) {
                 const double *a = &k->point_pos[3 * prev], *b = &k->point_pos[3 * p];
                 double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
                 double len = sqrt(gs_v3_dot(u, u));
                 if (len > 0) {
                     double fa[3] = {F * u[0] / len, F * u[1] / len, F * u[2] / len};
                     double fb[3] = {-fa[0], -fa[1], -fa[2]};
-                    gs_sim_add_force(s->sim, m->points[prev].body, fa, a);
-                    gs_sim_add_force(s->sim, m->points[p].body, fb, b);
+                    wrench_add(&W[6 * ba], k->body[ba].p, fa, a);
+                    wrench_add(&W[6 * bb], k->body[bb].p, fb, b);
                 }
             }
             prev = p;
         }
+    }
+    for (int b = 0; b < m->nbody; b++) {
+        const double *w = &W[6 * b];
+        if (w[0] == 0 && w[1] == 0 && w[2] == 0 && w[3] == 0 && w[4] == 0 && w[5] == 0) continue;
+        gs_sim_add_force(s->sim, b, w, k->body[b].p);
+        gs_sim_add_torque(s->sim, b, w + 3);
     }
 }
 

@@ -25,14 +25,13 @@ static int point_is_active(const gs_path_point *p, const double *q)
     return v >= p->range[0] && v <= p->range[1];
 }
 
-static void point_local(const gs_path_point *p, const double *q, double loc[3])
+/* Location of point p in its body at coordinates q: fixed, or from its functions. */
+static const double *point_local(const gs_path_point *p, const double *q, double buf[3])
 {
-    if (p->type != GS_POINT_MOVING) {
-        memcpy(loc, p->location, 3 * sizeof(double));
-        return;
-    }
+    if (p->type != GS_POINT_MOVING) return p->location;
     for (int i = 0; i < 3; i++)
-        loc[i] = gs_function_value(&p->loc_fn[i], p->loc_coord[i] >= 0 ? q[p->loc_coord[i]] : 0.0);
+        buf[i] = gs_function_value(&p->loc_fn[i], p->loc_coord[i] >= 0 ? q[p->loc_coord[i]] : 0.0);
+    return buf;
 }
 
 static double muscle_length(const gs_model *m, gs_kin *k, int mus)
@@ -44,9 +43,10 @@ static double muscle_length(const gs_model *m, gs_kin *k, int mus)
         const gs_path_point *p = &m->points[i];
         k->point_active[i] = (unsigned char)point_is_active(p, k->q);
         if (!k->point_active[i]) continue;
-        double loc[3], *pos = &k->point_pos[3 * i];
-        point_local(p, k->q, loc);
-        gs_kin_point(k, p->body, loc, pos);
+        double buf[3], *pos = &k->point_pos[3 * i];
+        const double *loc = point_local(p, k->q, buf);
+        const gs_pose *B = &k->body[p->body]; /* pos = R loc + p, inline: the hot loop of a step */
+        for (int r = 0; r < 3; r++) pos[r] = B->R[3 * r] * loc[0] + B->R[3 * r + 1] * loc[1] + B->R[3 * r + 2] * loc[2] + B->p[r];
         if (prev) {
             double d0 = pos[0] - prev[0], d1 = pos[1] - prev[1], d2 = pos[2] - prev[2];
             L += sqrt(d0 * d0 + d1 * d1 + d2 * d2);
