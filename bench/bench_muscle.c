@@ -113,33 +113,49 @@ static double run(const gs_model *model, const gs_muscle_options *opt, gs_muscle
     return median(us, repeats);
 }
 
-/* Nanoseconds per muscle right-hand side: gs_thelen_derivative (jacobian 0) or
- * gs_thelen_derivative_jacobian (jacobian 1), all 92 muscles at one state each (a = 0.2,
+/* How rhs_cost evaluates the muscles. */
+typedef enum {
+    RHS_SCALAR,   /* gs_thelen_derivative, one muscle per call */
+    RHS_JACOBIAN, /* gs_thelen_derivative_jacobian, one muscle per call */
+    RHS_BATCH     /* gs_thelen_derivative_batch, all muscles in one call (as CVODE's RHS) */
+} rhs_kind;
+
+/* Nanoseconds per muscle right-hand side, all 92 muscles at one state each (a = 0.2,
  * l_M = 1.01 l_opt, u = 0.3: shortening against a slightly stretched tendon). */
-static double rhs_cost(const gs_model *model, int jacobian)
+static double rhs_cost(const gs_model *model, rhs_kind kind)
 {
     int n = model->nmuscle, reps = 20000;
     gs_thelen par[128];
-    double L[128], a[128], l[128], ns[REPEATS], sink = 0;
+    double L[128], a[128], l[128], lk[128], u[128], adot[128], ldot[128], ns[REPEATS], sink = 0;
     for (int i = 0; i < n; i++) {
         gs_thelen_init(&par[i], &model->muscles[i]);
         L[i] = length_at(&model->muscles[i], i, 0);
         a[i] = 0.2;
+        u[i] = 0.3;
         l[i] = model->muscles[i].optimal_fiber_length * 1.01;
     }
+    gs_thelen_batch *batch = gs_thelen_batch_create(par, n);
     for (int r = 0; r < REPEATS; r++) {
         double t0 = now();
-        for (int k = 0; k < reps; k++)
+        for (int k = 0; k < reps; k++) {
+            if (kind == RHS_BATCH) {
+                for (int i = 0; i < n; i++) lk[i] = l[i] + 1e-9 * k;
+                gs_thelen_derivative_batch(batch, 0, n, a, lk, u, L, adot, ldot);
+                sink += adot[k % n] + ldot[k % n];
+                continue;
+            }
             for (int i = 0; i < n; i++) {
                 double f[2], J[2][2] = {{0, 0}, {0, 0}};
-                if (jacobian)
-                    gs_thelen_derivative_jacobian(&par[i], a[i], l[i] + 1e-9 * k, 0.3, L[i], f, J);
+                if (kind == RHS_JACOBIAN)
+                    gs_thelen_derivative_jacobian(&par[i], a[i], l[i] + 1e-9 * k, u[i], L[i], f, J);
                 else
-                    gs_thelen_derivative(&par[i], a[i], l[i] + 1e-9 * k, 0.3, L[i], &f[0], &f[1]);
+                    gs_thelen_derivative(&par[i], a[i], l[i] + 1e-9 * k, u[i], L[i], &f[0], &f[1]);
                 sink += f[0] + f[1] + J[1][1];
             }
+        }
         ns[r] = (now() - t0) / ((double)reps * n) * 1e9;
     }
+    gs_thelen_batch_free(batch);
     if (sink == 12345.678) printf(" ");
     return median(ns, REPEATS);
 }
@@ -184,9 +200,11 @@ int main(int argc, char **argv)
         fprintf(stderr, "bench_muscle: cannot read %s (run from the repository root)\n", FIXTURE_MUSCLES_CSV);
         return 1;
     }
-    double rhs = rhs_cost(&model, 0), rhs_jac = rhs_cost(&model, 1);
-    printf("muscle right-hand side (Thelen 2003, one muscle): %.1f ns, with its Jacobian %.1f ns (median of %d)\n",
-           rhs, rhs_jac, REPEATS);
+    double rhs_scalar = rhs_cost(&model, RHS_SCALAR), rhs_jac = rhs_cost(&model, RHS_JACOBIAN);
+    double rhs = rhs_cost(&model, RHS_BATCH);
+    printf("muscle right-hand side (Thelen 2003, one muscle): %.1f ns scalar, %.1f ns batched (all %d in one call), "
+           "with its Jacobian %.1f ns (median of %d)\n",
+           rhs_scalar, rhs, model.nmuscle, rhs_jac, REPEATS);
     if (only_rhs) {
         free(model.muscles);
         return 0;

@@ -53,6 +53,9 @@ struct gs_muscles {
     const gs_muscle *muscles; /* n: the model's, for names in messages */
     gs_muscle_options opt;
     gs_thelen *par;         /* n: constants */
+    gs_thelen_batch *batch; /* the same constants as arrays, for the right-hand side */
+    double *rhs_in;         /* 3n: a, l_M, L of one right-hand side, de-interleaved */
+    double *rhs_out;        /* 2n: da/dt, dl_M/dt of one right-hand side */
     double *y;              /* 2n: a_i, l_M,i (state; l in m) */
     double *y_saved;        /* 2n: state at the start of the step, restored on failure */
     double *L0, *V, *u;     /* n each: MTU length (m), speed (m/s), excitation of this step */
@@ -91,17 +94,25 @@ static double mtu_length_at(const struct gs_muscles *g, int i, double t)
     return g->L0[i] + g->V[i] * (t - g->t0);
 }
 
-/* Right-hand side of muscles [first, first + count) at local time t in the step;
- * returns 1 (recoverable: CVODE retries with a smaller step) when a value is not finite. */
+/* Right-hand side of muscles [first, first + count) at local time t in the step, all at
+ * once (gs_thelen_derivative_batch, on the state de-interleaved into arrays); returns 1
+ * (recoverable: CVODE retries with a smaller step) when a value is not finite. */
 static int muscles_rhs(struct gs_muscles *g, int first, int count, double t,
                        const double *y, double *ydot)
 {
+    double *a = g->rhs_in, *lM = a + count, *L = lM + count;
+    double *adot = g->rhs_out, *lMdot = adot + count;
+    for (int k = 0; k < count; k++) {
+        a[k] = y[2 * k];
+        lM[k] = y[2 * k + 1];
+        L[k] = mtu_length_at(g, first + k, t);
+    }
+    gs_thelen_derivative_batch(g->batch, first, count, a, lM, g->u + first, L, adot, lMdot);
     int bad = 0;
     for (int k = 0; k < count; k++) {
-        int i = first + k;
-        gs_thelen_derivative(&g->par[i], y[2 * k], y[2 * k + 1], g->u[i], mtu_length_at(g, i, t),
-                             &ydot[2 * k], &ydot[2 * k + 1]);
-        bad |= !isfinite(ydot[2 * k]) || !isfinite(ydot[2 * k + 1]);
+        ydot[2 * k] = adot[k];
+        ydot[2 * k + 1] = lMdot[k];
+        bad |= !isfinite(adot[k]) | !isfinite(lMdot[k]);
     }
     g->stats.rhs_evals += count;
     return bad ? 1 : 0;
@@ -263,6 +274,9 @@ void gs_muscles_free(gs_muscles *g)
     free(g->sys);
     if (g->ctx) SUNContext_Free(&g->ctx);
     free(g->par);
+    gs_thelen_batch_free(g->batch);
+    free(g->rhs_in);
+    free(g->rhs_out);
     free(g->y);
     free(g->y_saved);
     free(g->L0);
@@ -302,15 +316,23 @@ gs_muscles *gs_muscles_create(const gs_model *m, const gs_muscle_options *opt, c
     g->u = calloc((size_t)n, sizeof(double));
     g->u_prev = calloc((size_t)n, sizeof(double));
     g->L_end = calloc((size_t)n, sizeof(double));
+    g->rhs_in = calloc(3 * (size_t)n, sizeof(double));
+    g->rhs_out = calloc(2 * (size_t)n, sizeof(double));
     g->nsys = g->opt.layout == GS_MUSCLE_LAYOUT_PER_MUSCLE ? n : 1;
     g->sys = calloc((size_t)g->nsys, sizeof *g->sys);
     if (!g->par || !g->y || !g->y_saved || !g->L0 || !g->V || !g->u || !g->u_prev || !g->L_end || !g->sys ||
-        SUNContext_Create(NULL, &g->ctx) != 0) {
+        !g->rhs_in || !g->rhs_out || SUNContext_Create(NULL, &g->ctx) != 0) {
         snprintf(err, errsz, "gs_muscles_create: out of memory for %d muscles", n);
         gs_muscles_free(g);
         return NULL;
     }
     for (int i = 0; i < n; i++) gs_thelen_init(&g->par[i], &m->muscles[i]);
+    g->batch = gs_thelen_batch_create(g->par, n);
+    if (!g->batch) {
+        snprintf(err, errsz, "gs_muscles_create: out of memory for %d muscles", n);
+        gs_muscles_free(g);
+        return NULL;
+    }
     gs_muscles_init_optimal(g, NULL, NULL);
     for (int k = 0; k < g->nsys; k++) {
         int first = g->nsys == 1 ? 0 : k, count = g->nsys == 1 ? n : 1;

@@ -450,3 +450,272 @@ int gs_thelen_equilibrium(const gs_thelen *p, double a, double L, double *lM, do
     *force = gs_thelen_tendon_force(p, x, L);
     return GS_EQ_CONVERGED;
 }
+
+/* ---- many muscles at once ----
+ *
+ * gs_thelen_derivative over a block of muscles, written so that GCC vectorises it (AVX2:
+ * 4 muscles per instruction): the constants as structure-of-arrays, every branch of the
+ * scalar function replaced by computing both sides and selecting with a comparison (the
+ * same comparisons, so the same regime and the same NaN behaviour), and exp inlined
+ * (gs_thelen_exp, which the vectoriser can widen, where a libm call it cannot). Every
+ * other operation is the scalar function's, in the same order (C11 mode: no
+ * contraction into FMA), so that the two differ only by exp's rounding. At -O2, GCC 12
+ * vectorises only loops whose trip count is a multiple of the vector width ("very
+ * cheap" cost model), hence fixed blocks of BATCH_BLOCK muscles, the last one padded. */
+
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define BATCH_BLOCK 16 /* muscles per block: a multiple of any vector width */
+
+/* The gs_thelen fields the right-hand side reads. */
+#define BATCH_FIELDS(X)                                                                  \
+    X(min_activation) X(tau_activation) X(inv_tau_deactivation) X(min_fiber_length)     \
+    X(height) X(height_sq) X(cos_at_min) X(inv_cos_at_min) X(inv_optimal_fiber_length)  \
+    X(inv_kshape_active) X(passive_rate) X(passive_scale) X(inv_tendon_slack_length)    \
+    X(tendon_toe_strain) X(tendon_klin) X(tendon_toe_rate) X(tendon_toe_scale)          \
+    X(fv_extrap_force) X(inv_Af) X(fv_ecc_slope) X(Flen) X(max_fiber_velocity)
+
+#define BATCH_DECLARE(field) double *field;
+#define BATCH_COUNT(field) +1
+struct gs_thelen_batch {
+    int n;            /* muscles */
+    int padded;       /* n + BATCH_BLOCK - 1 rounded up to whole blocks: a block may start
+                         at any muscle; the padding repeats the last muscle */
+    double *storage;  /* all arrays, one allocation */
+    BATCH_FIELDS(BATCH_DECLARE)
+};
+enum { BATCH_NFIELDS = 0 BATCH_FIELDS(BATCH_COUNT) };
+
+gs_thelen_batch *gs_thelen_batch_create(const gs_thelen *p, int n)
+{
+    if (n <= 0) return NULL;
+    gs_thelen_batch *b = calloc(1, sizeof *b);
+    if (!b) return NULL;
+    b->n = n;
+    b->padded = (n + 2 * BATCH_BLOCK - 2) / BATCH_BLOCK * BATCH_BLOCK;
+    size_t bytes = (size_t)BATCH_NFIELDS * (size_t)b->padded * sizeof(double);
+    b->storage = aligned_alloc(64, bytes); /* a cache line; bytes is a multiple of 128 */
+    if (!b->storage) {
+        free(b);
+        return NULL;
+    }
+    double *next = b->storage;
+#define BATCH_FILL(field)                                                 \
+    b->field = next;                                                      \
+    next += b->padded;                                                    \
+    for (int i = 0; i < b->padded; i++) b->field[i] = p[i < n ? i : n - 1].field;
+    BATCH_FIELDS(BATCH_FILL)
+#undef BATCH_FILL
+    return b;
+}
+
+void gs_thelen_batch_free(gs_thelen_batch *b)
+{
+    if (!b) return;
+    free(b->storage);
+    free(b);
+}
+
+/* exp(x) = 2^k exp(r), k = round(x / ln 2), r = x - k ln 2 in [-ln2/2, ln2/2] by Cody and
+ * Waite's two-part ln 2 (fdlibm's: k ln2_hi is exact for |k| < 2^11), exp(r) by its
+ * Taylor polynomial to degree 13 (truncation below 1e-17 relative), 2^k as two powers of
+ * two built from the exponent bits so that the result may overflow to inf or underflow
+ * gradually. The arguments are held in [EXP_MIN_ARG, EXP_MAX_ARG], beyond which exp is 0
+ * or inf anyway; NaN passes through. Integer work: 64-bit add and shift only (AVX2). */
+#define EXP_MIN_ARG -746.0
+#define EXP_MAX_ARG 710.0
+#ifdef __FMA__
+#define MUL_ADD(x, y, z) fma(x, y, z)
+#else
+#define MUL_ADD(x, y, z) ((x) * (y) + (z))
+#endif
+
+static inline uint64_t double_bits(double x)
+{
+    uint64_t u;
+    memcpy(&u, &x, sizeof u);
+    return u;
+}
+
+static inline double bits_double(uint64_t u)
+{
+    double x;
+    memcpy(&x, &u, sizeof x);
+    return x;
+}
+
+/* cond ? yes : no by bit masks: no branch for GCC to thread (a select of computed values
+ * would come back as control flow with the arithmetic moved into its arms, which the
+ * vectoriser refuses as possibly trapping under -ftrapping-math). */
+static inline double pick(int cond, double yes, double no)
+{
+    uint64_t m = (uint64_t)0 - (uint64_t)cond;
+    return bits_double((double_bits(yes) & m) | (double_bits(no) & ~m));
+}
+
+static inline double batch_at_least(double x, double lo) { return pick(x > lo, x, lo); }
+static inline double batch_clamp(double x, double lo, double hi)
+{
+    return pick(x < lo, lo, pick(x > hi, hi, x));
+}
+
+/* 2^k for the integer-valued t - ROUND_SHIFTER = k in [-1022, 1023], t = k + ROUND_SHIFTER:
+ * the low bits of t's mantissa hold k in two's complement. */
+#define ROUND_SHIFTER 0x1.8p52
+static inline double pow2_of_shifted(double t)
+{
+    return bits_double((double_bits(t) + 1023u) << 52);
+}
+
+static ALWAYS_INLINE double exp_inline(double x)
+{
+    const double log2e = 0x1.71547652b82fep0;
+    const double ln2_hi = 0x1.62e42fee00000p-1, ln2_lo = 0x1.a39ef35793c76p-33;
+    x = batch_clamp(x, EXP_MIN_ARG, EXP_MAX_ARG);
+    double k = x * log2e + ROUND_SHIFTER - ROUND_SHIFTER;  /* round to nearest (even) */
+    double r = (x - k * ln2_hi) - k * ln2_lo;
+    /* exp(r) = 1 + (r + r^2 T(r)), T = sum_{n=2..13} r^(n-2) / n! by Estrin's scheme (4
+     * dependent steps instead of Horner's 12: the kernel is latency-bound), then the two
+     * leading terms, which carry the rounding that matters, last. */
+    double r2 = r * r, r4 = r2 * r2, r8 = r4 * r4;
+    double p2 = MUL_ADD(1.0 / 6.0, r, 0.5);
+    double p4 = MUL_ADD(1.0 / 120.0, r, 1.0 / 24.0);
+    double p6 = MUL_ADD(1.0 / 5040.0, r, 1.0 / 720.0);
+    double p8 = MUL_ADD(1.0 / 362880.0, r, 1.0 / 40320.0);
+    double p10 = MUL_ADD(1.0 / 39916800.0, r, 1.0 / 3628800.0);
+    double p12 = MUL_ADD(1.0 / 6227020800.0, r, 1.0 / 479001600.0);
+    double q2 = MUL_ADD(p4, r2, p2), q6 = MUL_ADD(p8, r2, p6), q10 = MUL_ADD(p12, r2, p10);
+    double tail = MUL_ADD(q10, r8, MUL_ADD(q6, r4, q2));
+    double poly = 1.0 + MUL_ADD(tail, r2, r);
+    /* k in [-1077, 1025] = k1 + k2 with k1 = round(k / 2), both within [-539, 513] */
+    double t1 = k * 0.5 + ROUND_SHIFTER;
+    double t2 = (k - (t1 - ROUND_SHIFTER)) + ROUND_SHIFTER;
+    return poly * pow2_of_shifted(t1) * pow2_of_shifted(t2);
+}
+
+double gs_thelen_exp(double x) { return exp_inline(x); }
+
+/* gs_thelen_derivative of BATCH_BLOCK muscles from i0 of b, branch-free (see the scalar
+ * pieces above: the same operations in the same order, each `if` turned into a pick), in
+ * three loops over the block (geometry and the exponents; the exponentials; the fiber
+ * velocity) rather than one: each muscle's chain (square root, division, exp, division)
+ * is long, and short independent iterations let the processor overlap many muscles.
+ * Every constant is loaded before it is picked, and conditions combine with & and |, so
+ * that the loops have no control flow for GCC's if-conversion to refuse. */
+typedef struct {
+    double ac[BATCH_BLOCK];      /* activation clamped */
+    double inv_cos[BATCH_BLOCK]; /* 1 / cos(pennation) */
+    double lN[BATCH_BLOCK];      /* normalized fiber length */
+    double e[BATCH_BLOCK];       /* tendon strain */
+    double arg[3 * BATCH_BLOCK]; /* exponents of f_AL, f_PE, the tendon toe (BATCH_BLOCK each) */
+    double ex[3 * BATCH_BLOCK];  /* their exponentials */
+} batch_block;
+
+static ALWAYS_INLINE void block_geometry(const gs_thelen_batch *b, int i0, const double *restrict a,
+                                         const double *restrict lM, const double *restrict u,
+                                         const double *restrict L, double *restrict adot,
+                                         batch_block *restrict w)
+{
+    for (int j = 0; j < BATCH_BLOCK; j++) {
+        int i = i0 + j;
+        /* activation_rate */
+        double amin = b->min_activation[i];
+        double ac = batch_clamp(a[j], amin, 1.0), uc = batch_clamp(u[j], amin, 1.0);
+        double k = 0.5 + 1.5 * ac, du = uc - ac;
+        double inv_tau_act = 1.0 / (b->tau_activation[i] * k);
+        double inv_tau_deact = k * b->inv_tau_deactivation[i];
+        adot[j] = du * pick(uc > ac, inv_tau_act, inv_tau_deact);
+        /* pennation_at, tendon length, the curves' exponents */
+        double lmin = b->min_fiber_length[i], cos_min = b->cos_at_min[i];
+        double inv_cos_min = b->inv_cos_at_min[i];
+        double lMc = batch_at_least(lM[j], lmin);
+        double width_pennated = sqrt(lMc * lMc - b->height_sq[i]);
+        double r = 1.0 / (lMc * width_pennated);
+        int at_min = (b->height[i] <= 0.0) | (lMc <= lmin);
+        double width_min = lMc * cos_min, inv_cos_pennated = lMc * lMc * r;
+        double width = pick(at_min, width_min, width_pennated);
+        double lN = lMc * b->inv_optimal_fiber_length[i], x = lN - 1.0;
+        double e = (L[j] - width) * b->inv_tendon_slack_length[i] - 1.0;
+        w->ac[j] = ac;
+        w->inv_cos[j] = pick(at_min, inv_cos_min, inv_cos_pennated);
+        w->lN[j] = lN;
+        w->e[j] = e;
+        w->arg[j] = -x * x * b->inv_kshape_active[i];
+        w->arg[BATCH_BLOCK + j] = b->passive_rate[i] * (lN - 1.0);
+        w->arg[2 * BATCH_BLOCK + j] = b->tendon_toe_rate[i] * e;
+    }
+}
+
+static ALWAYS_INLINE void block_exp(batch_block *w)
+{
+    for (int j = 0; j < 3 * BATCH_BLOCK; j++) w->ex[j] = exp_inline(w->arg[j]);
+}
+
+static ALWAYS_INLINE void block_velocity(const gs_thelen_batch *b, int i0, const double *restrict lM,
+                                         const batch_block *restrict w, double *restrict lMdot)
+{
+    for (int j = 0; j < BATCH_BLOCK; j++) {
+        int i = i0 + j;
+        double lN = w->lN[j], e = w->e[j], et = b->tendon_toe_strain[i], ac = w->ac[j];
+        /* the curves */
+        double fpe_stretched = (w->ex[BATCH_BLOCK + j] - 1.0) * b->passive_scale[i];
+        double fpe = pick(lN <= 1.0, 0.0, fpe_stretched);
+        double fse_toe = b->tendon_toe_scale[i] * (w->ex[2 * BATCH_BLOCK + j] - 1.0);
+        double fse_linear = b->tendon_klin[i] * (e - et) + TENDON_FTOE;
+        double fse = pick(e <= 0.0, 0.0, pick(e > et, fse_linear, fse_toe));
+        /* fiber_velocity and fv_inverse (value only) */
+        double s = 0.25 + 0.75 * ac;
+        double afl = batch_at_least(ac * w->ex[j], AFL_FLOOR);
+        double F = fse * w->inv_cos[j] - fpe;
+        double Fecc = b->fv_extrap_force[i] * afl;
+        double F0 = pick(F <= 0.0, 0.0, pick(F >= Fecc, Fecc, F));
+        int concentric = F0 <= afl;
+        double inv_Af = b->inv_Af[i], ecc = b->fv_ecc_slope[i];
+        double b_concentric = afl + F0 * inv_Af, b_eccentric = ecc * (afl * b->Flen[i] - F0);
+        double bb = pick(concentric, b_concentric, b_eccentric);
+        double bF = pick(concentric, inv_Af, -ecc);
+        double N = F0 - afl, dF = F - F0, slope_num = bb - N * bF;
+        double q = (N * bb + slope_num * dF) * (1.0 / (bb * bb));
+        double v = s * q * b->max_fiber_velocity[i];
+        lMdot[j] = pick((lM[j] <= b->min_fiber_length[i]) & (v <= 0.0), 0.0, v);
+    }
+}
+
+/* One block; a, lM, u, L, adot, lMdot hold its BATCH_BLOCK muscles. */
+static void derivative_block(const gs_thelen_batch *b, int i0, const double *restrict a,
+                             const double *restrict lM, const double *restrict u,
+                             const double *restrict L, double *restrict adot, double *restrict lMdot)
+{
+    batch_block w;
+    block_geometry(b, i0, a, lM, u, L, adot, &w);
+    block_exp(&w);
+    block_velocity(b, i0, lM, &w, lMdot);
+}
+
+void gs_thelen_derivative_batch(const gs_thelen_batch *b, int first, int count, const double *a,
+                                const double *lM, const double *u, const double *L, double *adot,
+                                double *lMdot)
+{
+    int whole = count / BATCH_BLOCK * BATCH_BLOCK;
+    for (int k = 0; k < whole; k += BATCH_BLOCK)
+        derivative_block(b, first + k, a + k, lM + k, u + k, L + k, adot + k, lMdot + k);
+    if (whole == count) return;
+    /* The last, partial block: the inputs padded with copies of the last muscle's; the
+     * padding lanes read constants up to index n - 1 + BATCH_BLOCK - 1 < padded, and
+     * their results are dropped. */
+    double in[4][BATCH_BLOCK], out[2][BATCH_BLOCK];
+    for (int j = 0; j < BATCH_BLOCK; j++) {
+        int k = whole + j < count ? whole + j : count - 1;
+        in[0][j] = a[k];
+        in[1][j] = lM[k];
+        in[2][j] = u[k];
+        in[3][j] = L[k];
+    }
+    derivative_block(b, first + whole, in[0], in[1], in[2], in[3], out[0], out[1]);
+    for (int k = whole; k < count; k++) {
+        adot[k] = out[0][k - whole];
+        lMdot[k] = out[1][k - whole];
+    }
+}

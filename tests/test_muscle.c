@@ -273,6 +273,164 @@ TEST(singular_corners_stay_finite)
     CHECK(n > 10000, "%d corner evaluations", n);
 }
 
+/* gs_thelen_exp against libm's exp: within EXP_ULP_BOUND units in the last place of
+ * libm's result over the whole range of normal results (uniform samples) and densely
+ * over the curves' arguments; underflow to 0 and overflow to inf where libm's do; NaN. */
+#define EXP_ULP_BOUND 1.0
+
+static double ulps_from(double x, double ref)
+{
+    if (x == ref) return 0.0;
+    double ulp = nextafter(ref, INFINITY) - ref;
+    if (!(ulp > 0)) ulp = DBL_TRUE_MIN;
+    return fabs(x - ref) / ulp;
+}
+
+TEST(batch_exp_matches_libm)
+{
+    unsigned long long state = 12345;
+    double worst = 0, worst_x = 0;
+    long n = 0, differ = 0;
+    for (int range = 0; range < 3; range++) {
+        /* all normal results; the curves' arguments (f_AL <= 0, f_PE and the toe >= 0) */
+        const double lo[] = {-708.39, -30.0, -1.0}, hi[] = {709.78, 30.0, 1.0};
+        for (int k = 0; k < 400000; k++) {
+            state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+            double x = lo[range] + (hi[range] - lo[range]) * (double)(state >> 11) * 0x1p-53;
+            double e = ulps_from(gs_thelen_exp(x), exp(x));
+            if (e > worst) worst = e, worst_x = x;
+            differ += e > 0;
+            n++;
+        }
+    }
+    printf("  gs_thelen_exp: worst %.3f ulp from libm's exp at x = %.17g; %.2f %% of %ld samples differ\n", worst,
+           worst_x, 100.0 * differ / n, n);
+    CHECK(worst <= EXP_ULP_BOUND, "worst %.3f ulp at x = %.17g", worst, worst_x);
+    CHECK(gs_thelen_exp(0.0) == 1.0, "exp(0) = %.17g", gs_thelen_exp(0.0));
+    CHECK(isnan(gs_thelen_exp(NAN)), "exp(NaN) is NaN");
+    CHECK(gs_thelen_exp(-INFINITY) == 0.0 && gs_thelen_exp(-746.0) == 0.0, "underflow to 0");
+    CHECK(gs_thelen_exp(INFINITY) == INFINITY && gs_thelen_exp(709.8) == INFINITY, "overflow to inf");
+    double edges[] = {709.78, 709.7, -708.3, -708.5, -720.0, -740.0, -745.0};
+    for (int k = 0; k < (int)(sizeof edges / sizeof edges[0]); k++) {
+        double e = ulps_from(gs_thelen_exp(edges[k]), exp(edges[k]));
+        CHECK(e <= EXP_ULP_BOUND, "x = %g: %g ulp (%.17g against %.17g)", edges[k], e, gs_thelen_exp(edges[k]),
+              exp(edges[k]));
+    }
+}
+
+/* gs_thelen_derivative_batch against gs_thelen_derivative over a grid of states through
+ * every branch, for the 92 Gait2392 muscles (straight and pennated) and the same muscles
+ * with the singular corners asked for (pennation up to 90 degrees, minimum activation 0):
+ * da/dt identical, dl_M/dt within 1e-12 relative or 1e-14 max_fiber_velocity; any
+ * sub-range of muscles gives the same bits as the whole. The grid's coverage of each
+ * branch is counted from gs_thelen_evaluate. */
+enum {
+    BR_A_LOW, BR_A_HIGH, BR_A_INSIDE, BR_ACTIVATING, BR_DEACTIVATING, BR_LM_BELOW_MIN, BR_LM_AT_MIN,
+    BR_PASSIVE, BR_NO_PASSIVE, BR_SLACK, BR_TOE, BR_LINEAR, BR_F_NEGATIVE, BR_CONCENTRIC, BR_ECCENTRIC,
+    BR_EXTRAPOLATED, BR_CLAMPED, BR_AFL_FLOORED, BR_STRAIGHT, BR_PENNATED, BR_COUNT
+};
+static const char *branch_names[BR_COUNT] = {"a < min", "a > 1", "min <= a <= 1", "u > a", "u <= a",
+    "l_M < min", "l_M = min", "l_N > 1", "l_N <= 1", "slack tendon", "tendon toe", "tendon linear",
+    "F <= 0", "concentric", "eccentric", "beyond the extrapolation threshold", "fiber clamped",
+    "a f_AL floored", "straight", "pennated"};
+
+static void count_branches(const gs_thelen *p, double a, double lM, double u, double L, long *hits)
+{
+    gs_thelen_eval ev;
+    gs_thelen_evaluate(p, a, lM, u, L, &ev);
+    double afl = fmax(ev.activation * ev.fal, 1e-12), F = ev.fse / ev.cos_pennation - ev.fpe;
+    double e = ev.tendon_length / p->tendon_slack_length - 1.0, uc = fmin(fmax(u, p->min_activation), 1.0);
+    hits[a < p->min_activation ? BR_A_LOW : a > 1.0 ? BR_A_HIGH : BR_A_INSIDE]++;
+    hits[uc > ev.activation ? BR_ACTIVATING : BR_DEACTIVATING]++;
+    if (lM < p->min_fiber_length) hits[BR_LM_BELOW_MIN]++;
+    if (lM == p->min_fiber_length) hits[BR_LM_AT_MIN]++;
+    hits[ev.fiber_length / p->optimal_fiber_length > 1.0 ? BR_PASSIVE : BR_NO_PASSIVE]++;
+    hits[e <= 0.0 ? BR_SLACK : e > p->tendon_toe_strain ? BR_LINEAR : BR_TOE]++;
+    double Fecc = p->fv_threshold * p->Flen * afl;
+    hits[F <= 0.0 ? BR_F_NEGATIVE : F >= Fecc ? BR_EXTRAPOLATED : F <= afl ? BR_CONCENTRIC : BR_ECCENTRIC]++;
+    if (ev.clamped) hits[BR_CLAMPED]++;
+    if (ev.activation * ev.fal < 1e-12) hits[BR_AFL_FLOORED]++;
+    hits[p->height > 0.0 ? BR_PENNATED : BR_STRAIGHT]++;
+}
+
+#define BATCH_MAX 192
+
+TEST(batch_derivative_matches_scalar)
+{
+    int n = 2 * model.nmuscle;
+    CHECK(n <= BATCH_MAX, "%d muscles", n);
+    if (n > BATCH_MAX) return;
+    gs_thelen par[BATCH_MAX];
+    for (int i = 0; i < n; i++) {
+        gs_muscle m = model.muscles[i % model.nmuscle];
+        if (i >= model.nmuscle) {
+            m.maximum_pennation_angle = M_PI / 2;
+            m.minimum_activation = 0;
+        }
+        gs_thelen_init(&par[i], &m);
+    }
+    gs_thelen_batch *b = gs_thelen_batch_create(par, n);
+    CHECK(b != NULL, "batch created");
+    if (!b) return;
+    const double as[] = {-0.1, 0.0, 0.01, 0.0100001, 0.2, 0.7, 1.0, 1.3};
+    const double us[] = {0.0, 0.01, 0.3, 1.0, 1.5};
+    /* fiber length in l_opt; -1: min_fiber_length exactly; -2: below it */
+    const double lNs[] = {-2.0, -1.0, 0.0, 0.3, 0.6, 0.95, 1.0, 1.05, 1.3, 1.7, 2.3, 8.0};
+    /* tendon strain in units of each muscle's e_toe; 1e3 for an absurd stretch */
+    const double es[] = {-3.0, -1e-9, 0.0, 0.05, 0.4, 0.9, 1.0, 1.3, 2.5, 5.0, 1e3};
+    enum { NA = sizeof as / sizeof as[0], NU = sizeof us / sizeof us[0] };
+    enum { NL = sizeof lNs / sizeof lNs[0], NE = sizeof es / sizeof es[0] };
+    double a[BATCH_MAX], lM[BATCH_MAX], u[BATCH_MAX], L[BATCH_MAX], adot[BATCH_MAX], lMdot[BATCH_MAX];
+    double part_adot[BATCH_MAX], part_lMdot[BATCH_MAX];
+    long hits[BR_COUNT] = {0}, states = 0, mismatches = 0;
+    double worst = 0; /* largest |difference| / bound */
+    const int parts[][2] = {{0, 1}, {5, 7}, {17, 16}, {3, 40}, {n - 1, 1}, {100, n - 100}};
+    for (int ia = 0; ia < NA; ia++)
+        for (int iu = 0; iu < NU; iu++)
+            for (int il = 0; il < NL; il++)
+                for (int ie = 0; ie < NE; ie++) {
+                    for (int i = 0; i < n; i++) {
+                        const gs_thelen *p = &par[i];
+                        double lmin = p->min_fiber_length;
+                        a[i] = as[ia];
+                        u[i] = us[iu];
+                        lM[i] = lNs[il] == -1.0 ? lmin : lNs[il] == -2.0 ? 0.5 * lmin : lNs[il] * p->optimal_fiber_length;
+                        double lMc = fmax(lM[i], lmin);
+                        L[i] = p->tendon_slack_length * (1.0 + es[ie] * p->tendon_toe_strain) +
+                               lMc * gs_thelen_cos_pennation(p, lMc, NULL);
+                        count_branches(p, a[i], lM[i], u[i], L[i], hits);
+                    }
+                    gs_thelen_derivative_batch(b, 0, n, a, lM, u, L, adot, lMdot);
+                    for (int i = 0; i < n; i++) {
+                        double ra, rl;
+                        gs_thelen_derivative(&par[i], a[i], lM[i], u[i], L[i], &ra, &rl);
+                        double bound = 1e-12 * fabs(rl) + 1e-14 * par[i].max_fiber_velocity;
+                        double d = fabs(lMdot[i] - rl) / bound;
+                        if (!(d <= 1.0) || adot[i] != ra) {
+                            if (mismatches++ < 5)
+                                printf("  muscle %d a %g lM %.17g u %g L %.17g: batch (%.17g, %.17g) scalar (%.17g, %.17g)\n",
+                                       i, a[i], lM[i], u[i], L[i], adot[i], lMdot[i], ra, rl);
+                        }
+                        if (d > worst) worst = d;
+                        states++;
+                    }
+                    for (int k = 0; k < (int)(sizeof parts / sizeof parts[0]); k++) {
+                        int first = parts[k][0], count = parts[k][1];
+                        gs_thelen_derivative_batch(b, first, count, a + first, lM + first, u + first, L + first,
+                                                   part_adot, part_lMdot);
+                        for (int j = 0; j < count; j++)
+                            if (memcmp(&part_adot[j], &adot[first + j], sizeof(double)) ||
+                                memcmp(&part_lMdot[j], &lMdot[first + j], sizeof(double))) {
+                                if (mismatches++ < 5) printf("  muscles [%d, +%d): muscle %d differs\n", first, count, first + j);
+                            }
+                    }
+                }
+    printf("  %ld states: worst difference %.3g of the bound\n", states, worst);
+    CHECK(mismatches == 0, "%ld mismatches", mismatches);
+    for (int k = 0; k < BR_COUNT; k++) CHECK(hits[k] > 0, "the grid never reaches: %s", branch_names[k]);
+    gs_thelen_batch_free(b);
+}
+
 /* Coordinates of oracle pose `pose` into q (model order; others at their defaults). */
 static int read_pose(const gs_model *m, int pose, double *q)
 {
@@ -384,6 +542,8 @@ int main(void)
     RUN(equilibrium_is_a_rest_point);
     RUN(activation_dynamics);
     RUN(singular_corners_stay_finite);
+    RUN(batch_exp_matches_libm);
+    RUN(batch_derivative_matches_scalar);
     RUN(joint_stiffness_matches_moment_slope);
     free(model.muscles);
     return TEST_SUMMARY();

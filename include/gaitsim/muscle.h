@@ -124,6 +124,30 @@ double gs_thelen_tendon_force(const gs_thelen *p, double lM, double L);
 enum { GS_EQ_CONVERGED = 0, GS_EQ_AT_MIN_FIBER_LENGTH = 1 };
 int gs_thelen_equilibrium(const gs_thelen *p, double a, double L, double *lM, double *force);
 
+/* ---- many muscles at once: the right-hand side vectorised ---- */
+
+/* The constants of n muscles as structure-of-arrays (one array per gs_thelen field the
+ * right-hand side reads), padded to whole vector lanes. Built once; read-only after. */
+typedef struct gs_thelen_batch gs_thelen_batch;
+
+/* Copies p[0..n). Returns NULL when out of memory or n <= 0. */
+gs_thelen_batch *gs_thelen_batch_create(const gs_thelen *p, int n);
+void gs_thelen_batch_free(gs_thelen_batch *b);
+
+/* gs_thelen_derivative of muscles [first, first + count) of b: adot[k], lMdot[k] from
+ * a[k], lM[k], u[k], L[k] of muscle first + k (k < count), the same equations, clamps and
+ * corners, branch-free and vectorised, with gs_thelen_exp for exp. Agrees with the scalar
+ * function to rounding: da/dt exactly, dl_M/dt within 1e-12 relative or 1e-14
+ * max_fiber_velocity absolute (docs/muscles.md). Outputs may not alias inputs. */
+void gs_thelen_derivative_batch(const gs_thelen_batch *b, int first, int count, const double *a,
+                                const double *lM, const double *u, const double *L, double *adot,
+                                double *lMdot);
+
+/* The batch's exp: range reduction by ln 2 and a degree-13 polynomial; within 1 ulp of
+ * the correctly rounded exp for every x that gives a normal result (0 below -745.2,
+ * +inf above 709.79, NaN for NaN; docs/muscles.md gives the measured bound). */
+double gs_thelen_exp(double x);
+
 /* ---- all muscles of a model, integrated by CVODE (one object per simulation) ---- */
 
 typedef enum {
