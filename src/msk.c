@@ -396,9 +396,6 @@ int gs_msk_joint_stiffness(gs_msk *s, const int *coords, int n, double *K)
         s->k_mtu[i] = ev.mtu_stiffness;
     }
     gs_sim_state(s->sim, s->q, s->qdot);
-    gs_kin_forward(m, s->kin, s->q);
-    gs_kin_partials(m, s->kin);
-    gs_path_lengths(m, s->kin);
     return gs_joint_stiffness_at(m, s->kin, s->q, force, s->k_mtu, coords, n, K);
 }
 

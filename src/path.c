@@ -167,32 +167,79 @@ static void moment_arms_about(const gs_model *m, gs_kin *k, const double *q, int
     }
 }
 
-/* A conditional point that joins or leaves the path between q - h and q + h makes the
- * moment arm jump; the difference is then taken on the side where the path is that of q
- * (one-sided), or, when it changes on both sides, the derivative of the smooth part is
- * taken as 0. */
-void gs_path_moment_arm_derivs(const gs_model *m, gs_kin *k, const double *q, int c, double h, double *dr)
+/* Moment arms about c of the muscles crossing c at q + delta e_c (k then holds that pose)
+ * into r, with their active point sets; 0 and an empty set for the others. */
+static void moment_arms_shifted(const gs_model *m, gs_kin *k, const double *q, int c, double delta,
+                                double *qq, double *r, uint64_t *set, double *grad)
+{
+    memcpy(qq, q, (size_t)m->ncoord * sizeof *q);
+    qq[c] = q[c] + delta;
+    moment_arms_about(m, k, qq, c, r, set, grad);
+}
+
+/* The derivatives are forward differences of the analytic moment arms, one evaluation
+ * per coordinate beside the shared one at q (truncation error h/2 |d3L/dq3|, about 1e-8 m
+ * at h = 1e-6). A conditional point that joins or leaves the path between q and q + h
+ * makes the moment arm jump: for those muscles the backward difference is taken (the side
+ * where the path is that of q), or, when the path changes on both sides, the derivative of
+ * the smooth part is taken as 0. */
+void gs_path_moment_arm_derivs_many(const gs_model *m, gs_kin *k, const double *q, const int *coords, int n,
+                                    double h, double *r, double *dr)
 {
     enum { MAXC = 512, MAXM = 1024 };
-    double qq[MAXC], grad[MAXC], rp[MAXM], rm[MAXM], r0[MAXM];
-    uint64_t sp[MAXM], sm[MAXM], s0[MAXM];
+    double q_at[MAXC], qq[MAXC], grad[MAXC], rs[MAXM];
+    uint64_t s0[MAXM], ss[MAXM];
     if (m->ncoord > MAXC || m->nmuscle > MAXM) {
+        for (int i = 0; i < n * m->nmuscle; i++) r[i] = dr[i] = NAN;
+        return;
+    }
+    memcpy(q_at, q, (size_t)m->ncoord * sizeof *q); /* q may be k->q, which the shifts overwrite */
+    q = q_at;
+    gs_kin_forward(m, k, q);
+    gs_kin_partials(m, k);
+    for (int mus = 0; mus < m->nmuscle; mus++) {
+        const gs_muscle *mu = &m->muscles[mus];
+        int any = 0;
+        for (int j = 0; j < n && !any; j++) any = crosses(m, mu, coords[j]);
+        if (any) {
+            k->mtu_length[mus] = muscle_length(m, k, mus);
+            muscle_length_gradient(m, k, mus, grad);
+        }
+        for (int j = 0; j < n; j++)
+            r[(size_t)j * m->nmuscle + mus] = any && crosses(m, mu, coords[j]) ? -grad[coords[j]] : 0.0;
+        s0[mus] = any ? active_set(m, k, mus) : 0;
+    }
+    for (int j = 0; j < n; j++) {
+        int c = coords[j];
+        const double *r0 = &r[(size_t)j * m->nmuscle];
+        double *d = &dr[(size_t)j * m->nmuscle];
+        moment_arms_shifted(m, k, q, c, h, qq, rs, ss, grad);
+        int switched = 0;
+        for (int i = 0; i < m->nmuscle; i++) {
+            int same = !crosses(m, &m->muscles[i], c) || ss[i] == s0[i];
+            d[i] = same ? (rs[i] - r0[i]) / h : NAN;
+            switched |= !same;
+        }
+        if (!switched) continue;
+        moment_arms_shifted(m, k, q, c, -h, qq, rs, ss, grad);
+        for (int i = 0; i < m->nmuscle; i++)
+            if (isnan(d[i])) d[i] = ss[i] == s0[i] ? (r0[i] - rs[i]) / h : 0.0;
+    }
+    gs_kin_forward(m, k, q);
+    gs_kin_partials(m, k);
+    gs_path_lengths(m, k);
+    for (int j = 0; j < n; j++)
+        for (int i = 0; i < m->nmuscle; i++)
+            k->moment_arm[(size_t)i * m->ncoord + coords[j]] = r[(size_t)j * m->nmuscle + i];
+}
+
+void gs_path_moment_arm_derivs(const gs_model *m, gs_kin *k, const double *q, int c, double h, double *dr)
+{
+    enum { MAXM = 1024 };
+    double r[MAXM];
+    if (m->nmuscle > MAXM) {
         for (int i = 0; i < m->nmuscle; i++) dr[i] = NAN;
         return;
     }
-    memcpy(qq, q, (size_t)m->ncoord * sizeof *q);
-    qq[c] = q[c] + h;
-    moment_arms_about(m, k, qq, c, rp, sp, grad);
-    qq[c] = q[c] - h;
-    moment_arms_about(m, k, qq, c, rm, sm, grad);
-    moment_arms_about(m, k, q, c, r0, s0, grad);
-    for (int i = 0; i < m->nmuscle; i++) {
-        int same_p = sp[i] == s0[i], same_m = sm[i] == s0[i];
-        dr[i] = same_p && same_m ? (rp[i] - rm[i]) / (2.0 * h)
-              : same_p           ? (rp[i] - r0[i]) / h
-              : same_m           ? (r0[i] - rm[i]) / h
-                                 : 0.0;
-        k->moment_arm[(size_t)i * m->ncoord + c] = r0[i];
-    }
-    gs_path_lengths(m, k);
+    gs_path_moment_arm_derivs_many(m, k, q, &c, 1, h, r, dr);
 }

@@ -4,6 +4,7 @@
 #include "gaitsim/stiffness.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #define STIFFNESS_MAX 1024 /* largest ncoord and nmuscle of the fixed scratch */
@@ -23,16 +24,16 @@ double gs_joint_stiffness(int nmuscle, const double *moment_arm, const double *m
 int gs_joint_stiffness_at(const gs_model *m, gs_kin *k, const double *q, const double *force,
                           const double *k_mtu, const int *coords, int ncoords, double *K)
 {
-    double r[STIFFNESS_MAX], dr[STIFFNESS_MAX];
-    if (m->nmuscle > STIFFNESS_MAX) {
+    size_t nm = (size_t)m->nmuscle, n = ncoords > 0 ? (size_t)ncoords : 1;
+    double *r = malloc(n * nm * sizeof *r), *dr = malloc(n * nm * sizeof *dr);
+    if (!r || !dr || m->nmuscle > STIFFNESS_MAX) {
         for (int j = 0; j < ncoords; j++) K[j] = NAN;
+        free(r); free(dr);
         return -1;
     }
-    for (int j = 0; j < ncoords; j++) {
-        int c = coords[j];
-        gs_path_moment_arm_derivs(m, k, q, c, MOMENT_ARM_STEP, dr);
-        for (int i = 0; i < m->nmuscle; i++) r[i] = k->moment_arm[(size_t)i * m->ncoord + c];
-        K[j] = gs_joint_stiffness(m->nmuscle, r, dr, force, k_mtu);
-    }
+    gs_path_moment_arm_derivs_many(m, k, q, coords, ncoords, MOMENT_ARM_STEP, r, dr);
+    for (int j = 0; j < ncoords; j++)
+        K[j] = gs_joint_stiffness(m->nmuscle, &r[j * nm], &dr[j * nm], force, k_mtu);
+    free(r); free(dr);
     return 0;
 }

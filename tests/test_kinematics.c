@@ -198,6 +198,7 @@ TEST(moment_arm_derivatives_equal_second_differences_of_length)
     gs_kin *k = gs_kin_alloc(m);
     double *q = calloc((size_t)m->ncoord, sizeof *q), *dr = calloc((size_t)m->nmuscle, sizeof *dr);
     double *L0 = calloc((size_t)m->nmuscle, sizeof *L0), *Lp = calloc((size_t)m->nmuscle, sizeof *Lp);
+    double *dr_aliased = calloc((size_t)m->nmuscle, sizeof *dr_aliased), worst_alias = 0;
     gs_model_default_q(m, q);
     const char *names[] = {"hip_flexion_r", "knee_angle_r", "ankle_angle_l"};
     double values[] = {0.4, -0.6, 0.15}, worst = 0;
@@ -206,6 +207,10 @@ TEST(moment_arm_derivatives_equal_second_differences_of_length)
     for (int n = 0; n < 3; n++) {
         int c = gs_model_coord(m, names[n]);
         gs_path_moment_arm_derivs(m, k, q, c, 1e-6, dr);
+        /* the same with the pose passed as k's own coordinates, which the stencil overwrites */
+        memcpy(k->q, q, (size_t)m->ncoord * sizeof *q);
+        gs_path_moment_arm_derivs(m, k, k->q, c, 1e-6, dr_aliased);
+        for (int i = 0; i < m->nmuscle; i++) worst_alias = fmax(worst_alias, fabs(dr_aliased[i] - dr[i]));
         const double h = 1e-4, q0 = q[c];
         gs_kin_forward(m, k, q); gs_path_lengths(m, k);
         memcpy(L0, k->mtu_length, (size_t)m->nmuscle * sizeof *L0);
@@ -223,7 +228,8 @@ TEST(moment_arm_derivatives_equal_second_differences_of_length)
     printf("  fullbody92: %d non-zero dr/dq compared, worst |dr/dq + d2L/dq2| = %.3g\n", compared, worst);
     CHECK(compared > 30, "enough muscles cross hip, knee and ankle (%d)", compared);
     CHECK(worst < 1e-5, "moment-arm derivatives match second differences (worst %.3g)", worst);
-    free(q); free(dr); free(L0); free(Lp);
+    CHECK(worst_alias == 0, "q aliasing k->q changes nothing (%.3g)", worst_alias);
+    free(q); free(dr); free(L0); free(Lp); free(dr_aliased);
     gs_kin_free(k);
     gs_model_free(m);
 }

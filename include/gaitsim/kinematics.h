@@ -52,11 +52,18 @@ void gs_path_moment_arms(const gs_model *m, gs_kin *k);
 void gs_path_speeds(const gs_model *m, const gs_kin *k, const double *qdot, double *speed);
 
 /* dr/dq_c of every muscle about coordinate c at coordinates q (dr: nmuscle; 0 for the
- * muscles that do not cross c), by a central difference of the analytic moment arms
- * (step h; 1e-6 rad is a good choice), one-sided where a conditional path point switches
- * within the stencil. Uses k as scratch: afterwards k holds the poses, partials, lengths
- * and the moment arms about c (only) at q. */
+ * muscles that do not cross c), by a forward difference of the analytic moment arms
+ * (step h; 1e-6 rad is a good choice), backward where a conditional path point switches
+ * on the forward side, 0 where it switches on both. Uses k as scratch: afterwards k holds
+ * the poses, partials, lengths and the moment arms about c (only) at q. */
 void gs_path_moment_arm_derivs(const gs_model *m, gs_kin *k, const double *q, int c, double h, double *dr);
+
+/* The same for the n coordinates coords[0..n) at once, sharing the evaluation at q (n + 1
+ * evaluations of the crossing muscles' moment arms, more only at conditional switches):
+ * r and dr are n x nmuscle (row j: coordinate coords[j]), r the moment arms at q.
+ * Afterwards k holds the poses, partials, lengths and the moment arms about coords at q. */
+void gs_path_moment_arm_derivs_many(const gs_model *m, gs_kin *k, const double *q, const int *coords, int n,
+                                    double h, double *r, double *dr);
 
 /* Default coordinates of the model (ncoord). */
 void gs_model_default_q(const gs_model *m, double *q);

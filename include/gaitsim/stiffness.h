@@ -18,12 +18,12 @@ double gs_joint_stiffness(int nmuscle, const double *moment_arm, const double *m
                           const double *force, const double *k_mtu);
 
 /* K (N m/rad) of the coordinates coords[0..ncoords) at coordinates q (model->ncoord), with
- * every muscle's tendon force (N) and K_MTU (N/m). k must hold the kinematics of q
- * (gs_kin_forward, gs_kin_partials, gs_path_lengths, gs_path_moment_arms); the moment-arm
- * derivatives come from gs_path_moment_arm_derivs (central differences of the analytic
- * moment arms, step 1e-6, for the muscles crossing each coordinate). k is left evaluated
- * at q.
- * Returns 0, or -1 (K set to NaN) when the model is larger than the fixed scratch. */
+ * every muscle's tendon force (N) and K_MTU (N/m). The moment arms and their derivatives
+ * come from gs_path_moment_arm_derivs_many (forward differences of the analytic moment
+ * arms, step 1e-6, for the muscles crossing each coordinate); k is scratch, left holding
+ * the kinematics of q (poses, partials, lengths, the moment arms about coords).
+ * Returns 0, or -1 (K set to NaN) when the model is larger than the fixed scratch or
+ * memory runs out. */
 int gs_joint_stiffness_at(const gs_model *m, gs_kin *k, const double *q, const double *force,
                           const double *k_mtu, const int *coords, int ncoords, double *K);
 
