@@ -206,10 +206,9 @@ static gemm_scratch *scratch_get(void)
  * so the choice changes no bit of the result. */
 static long padded(int m, int n) { return (long)((m + MR - 1) / MR * MR) * ((n + NR - 1) / NR * NR); }
 
-static int gemm_serial(int m, int n, int k, const float *a, long a_rs, long a_cs, const float *b, long b_rs,
-                       long b_cs, float *c, long ldc, const gs_gemm_epilogue *ep)
+/* The orientation and epilogue of a product, shared by the blocked and the thin paths. */
+static gemm_out epilogue_out(float *c, long ldc, const gs_gemm_epilogue *ep)
 {
-    if (m <= 0 || n <= 0) return 0;
     gemm_out o = {c, ldc, 1, NULL, 0, 1, NULL, GS_ACT_IDENTITY, 0};
     if (ep) {
         o.bias = ep->bias;
@@ -217,19 +216,33 @@ static int gemm_serial(int m, int n, int k, const float *a, long a_rs, long a_cs
         o.act = ep->act;
         o.set = ep->set || ep->bias;
     }
+    return o;
+}
+
+/* C = C^T computed as B^T A^T: the operands trade places and C is addressed transposed. */
+static void transpose_problem(int *m, int *n, const float **a, long *a_rs, long *a_cs, const float **b, long *b_rs,
+                              long *b_cs, gemm_out *o)
+{
+    const float *t = *a;
+    *a = *b, *b = t;
+    long ars = *a_rs, acs = *a_cs;
+    *a_rs = *b_cs, *a_cs = *b_rs, *b_rs = acs, *b_cs = ars;
+    int tm = *m;
+    *m = *n, *n = tm;
+    long ldc = o->rs;
+    o->rs = 1, o->cs = ldc, o->bias_is = 1, o->bias_js = 0;
+}
+
+static int gemm_serial(int m, int n, int k, const float *a, long a_rs, long a_cs, const float *b, long b_rs,
+                       long b_cs, float *c, long ldc, const gs_gemm_epilogue *ep)
+{
+    if (m <= 0 || n <= 0) return 0;
+    gemm_out o = epilogue_out(c, ldc, ep);
     if (k <= 0) {
         if (!o.set && o.act == GS_ACT_IDENTITY) return 0;
         k = 0; /* still write the start value and the activation: one empty k block */
     }
-    if (padded(n, m) < padded(m, n)) {
-        const float *t = a;
-        a = b, b = t;
-        long ars = a_rs, acs = a_cs;
-        a_rs = b_cs, a_cs = b_rs, b_rs = acs, b_cs = ars;
-        int tm = m;
-        m = n, n = tm;
-        o.rs = 1, o.cs = ldc, o.bias_is = 1, o.bias_js = 0;
-    }
+    if (padded(n, m) < padded(m, n)) transpose_problem(&m, &n, &a, &a_rs, &a_cs, &b, &b_rs, &b_cs, &o);
     gemm_scratch *sc = scratch_get();
     if (!sc) return -1;
     for (int jc = 0; jc < n; jc += NC) {
@@ -255,10 +268,94 @@ static int gemm_serial(int m, int n, int k, const float *a, long a_rs, long a_cs
     return 0;
 }
 
+/* Thin products (one row or column of C, or k = 1: the value head's layers) are memory
+ * bound; packing them into zero-padded tiles would cost several times the product. They
+ * take this path instead, chosen from the shape of the whole product (never of a thread's
+ * slab), so the blocked and thin paths never meet in one result. Each element is summed
+ * in the same KC blocks as the blocked path (start + block 0, + block 1, ...); inside a
+ * block, k ascends, or, when a row of the operand is contiguous along k, in 8 fixed lanes
+ * added pairwise. */
+enum { THIN_COLS = 512 };
+
+static int is_thin(int m, int n, int k) { return m > 0 && n > 0 && k > 0 && (m == 1 || n == 1 || k == 1); }
+
+/* the start of elements (i, j0..j0+nj) of C: C, 0 or the bias (first k block of a set product) */
+static void thin_start(const gemm_out *o, long i, long j0, int nj, float *row)
+{
+    if (!o->set) {
+        for (int j = 0; j < nj; j++) row[j] = o->c[i * o->rs + (j0 + j) * o->cs];
+    } else if (o->bias) {
+        for (int j = 0; j < nj; j++) row[j] = o->bias[i * o->bias_is + (j0 + j) * o->bias_js];
+    } else {
+        memset(row, 0, (size_t)nj * sizeof *row);
+    }
+}
+
+/* the activation (or its derivative) on elements (i, j0..), then the store */
+static void thin_finish(const gemm_out *o, long i, long j0, int nj, float *row)
+{
+    if (o->act != GS_ACT_IDENTITY && o->y) {
+        float y[THIN_COLS];
+        for (int j = 0; j < nj; j++) y[j] = o->y[i * o->rs + (j0 + j) * o->cs];
+        gs_activation_backward(o->act, row, row, y, (size_t)nj);
+    } else if (o->act != GS_ACT_IDENTITY) {
+        gs_activation_forward(o->act, row, row, (size_t)nj);
+    }
+    for (int j = 0; j < nj; j++) o->c[i * o->rs + (j0 + j) * o->cs] = row[j];
+}
+
+/* sum over k of a[k * as] b[k * bs] with as = bs = 1: 8 lanes, added pairwise */
+static float dot_lanes(int k, const float *restrict a, const float *restrict b)
+{
+    v8f acc = {0};
+    int p = 0;
+    for (; p + 8 <= k; p += 8) acc += *(const v8f *)(a + p) * *(const v8f *)(b + p);
+    float lane[8];
+    memcpy(lane, &acc, sizeof lane);
+    for (int l = 0; p < k; p++, l++) lane[l] += a[p] * b[p];
+    return ((lane[0] + lane[1]) + (lane[2] + lane[3])) + ((lane[4] + lane[5]) + (lane[6] + lane[7]));
+}
+
+/* row (nj) += sum over the k block of a[p] (one row of A) times row p of B (columns j0..) */
+static void thin_block(int kc, const float *a, long a_cs, const float *b, long b_rs, long b_cs, int nj, float *row)
+{
+    if (a_cs == 1 && b_rs == 1) { /* B's columns contiguous along k: dot products */
+        for (int j = 0; j < nj; j++) row[j] += dot_lanes(kc, a, b + (long)j * b_cs);
+        return;
+    }
+    float acc[THIN_COLS] = {0};
+    for (int p = 0; p < kc; p++) {
+        float x = a[p * a_cs];
+        const float *bp = b + (long)p * b_rs;
+        if (b_cs == 1)
+            for (int j = 0; j < nj; j++) acc[j] += x * bp[j];
+        else
+            for (int j = 0; j < nj; j++) acc[j] += x * bp[(long)j * b_cs];
+    }
+    for (int j = 0; j < nj; j++) row[j] += acc[j];
+}
+
+static void gemm_thin(int m, int n, int k, const float *a, long a_rs, long a_cs, const float *b, long b_rs,
+                      long b_cs, float *c, long ldc, const gs_gemm_epilogue *ep)
+{
+    gemm_out o = epilogue_out(c, ldc, ep);
+    if (n == 1 && m > 1) transpose_problem(&m, &n, &a, &a_rs, &a_cs, &b, &b_rs, &b_cs, &o);
+    float row[THIN_COLS];
+    for (int i = 0; i < m; i++) /* m == 1, or k == 1 */
+        for (int j0 = 0; j0 < n; j0 += THIN_COLS) {
+            int nj = n - j0 < THIN_COLS ? n - j0 : THIN_COLS;
+            thin_start(&o, i, j0, nj, row);
+            for (int pc = 0; pc < k; pc += KC)
+                thin_block(k - pc < KC ? k - pc : KC, a + (long)i * a_rs + (long)pc * a_cs, a_cs,
+                           b + (long)pc * b_rs + (long)j0 * b_cs, b_rs, b_cs, nj, row);
+            thin_finish(&o, i, j0, nj, row);
+        }
+}
+
 int gs_gemm(int m, int n, int k, const float *a, long a_rs, long a_cs, const float *b,
             long b_rs, long b_cs, float *c, long ldc)
 {
-    return gemm_serial(m, n, k, a, a_rs, a_cs, b, b_rs, b_cs, c, ldc, NULL);
+    return gs_gemm_ex(NULL, m, n, k, a, a_rs, a_cs, b, b_rs, b_cs, c, ldc, NULL);
 }
 
 /* Parallel form: C is cut into one slab of rows (or of columns, when C is wide and short)
@@ -302,6 +399,10 @@ static void gemm_part(void *ctx, int t)
 int gs_gemm_ex(gs_pool *pool, int m, int n, int k, const float *a, long a_rs, long a_cs,
                const float *b, long b_rs, long b_cs, float *c, long ldc, const gs_gemm_epilogue *ep)
 {
+    if (is_thin(m, n, k)) {
+        gemm_thin(m, n, k, a, a_rs, a_cs, b, b_rs, b_cs, c, ldc, ep);
+        return 0;
+    }
     int threads = pool ? gs_pool_threads(pool) : 1;
     /* below ~4 MFLOP a split costs more than it saves */
     if (threads == 1 || (double)m * n * k < 2e6) return gemm_serial(m, n, k, a, a_rs, a_cs, b, b_rs, b_cs, c, ldc, ep);

@@ -31,7 +31,8 @@ int gs_agent_init(gs_agent *a, int obs_size, int action_size, const int *hidden,
     a->grads = calloc(a->n_params, sizeof(float));
     a->adam_m = calloc(a->n_params, sizeof(float));
     a->adam_v = calloc(a->n_params, sizeof(float));
-    if (!a->params || !a->grads || !a->adam_m || !a->adam_v) {
+    a->scales = calloc(2 * (size_t)action_size, sizeof(float));
+    if (!a->params || !a->grads || !a->adam_m || !a->adam_v || !a->scales) {
         gs_agent_free(a);
         snprintf(err, errsz, "out of memory for %zu parameters", a->n_params);
         return -1;
@@ -52,17 +53,51 @@ void gs_agent_free(gs_agent *a)
     free(a->grads);
     free(a->adam_m);
     free(a->adam_v);
+    free(a->scales);
     memset(a, 0, sizeof *a);
 }
+
+/* one dimension's term of the log-probability, with its scale 1 / std */
+static inline float logp_term(float mean, float log_std, float inv_std, float act)
+{
+    float z = (act - mean) * inv_std;
+    return -0.5f * z * z - log_std;
+}
+
+static float logp_constant(int n) { return 0.5f * (float)(n * LOG_2PI); }
 
 float gs_gaussian_logp(const float *mean, const float *log_std, const float *act, int n)
 {
     float s = 0.0f;
+    for (int i = 0; i < n; i++) s += logp_term(mean[i], log_std[i], expf(-log_std[i]), act[i]);
+    return s - logp_constant(n);
+}
+
+float gs_gaussian_logp_scaled(const float *mean, const float *log_std, const float *inv_std,
+                              const float *act, int n)
+{
+    float s = 0.0f;
+    for (int i = 0; i < n; i++) s += logp_term(mean[i], log_std[i], inv_std[i], act[i]);
+    return s - logp_constant(n);
+}
+
+void gs_gaussian_scales(const float *log_std, int n, float *inv_std, float *inv_var)
+{
     for (int i = 0; i < n; i++) {
-        float z = (act[i] - mean[i]) * expf(-log_std[i]);
-        s += -0.5f * z * z - log_std[i];
+        inv_std[i] = expf(-log_std[i]);
+        inv_var[i] = expf(-2.0f * log_std[i]);
     }
-    return s - 0.5f * (float)(n * LOG_2PI);
+}
+
+void gs_gaussian_logp_backward_scaled(const float *restrict mean, const float *restrict inv_var,
+                                      const float *restrict act, int n, float dlogp, float *restrict dmean,
+                                      float *restrict dlog_std)
+{
+    for (int i = 0; i < n; i++) {
+        float d = act[i] - mean[i];
+        dmean[i] += dlogp * d * inv_var[i];
+        dlog_std[i] += dlogp * (d * d * inv_var[i] - 1.0f);
+    }
 }
 
 void gs_gaussian_logp_backward(const float *mean, const float *log_std, const float *act, int n,
@@ -70,9 +105,7 @@ void gs_gaussian_logp_backward(const float *mean, const float *log_std, const fl
 {
     for (int i = 0; i < n; i++) {
         float inv_var = expf(-2.0f * log_std[i]);
-        float d = act[i] - mean[i];
-        dmean[i] += dlogp * d * inv_var;
-        dlog_std[i] += dlogp * (d * d * inv_var - 1.0f);
+        gs_gaussian_logp_backward_scaled(mean + i, &inv_var, act + i, 1, dlogp, dmean + i, dlog_std + i);
     }
 }
 

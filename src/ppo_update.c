@@ -45,9 +45,11 @@ void gs_ppo_loss(gs_agent *ag, const gs_ppo_config *cfg, gs_mlp_cache *pi_cache,
     double eps = cfg->clip, vclip = cfg->value_clip, inv_n = 1.0 / n;
     double pl = 0.0, vl = 0.0, kl = 0.0, clipped = 0.0;
     memset(dmean, 0, (size_t)n * A * sizeof *dmean);
+    float *inv_std = ag->scales, *inv_var = ag->scales + A;
+    gs_gaussian_scales(ag->log_std, A, inv_std, inv_var);
     for (int i = 0; i < n; i++) {
         const float *mu = mean + (size_t)i * A, *act = b->act + (size_t)i * A;
-        double logp = gs_gaussian_logp(mu, ag->log_std, act, A);
+        double logp = gs_gaussian_logp_scaled(mu, ag->log_std, inv_std, act, A);
         double r = exp(logp - b->logp_old[i]), adv = b->adv[i];
         double rc = r < 1.0 - eps ? 1.0 - eps : (r > 1.0 + eps ? 1.0 + eps : r);
         double surr = r * adv, surr_c = rc * adv;
@@ -57,8 +59,8 @@ void gs_ppo_loss(gs_agent *ag, const gs_ppo_config *cfg, gs_mlp_cache *pi_cache,
         if (fabs(r - 1.0) > eps) clipped += inv_n;
         kl += ((r - 1.0) - (logp - b->logp_old[i])) * inv_n; /* k3 estimator of KL(old||new) */
         if (active)
-            gs_gaussian_logp_backward(mu, ag->log_std, act, A, (float)(-adv * r * inv_n),
-                                      dmean + (size_t)i * A, ag->dlog_std);
+            gs_gaussian_logp_backward_scaled(mu, inv_var, act, A, (float)(-adv * r * inv_n),
+                                             dmean + (size_t)i * A, ag->dlog_std);
 
         double err = v[i] - b->ret[i];
         double dv = err;

@@ -43,7 +43,9 @@ TEST(gemm_matches_double_reference_for_all_transposes)
 {
     gs_rng r;
     gs_rng_seed(&r, 7, 0);
-    int shapes[][3] = {{1, 1, 1}, {7, 5, 3}, {37, 53, 300}, {100, 17, 513}, {6, 16, 256}, {97, 130, 70}};
+    /* the last three are thin (one row, one column, k = 1: nn_gemm.c's unpacked path) */
+    int shapes[][3] = {{1, 1, 1}, {7, 5, 3}, {37, 53, 300}, {100, 17, 513}, {6, 16, 256}, {97, 130, 70},
+                       {1, 40, 300}, {300, 1, 70}, {50, 30, 1}};
     for (size_t s = 0; s < sizeof shapes / sizeof shapes[0]; s++) {
         int m = shapes[s][0], n = shapes[s][1], k = shapes[s][2];
         float *a = malloc(sizeof(float) * m * k), *b = malloc(sizeof(float) * k * n);
@@ -322,6 +324,14 @@ TEST(gaussian_logp_and_entropy_values_and_gradients)
     double e1 = tensor_err(dmu, fmu, N), e2 = tensor_err(dls, fls, N);
     printf("  gaussian log-prob: d/dmean error %.2e, d/dlog_std error %.2e\n", e1, e2);
     CHECK(e1 < GRAD_BOUND && e2 < GRAD_BOUND, "logp gradient errors %g %g", e1, e2);
+
+    /* the forms with the scales computed once (the PPO loss) give the same bits */
+    float inv_std[N], inv_var[N], dmu2[N] = {0}, dls2[N] = {0};
+    gs_gaussian_scales(ls, N, inv_std, inv_var);
+    float lp = gs_gaussian_logp(mu, ls, a, N), lp2 = gs_gaussian_logp_scaled(mu, ls, inv_std, a, N);
+    CHECK(!memcmp(&lp, &lp2, sizeof lp), "scaled log-probability %.9g differs from %.9g", lp2, lp);
+    gs_gaussian_logp_backward_scaled(mu, inv_var, a, N, 1.0f, dmu2, dls2);
+    CHECK(!memcmp(dmu, dmu2, sizeof dmu) && !memcmp(dls, dls2, sizeof dls), "scaled log-probability gradient differs");
     float dh[N] = {0};
     gs_gaussian_entropy_backward(N, 0.5f, dh);
     /* entropy is linear in log_std with slope 1 in each dimension */

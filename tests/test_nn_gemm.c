@@ -41,10 +41,11 @@ static double dact_ref(gs_activation a, double y)
     }
 }
 
-/* shapes: tall, wide and short (computed as C^T), a single output column (the value
- * head), partial tiles, k above one block */
-static const int shapes[][3] = {{37, 53, 300}, {97, 130, 70}, {6, 16, 256}, {300, 100, 256},
-                                {200, 1, 40},  {1, 50, 40},  {20, 72, 513}};
+/* shapes: tall, wide and short (computed as C^T), partial tiles, k above one block, and
+ * the thin products of the value head: one output column, one row (its weight gradient,
+ * k above one block), k = 1 (its input gradient) */
+static const int shapes[][3] = {{37, 53, 300}, {97, 130, 70}, {6, 16, 256}, {300, 100, 256}, {20, 72, 513},
+                                {200, 1, 40},  {1, 50, 40},   {1, 600, 700}, {300, 1, 513}, {150, 90, 1}};
 enum { N_SHAPES = sizeof shapes / sizeof shapes[0] };
 
 TEST(epilogue_matches_double_reference)

@@ -24,6 +24,7 @@ typedef struct {
     float *log_std;      /* (action) view into params */
     float *dlog_std;     /* (action) view into grads */
     long adam_t;         /* Adam steps taken */
+    float *scales;       /* (2 x action) scratch of the loss: gs_gaussian_scales of log_std */
 } gs_agent;
 
 /* hidden[0..n_hidden-1] are the widths of the hidden layers, shared by both networks.
@@ -39,6 +40,15 @@ float gs_gaussian_logp(const float *mean, const float *log_std, const float *act
  * d/dmean_i = (a_i - mu_i) / s_i^2, d/dlog_std_i = (a_i - mu_i)^2 / s_i^2 - 1. */
 void gs_gaussian_logp_backward(const float *mean, const float *log_std, const float *act, int n,
                                float dlogp, float *dmean, float *dlog_std);
+/* The per-dimension factors of the two functions above, computed once for many samples:
+ * inv_std = exp(-log_std), inv_var = exp(-2 log_std) (n each). */
+void gs_gaussian_scales(const float *log_std, int n, float *inv_std, float *inv_var);
+/* gs_gaussian_logp and gs_gaussian_logp_backward from those factors: bitwise the same
+ * results, without an exponential per sample and dimension. */
+float gs_gaussian_logp_scaled(const float *mean, const float *log_std, const float *inv_std,
+                              const float *act, int n);
+void gs_gaussian_logp_backward_scaled(const float *mean, const float *inv_var, const float *act, int n,
+                                      float dlogp, float *dmean, float *dlog_std);
 /* Differential entropy sum_i (log_std_i + 0.5 log(2 pi e)); d/dlog_std_i = 1. */
 float gs_gaussian_entropy(const float *log_std, int n);
 void gs_gaussian_entropy_backward(int n, float dh, float *dlog_std);
