@@ -518,19 +518,23 @@ void gs_thelen_batch_free(gs_thelen_batch *b)
     free(b);
 }
 
-/* exp(x) = 2^k exp(r), k = round(x / ln 2), r = x - k ln 2 in [-ln2/2, ln2/2] by Cody and
- * Waite's two-part ln 2 (fdlibm's: k ln2_hi is exact for |k| < 2^11), exp(r) by its
- * Taylor polynomial to degree 13 (truncation below 1e-17 relative), 2^k as two powers of
- * two built from the exponent bits so that the result may overflow to inf or underflow
- * gradually. The arguments are held in [EXP_MIN_ARG, EXP_MAX_ARG], beyond which exp is 0
- * or inf anyway; NaN passes through. Integer work: 64-bit add and shift only (AVX2). */
-#define EXP_MIN_ARG -746.0
-#define EXP_MAX_ARG 710.0
+/* exp(x) = 2^k exp(r): k = round(x / ln 2) by the 1.5 * 2^52 shifter (whose low mantissa
+ * bits then hold k in two's complement), r = x - k ln 2 in [-ln2/2, ln2/2] by Cody and
+ * Waite's two-part ln 2 (fdlibm's: k ln2_hi is exact for |k| < 2^21), exp(r) = 1 + r +
+ * r^2 T(r) with T the degree-9 Chebyshev fit of (exp(r) - 1 - r) / r^2 on that interval
+ * (mpmath.chebyfit; truncation 1.6e-17 relative, 0.14 ulp), evaluated by Estrin's scheme
+ * (the kernel is latency-bound), and 2^k added to the exponent bits of exp(r). That is
+ * exact while the result is normal; below EXP_UNDERFLOW (results under 2.24e-308) the
+ * result is 0, above EXP_OVERFLOW +inf, and NaN stays NaN. Integer work: one 64-bit
+ * shift and add (AVX2). */
+#define EXP_UNDERFLOW -708.39
+#define EXP_OVERFLOW 709.78
 #ifdef __FMA__
 #define MUL_ADD(x, y, z) fma(x, y, z)
 #else
 #define MUL_ADD(x, y, z) ((x) * (y) + (z))
 #endif
+#define ROUND_SHIFTER 0x1.8p52
 
 static inline uint64_t double_bits(double x)
 {
@@ -561,38 +565,26 @@ static inline double batch_clamp(double x, double lo, double hi)
     return pick(x < lo, lo, pick(x > hi, hi, x));
 }
 
-/* 2^k for the integer-valued t - ROUND_SHIFTER = k in [-1022, 1023], t = k + ROUND_SHIFTER:
- * the low bits of t's mantissa hold k in two's complement. */
-#define ROUND_SHIFTER 0x1.8p52
-static inline double pow2_of_shifted(double t)
-{
-    return bits_double((double_bits(t) + 1023u) << 52);
-}
-
 static ALWAYS_INLINE double exp_inline(double x)
 {
     const double log2e = 0x1.71547652b82fep0;
     const double ln2_hi = 0x1.62e42fee00000p-1, ln2_lo = 0x1.a39ef35793c76p-33;
-    x = batch_clamp(x, EXP_MIN_ARG, EXP_MAX_ARG);
-    double k = x * log2e + ROUND_SHIFTER - ROUND_SHIFTER;  /* round to nearest (even) */
-    double r = (x - k * ln2_hi) - k * ln2_lo;
-    /* exp(r) = 1 + (r + r^2 T(r)), T = sum_{n=2..13} r^(n-2) / n! by Estrin's scheme (4
-     * dependent steps instead of Horner's 12: the kernel is latency-bound), then the two
-     * leading terms, which carry the rounding that matters, last. */
-    double r2 = r * r, r4 = r2 * r2, r8 = r4 * r4;
-    double p2 = MUL_ADD(1.0 / 6.0, r, 0.5);
-    double p4 = MUL_ADD(1.0 / 120.0, r, 1.0 / 24.0);
-    double p6 = MUL_ADD(1.0 / 5040.0, r, 1.0 / 720.0);
-    double p8 = MUL_ADD(1.0 / 362880.0, r, 1.0 / 40320.0);
-    double p10 = MUL_ADD(1.0 / 39916800.0, r, 1.0 / 3628800.0);
-    double p12 = MUL_ADD(1.0 / 6227020800.0, r, 1.0 / 479001600.0);
-    double q2 = MUL_ADD(p4, r2, p2), q6 = MUL_ADD(p8, r2, p6), q10 = MUL_ADD(p12, r2, p10);
-    double tail = MUL_ADD(q10, r8, MUL_ADD(q6, r4, q2));
-    double poly = 1.0 + MUL_ADD(tail, r2, r);
-    /* k in [-1077, 1025] = k1 + k2 with k1 = round(k / 2), both within [-539, 513] */
-    double t1 = k * 0.5 + ROUND_SHIFTER;
-    double t2 = (k - (t1 - ROUND_SHIFTER)) + ROUND_SHIFTER;
-    return poly * pow2_of_shifted(t1) * pow2_of_shifted(t2);
+    double t = MUL_ADD(x, log2e, ROUND_SHIFTER);
+    double k = t - ROUND_SHIFTER;
+    double r = MUL_ADD(k, -ln2_lo, MUL_ADD(k, -ln2_hi, x));
+    double r2 = r * r, r4 = r2 * r2;
+    double p0 = MUL_ADD(0.16666666666666669, r, 0.5000000000000001);
+    double p2 = MUL_ADD(0.008333333333330065, r, 0.041666666666624164);
+    double p4 = MUL_ADD(0.00019841269863040545, r, 0.0013888888917196719);
+    double p6 = MUL_ADD(2.7557268480310024e-06, r, 2.4801521322368692e-05);
+    double p8 = MUL_ADD(2.5100375832561234e-08, r, 2.7620075879983367e-07);
+    double q0 = MUL_ADD(p2, r2, p0), q4 = MUL_ADD(p6, r2, p4);
+    double T = MUL_ADD(MUL_ADD(p8, r4, q4), r4, q0);
+    double exp_r = 1.0 + MUL_ADD(T, r2, r);
+    double y = bits_double(double_bits(exp_r) + (double_bits(t) << 52));
+    y = pick(x < EXP_UNDERFLOW, 0.0, y);
+    y = pick(x > EXP_OVERFLOW, INFINITY, y);
+    return pick(x != x, x, y);
 }
 
 double gs_thelen_exp(double x) { return exp_inline(x); }

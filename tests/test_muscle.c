@@ -274,8 +274,9 @@ TEST(singular_corners_stay_finite)
 }
 
 /* gs_thelen_exp against libm's exp: within EXP_ULP_BOUND units in the last place of
- * libm's result over the whole range of normal results (uniform samples) and densely
- * over the curves' arguments; underflow to 0 and overflow to inf where libm's do; NaN. */
+ * libm's result over its whole range of normal results (uniform samples) and densely
+ * over the curves' arguments; 0 below -708.39 where libm's result is below 2.24e-308
+ * (subnormal or nearly), inf above 709.78 where libm's is above 1.79e308; NaN. */
 #define EXP_ULP_BOUND 1.0
 
 static double ulps_from(double x, double ref)
@@ -308,14 +309,20 @@ TEST(batch_exp_matches_libm)
     CHECK(worst <= EXP_ULP_BOUND, "worst %.3f ulp at x = %.17g", worst, worst_x);
     CHECK(gs_thelen_exp(0.0) == 1.0, "exp(0) = %.17g", gs_thelen_exp(0.0));
     CHECK(isnan(gs_thelen_exp(NAN)), "exp(NaN) is NaN");
-    CHECK(gs_thelen_exp(-INFINITY) == 0.0 && gs_thelen_exp(-746.0) == 0.0, "underflow to 0");
-    CHECK(gs_thelen_exp(INFINITY) == INFINITY && gs_thelen_exp(709.8) == INFINITY, "overflow to inf");
-    double edges[] = {709.78, 709.7, -708.3, -708.5, -720.0, -740.0, -745.0};
+    double edges[] = {709.78, 709.7, 1.0, -1e-300, 1e-300, -708.0, -708.39};
     for (int k = 0; k < (int)(sizeof edges / sizeof edges[0]); k++) {
         double e = ulps_from(gs_thelen_exp(edges[k]), exp(edges[k]));
         CHECK(e <= EXP_ULP_BOUND, "x = %g: %g ulp (%.17g against %.17g)", edges[k], e, gs_thelen_exp(edges[k]),
               exp(edges[k]));
     }
+    double below[] = {-708.3901, -708.5, -745.0, -746.0, -1e300, -INFINITY};
+    for (int k = 0; k < (int)(sizeof below / sizeof below[0]); k++)
+        CHECK(gs_thelen_exp(below[k]) == 0.0 && exp(below[k]) < 2.24e-308, "x = %g: %g (libm %g)", below[k],
+              gs_thelen_exp(below[k]), exp(below[k]));
+    double above[] = {709.7801, 709.79, 800.0, 1e300, INFINITY};
+    for (int k = 0; k < (int)(sizeof above / sizeof above[0]); k++)
+        CHECK(gs_thelen_exp(above[k]) == INFINITY && exp(above[k]) > 1.79e308, "x = %g: %g (libm %g)", above[k],
+              gs_thelen_exp(above[k]), exp(above[k]));
 }
 
 /* gs_thelen_derivative_batch against gs_thelen_derivative over a grid of states through
