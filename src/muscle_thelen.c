@@ -565,7 +565,9 @@ static inline double batch_clamp(double x, double lo, double hi)
     return pick(x < lo, lo, pick(x > hi, hi, x));
 }
 
-static ALWAYS_INLINE double exp_inline(double x)
+/* The core, for finite x in [EXP_UNDERFLOW, EXP_OVERFLOW]; elsewhere the result is
+ * meaningless (exp_inline and the curves pick what they need). */
+static ALWAYS_INLINE double exp_core(double x)
 {
     const double log2e = 0x1.71547652b82fep0;
     const double ln2_hi = 0x1.62e42fee00000p-1, ln2_lo = 0x1.a39ef35793c76p-33;
@@ -581,10 +583,16 @@ static ALWAYS_INLINE double exp_inline(double x)
     double q0 = MUL_ADD(p2, r2, p0), q4 = MUL_ADD(p6, r2, p4);
     double T = MUL_ADD(MUL_ADD(p8, r4, q4), r4, q0);
     double exp_r = 1.0 + MUL_ADD(T, r2, r);
-    double y = bits_double(double_bits(exp_r) + (double_bits(t) << 52));
-    y = pick(x < EXP_UNDERFLOW, 0.0, y);
-    y = pick(x > EXP_OVERFLOW, INFINITY, y);
-    return pick(x != x, x, y);
+    return bits_double(double_bits(exp_r) + (double_bits(t) << 52));
+}
+
+static ALWAYS_INLINE double exp_underflow(double x, double y) { return pick(x < EXP_UNDERFLOW, 0.0, y); }
+static ALWAYS_INLINE double exp_overflow(double x, double y) { return pick(x > EXP_OVERFLOW, INFINITY, y); }
+static ALWAYS_INLINE double exp_nan(double x, double y) { return pick(x != x, x, y); }
+
+static ALWAYS_INLINE double exp_inline(double x)
+{
+    return exp_nan(x, exp_overflow(x, exp_underflow(x, exp_core(x))));
 }
 
 double gs_thelen_exp(double x) { return exp_inline(x); }
@@ -640,9 +648,19 @@ static ALWAYS_INLINE void block_geometry(const gs_thelen_batch *b, int i0, const
     }
 }
 
+/* Each curve's exponential with only the special cases its value can use: f_AL's
+ * exponent is <= 0 and never NaN (underflow to 0 matters: a f_AL is floored later);
+ * f_PE's is never NaN and used only when > 0 (overflow); the toe's is used only in
+ * (0, kToe] but is NaN when the MTU length is. */
 static ALWAYS_INLINE void block_exp(batch_block *w)
 {
-    for (int j = 0; j < 3 * BATCH_BLOCK; j++) w->ex[j] = exp_inline(w->arg[j]);
+    const double *arg = w->arg;
+    for (int j = 0; j < BATCH_BLOCK; j++) {
+        double x_al = arg[j], x_pe = arg[BATCH_BLOCK + j], x_toe = arg[2 * BATCH_BLOCK + j];
+        w->ex[j] = exp_underflow(x_al, exp_core(x_al));
+        w->ex[BATCH_BLOCK + j] = exp_overflow(x_pe, exp_core(x_pe));
+        w->ex[2 * BATCH_BLOCK + j] = exp_nan(x_toe, exp_core(x_toe));
+    }
 }
 
 static ALWAYS_INLINE void block_velocity(const gs_thelen_batch *b, int i0, const double *restrict lM,
@@ -675,7 +693,12 @@ static ALWAYS_INLINE void block_velocity(const gs_thelen_batch *b, int i0, const
     }
 }
 
-/* One block; a, lM, u, L, adot, lMdot hold its BATCH_BLOCK muscles. */
+/* One block; a, lM, u, L, adot, lMdot hold its BATCH_BLOCK muscles. With AVX2, 256-bit
+ * vectors even where -march's tuning prefers 128 (GCC's znver1 tuning, which splits
+ * 256-bit operations in two): measured 6 % faster there (docs/muscles.md). */
+#if defined(__GNUC__) && defined(__AVX2__)
+__attribute__((target("prefer-vector-width=256")))
+#endif
 static void derivative_block(const gs_thelen_batch *b, int i0, const double *restrict a,
                              const double *restrict lM, const double *restrict u,
                              const double *restrict L, double *restrict adot, double *restrict lMdot)

@@ -432,6 +432,29 @@ TEST(batch_derivative_matches_scalar)
                             }
                     }
                 }
+    /* Non-finite inputs: the same NaN, inf or finite outcome. */
+    const double bad[][4] = {{NAN, 1.0, 0.3, 0.0}, {0.2, NAN, 0.3, 0.0}, {0.2, 1.0, NAN, 0.0}, {0.2, 1.0, 0.3, NAN},
+                             {0.2, INFINITY, 0.3, 0.0}, {0.2, 1.0, 0.3, INFINITY}, {0.2, 1.0, 0.3, -INFINITY}};
+    for (int k = 0; k < (int)(sizeof bad / sizeof bad[0]); k++) {
+        for (int i = 0; i < n; i++) {
+            const gs_thelen *p = &par[i];
+            a[i] = bad[k][0];
+            lM[i] = bad[k][1] * p->optimal_fiber_length;
+            u[i] = bad[k][2];
+            L[i] = p->tendon_slack_length + p->optimal_fiber_length + bad[k][3];
+        }
+        gs_thelen_derivative_batch(b, 0, n, a, lM, u, L, adot, lMdot);
+        for (int i = 0; i < n; i++) {
+            double ra, rl;
+            gs_thelen_derivative(&par[i], a[i], lM[i], u[i], L[i], &ra, &rl);
+            int same_a = isnan(ra) ? isnan(adot[i]) : adot[i] == ra;
+            int same_l = isnan(rl) ? isnan(lMdot[i])
+                         : isinf(rl) ? lMdot[i] == rl
+                                     : fabs(lMdot[i] - rl) <= 1e-12 * fabs(rl) + 1e-14 * par[i].max_fiber_velocity;
+            if ((!same_a || !same_l) && mismatches++ < 5)
+                printf("  non-finite case %d, muscle %d: batch (%g, %g) scalar (%g, %g)\n", k, i, adot[i], lMdot[i], ra, rl);
+        }
+    }
     printf("  %ld states: worst difference %.3g of the bound\n", states, worst);
     CHECK(mismatches == 0, "%ld mismatches", mismatches);
     for (int k = 0; k < BR_COUNT; k++) CHECK(hits[k] > 0, "the grid never reaches: %s", branch_names[k]);
