@@ -84,6 +84,12 @@ static void micro_kernel(int kc, const float *restrict a, const float *restrict 
     v8f acc[MR][NR / 8];
     for (int i = 0; i < MR; i++)
         for (int j = 0; j < NR / 8; j++) acc[i][j] = (v8f){0};
+    for (int i = 0; i < mr; i++) { /* the tile's rows of C (and of y) arrive while the products run */
+        const float *row = o->c + (i0 + i) * o->rs + j0 * o->cs;
+        __builtin_prefetch(row, 1);
+        __builtin_prefetch(row + (NR - 1) * o->cs, 1);
+        if (last && o->y) __builtin_prefetch(o->y + (i0 + i) * o->rs + j0 * o->cs);
+    }
     for (int k = 0; k < kc; k++) {
         v8f b0 = *(const v8f *)(b + k * NR), b1 = *(const v8f *)(b + k * NR + 8);
         for (int i = 0; i < MR; i++) {

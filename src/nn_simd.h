@@ -13,19 +13,20 @@ typedef int32_t gs_v8i __attribute__((vector_size(32), aligned(4)));
 
 /* ELU with alpha = 1 (Clevert, Unterthiner & Hochreiter, ICLR 2016):
  * f(x) = x for x > 0, exp(x) - 1 otherwise, computed as max(x, 0) + (exp(min(x, 0)) - 1)
- * without branches (the second term is exactly 0 for x >= 0). exp(x) for x <= 0:
+ * without branches (the second term is exactly 0 for x >= 0). exp(x) for x in [-87, 0]:
  * x = n ln2 + r with |r| <= ln2 / 2, exp(r) by its degree-6 Taylor polynomial (relative
- * error < 2e-7 on that interval), 2^n put into the exponent bits. Below -87 it flushes
- * to 0. */
+ * error < 2e-7 on that interval), times 2^n. n is rounded by adding 1.5 * 2^23 + 127
+ * (the sum's low mantissa bits are then n + 127, which shifted left by 23 are the
+ * exponent bits of 2^n). Below -87 it flushes to 0. */
 static inline gs_v8f gs_elu8(gs_v8f v)
 {
-    const gs_v8f zero = {0}, lo = zero - 87.0f;
+    const gs_v8f zero = {0}, lo = zero - 87.0f, shift = zero + (12582912.0f + 127.0f);
     gs_v8f x = (gs_v8f)_mm256_max_ps((__m256)lo, _mm256_min_ps((__m256)v, (__m256)zero)); /* in [-87, 0] */
-    gs_v8i ni = -__builtin_convertvector(0.5f - x * 1.44269504f, gs_v8i); /* nearest integer to x / ln2 */
-    gs_v8f n = __builtin_convertvector(ni, gs_v8f);
+    gs_v8f t = x * 1.44269504f + shift;   /* nearest integer to x / ln2, in the low bits */
+    gs_v8f n = t - shift;
     gs_v8f r = x - n * 0.693145752f - n * 1.42860677e-6f; /* ln2 split in two parts */
     gs_v8f p = 1.0f + r * (1.0f + r * (0.5f + r * (1.0f / 6 + r * (1.0f / 24 + r * (1.0f / 120 + r * (1.0f / 720))))));
-    gs_v8f e = p * (gs_v8f)((ni + 127) << 23) - 1.0f;
+    gs_v8f e = p * (gs_v8f)((gs_v8i)t << 23) - 1.0f;
     return (gs_v8f)_mm256_max_ps((__m256)zero, (__m256)v) + e; /* max(0, v) keeps a NaN */
 }
 
