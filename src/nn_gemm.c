@@ -39,18 +39,23 @@ static void pack_a(int mc, int kc, const float *a, long rs, long cs, float *rest
     }
 }
 
-/* B as NR-column micro-panels, stored k-major (NR floats per k). */
+/* B as NR-column micro-panels, stored k-major (NR floats per k). When B's rows are
+ * contiguous, the full panels are filled row by row of B, so that B is read in order
+ * (it often comes from memory: the activations of a row block). */
 static void pack_b(int kc, int nc, const float *b, long rs, long cs, float *restrict out)
 {
-    for (int j0 = 0; j0 < nc; j0 += NR) {
-        int nr = nc - j0 < NR ? nc - j0 : NR;
-        if (cs == 1 && nr == NR) {
-            for (int k = 0; k < kc; k++) {
-                memcpy(out, b + (long)k * rs + j0, NR * sizeof(float));
-                out += NR;
-            }
-            continue;
+    int j0 = 0;
+    if (cs == 1) {
+        int full = nc / NR;
+        for (int k = 0; k < kc; k++) {
+            const float *src = b + (long)k * rs;
+            for (int p = 0; p < full; p++) memcpy(out + ((long)p * kc + k) * NR, src + p * NR, NR * sizeof(float));
         }
+        j0 = full * NR;
+        out += (long)full * kc * NR;
+    }
+    for (; j0 < nc; j0 += NR) {
+        int nr = nc - j0 < NR ? nc - j0 : NR;
         for (int k = 0; k < kc; k++) {
             const float *src = b + (long)k * rs + (long)j0 * cs;
             for (int j = 0; j < nr; j++) out[j] = src[(long)j * cs];
