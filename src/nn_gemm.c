@@ -14,20 +14,47 @@
 #include <math.h>
 #include <pthread.h>
 #include <string.h>
+#include <immintrin.h>
 
 #pragma GCC optimize("O3", "fp-contract=fast")
 
 enum { MR = 6, NR = 16, KC = 256, MC = 96, NC = 2048 };
 
+/* Six rows of A contiguous along k (cs = 1), k0..k0+3, into the micro-panel's k-major
+ * layout: one 4 x 4 transpose of rows 0-3 and an interleave of rows 4 and 5, so that the
+ * copy is a few vector stores instead of 24 scalar ones. */
+static void pack_a_rows4(const float *src, long rs, int k0, float *restrict out)
+{
+    __m128 r0 = _mm_loadu_ps(src + k0), r1 = _mm_loadu_ps(src + rs + k0);
+    __m128 r2 = _mm_loadu_ps(src + 2 * rs + k0), r3 = _mm_loadu_ps(src + 3 * rs + k0);
+    __m128 r4 = _mm_loadu_ps(src + 4 * rs + k0), r5 = _mm_loadu_ps(src + 5 * rs + k0);
+    _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
+    __m128 lo = _mm_unpacklo_ps(r4, r5), hi = _mm_unpackhi_ps(r4, r5);
+    float *o = out + (long)k0 * MR;
+    _mm_storeu_ps(o, r0);
+    _mm_storel_pi((__m64 *)(o + 4), lo);
+    _mm_storeu_ps(o + 6, r1);
+    _mm_storeh_pi((__m64 *)(o + 10), lo);
+    _mm_storeu_ps(o + 12, r2);
+    _mm_storel_pi((__m64 *)(o + 16), hi);
+    _mm_storeu_ps(o + 18, r3);
+    _mm_storeh_pi((__m64 *)(o + 22), hi);
+}
+
 /* A as MR-row micro-panels: panel p holds rows p*MR.., stored k-major (MR floats per k). */
 static void pack_a(int mc, int kc, const float *a, long rs, long cs, float *restrict out)
 {
+    _Static_assert(MR == 6, "pack_a_rows4 packs six rows");
     for (int i0 = 0; i0 < mc; i0 += MR) {
         int mr = mc - i0 < MR ? mc - i0 : MR;
         if (mr == MR) { /* fixed-size copies the compiler unrolls (contiguous when rs = 1) */
             const float *src = a + (long)i0 * rs;
-            for (int k = 0; k < kc; k++, out += MR)
-                for (int i = 0; i < MR; i++) out[i] = src[(long)k * cs + (long)i * rs];
+            int k = 0;
+            if (cs == 1)
+                for (; k + 4 <= kc; k += 4) pack_a_rows4(src, rs, k, out);
+            for (; k < kc; k++)
+                for (int i = 0; i < MR; i++) out[(long)k * MR + i] = src[(long)k * cs + (long)i * rs];
+            out += (long)kc * MR;
             continue;
         }
         for (int k = 0; k < kc; k++) {
