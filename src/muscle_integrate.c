@@ -2,6 +2,10 @@
  * Newton with a direct solver) over each physics step, the MTU length held or moving
  * linearly over the step.
  *
+ * The right-hand side evaluates all muscles of a system in one vectorised call
+ * (gs_thelen_derivative_batch on constants copied once as arrays); the Jacobian blocks
+ * (about 0.4 per muscle and step against 8 right-hand sides) stay scalar.
+ *
  * The muscles are independent given the skeleton, so the Jacobian is block diagonal with
  * one 2x2 block (activation, fiber length) per muscle. Two layouts keep that structure:
  *   BANDED      one system of 2n states, y = (a_0, l_0, a_1, l_1, ...), whose matrix is
@@ -125,7 +129,8 @@ static int rhs_fn(sunrealtype t, N_Vector y, N_Vector ydot, void *user)
 }
 
 /* 2x2 Jacobian block of muscle i: analytic, or by forward differences from f0 = its
- * derivative at x (counted as muscle evaluations: 1 or 2).
+ * derivative at x (counted as muscle evaluations: 1 or 2), the differences by the same
+ * batch function as f0, so that they see no rounding difference between two functions.
  * J[r][c] = d f_r / d x_c with x = (a, l_M). Steps move inward at the activation bounds. */
 static int muscle_jacobian(struct gs_muscles *g, int i, double t, const double x[2],
                            const double f0[2], double J[2][2])
@@ -143,7 +148,7 @@ static int muscle_jacobian(struct gs_muscles *g, int i, double t, const double x
     for (int c = 0; c < 2; c++) {
         double xp[2] = {x[0], x[1]}, f[2];
         xp[c] += inc[c];
-        gs_thelen_derivative(p, xp[0], xp[1], g->u[i], L, &f[0], &f[1]);
+        gs_thelen_derivative_batch(g->batch, i, 1, &xp[0], &xp[1], &g->u[i], &L, &f[0], &f[1]);
         for (int r = 0; r < 2; r++) J[r][c] = (f[r] - f0[r]) / inc[c];
     }
     g->stats.rhs_evals += 2;

@@ -461,7 +461,8 @@ int gs_thelen_equilibrium(const gs_thelen *p, double a, double L, double *lM, do
  * other operation is the scalar function's, in the same order (C11 mode: no
  * contraction into FMA), so that the two differ only by exp's rounding. At -O2, GCC 12
  * vectorises only loops whose trip count is a multiple of the vector width ("very
- * cheap" cost model), hence fixed blocks of BATCH_BLOCK muscles, the last one padded. */
+ * cheap" cost model), hence blocks of a fixed number of muscles (BATCH_BLOCK, then
+ * BATCH_SMALL_BLOCK), the last one padded. */
 
 #include <stdint.h>
 #include <stdlib.h>
@@ -613,12 +614,12 @@ typedef struct {
     double ex[3 * BATCH_BLOCK];  /* their exponentials */
 } batch_block;
 
-static ALWAYS_INLINE void block_geometry(const gs_thelen_batch *b, int i0, const double *restrict a,
+static ALWAYS_INLINE void block_geometry(const gs_thelen_batch *b, int i0, int lanes, const double *restrict a,
                                          const double *restrict lM, const double *restrict u,
                                          const double *restrict L, double *restrict adot,
                                          batch_block *restrict w)
 {
-    for (int j = 0; j < BATCH_BLOCK; j++) {
+    for (int j = 0; j < lanes; j++) {
         int i = i0 + j;
         /* activation_rate */
         double amin = b->min_activation[i];
@@ -652,10 +653,10 @@ static ALWAYS_INLINE void block_geometry(const gs_thelen_batch *b, int i0, const
  * exponent is <= 0 and never NaN (underflow to 0 matters: a f_AL is floored later);
  * f_PE's is never NaN and used only when > 0 (overflow); the toe's is used only in
  * (0, kToe] but is NaN when the MTU length is. */
-static ALWAYS_INLINE void block_exp(batch_block *w)
+static ALWAYS_INLINE void block_exp(int lanes, batch_block *w)
 {
     const double *arg = w->arg;
-    for (int j = 0; j < BATCH_BLOCK; j++) {
+    for (int j = 0; j < lanes; j++) {
         double x_al = arg[j], x_pe = arg[BATCH_BLOCK + j], x_toe = arg[2 * BATCH_BLOCK + j];
         w->ex[j] = exp_underflow(x_al, exp_core(x_al));
         w->ex[BATCH_BLOCK + j] = exp_overflow(x_pe, exp_core(x_pe));
@@ -663,10 +664,10 @@ static ALWAYS_INLINE void block_exp(batch_block *w)
     }
 }
 
-static ALWAYS_INLINE void block_velocity(const gs_thelen_batch *b, int i0, const double *restrict lM,
+static ALWAYS_INLINE void block_velocity(const gs_thelen_batch *b, int i0, int lanes, const double *restrict lM,
                                          const batch_block *restrict w, double *restrict lMdot)
 {
-    for (int j = 0; j < BATCH_BLOCK; j++) {
+    for (int j = 0; j < lanes; j++) {
         int i = i0 + j;
         double lN = w->lN[j], e = w->e[j], et = b->tendon_toe_strain[i], ac = w->ac[j];
         /* the curves */
@@ -693,44 +694,71 @@ static ALWAYS_INLINE void block_velocity(const gs_thelen_batch *b, int i0, const
     }
 }
 
-/* One block; a, lM, u, L, adot, lMdot hold its BATCH_BLOCK muscles. With AVX2, 256-bit
- * vectors even where -march's tuning prefers 128 (GCC's znver1 tuning, which splits
- * 256-bit operations in two): measured 6 % faster there (docs/muscles.md). */
-#if defined(__GNUC__) && defined(__AVX2__)
-__attribute__((target("prefer-vector-width=256")))
-#endif
-static void derivative_block(const gs_thelen_batch *b, int i0, const double *restrict a,
-                             const double *restrict lM, const double *restrict u,
-                             const double *restrict L, double *restrict adot, double *restrict lMdot)
+/* One block of `lanes` (a compile-time constant once inlined) muscles from i0; a, lM, u,
+ * L, adot, lMdot hold its muscles. */
+static ALWAYS_INLINE void derivative_lanes(const gs_thelen_batch *b, int i0, int lanes,
+                                           const double *restrict a, const double *restrict lM,
+                                           const double *restrict u, const double *restrict L,
+                                           double *restrict adot, double *restrict lMdot)
 {
     batch_block w;
-    block_geometry(b, i0, a, lM, u, L, adot, &w);
-    block_exp(&w);
-    block_velocity(b, i0, lM, &w, lMdot);
+    block_geometry(b, i0, lanes, a, lM, u, L, adot, &w);
+    block_exp(lanes, &w);
+    block_velocity(b, i0, lanes, lM, &w, lMdot);
+}
+
+/* With AVX2, 256-bit vectors even where -march's tuning prefers 128 (GCC's znver1 tuning,
+ * which splits 256-bit operations in two): measured 4-6 % faster there (docs/muscles.md). */
+#if defined(__GNUC__) && defined(__AVX2__)
+#define BATCH_VECTOR_WIDTH __attribute__((target("prefer-vector-width=256")))
+#else
+#define BATCH_VECTOR_WIDTH
+#endif
+
+/* BATCH_BLOCK muscles, and BATCH_SMALL_BLOCK muscles for the rest of a batch (a system of
+ * one muscle, as the per-muscle layout has, then computes 4 lanes rather than 16). */
+#define BATCH_SMALL_BLOCK 4
+
+BATCH_VECTOR_WIDTH static void derivative_block(const gs_thelen_batch *b, int i0, const double *restrict a,
+                                                const double *restrict lM, const double *restrict u,
+                                                const double *restrict L, double *restrict adot,
+                                                double *restrict lMdot)
+{
+    derivative_lanes(b, i0, BATCH_BLOCK, a, lM, u, L, adot, lMdot);
+}
+
+BATCH_VECTOR_WIDTH static void derivative_small_block(const gs_thelen_batch *b, int i0, const double *restrict a,
+                                                      const double *restrict lM, const double *restrict u,
+                                                      const double *restrict L, double *restrict adot,
+                                                      double *restrict lMdot)
+{
+    derivative_lanes(b, i0, BATCH_SMALL_BLOCK, a, lM, u, L, adot, lMdot);
 }
 
 void gs_thelen_derivative_batch(const gs_thelen_batch *b, int first, int count, const double *a,
                                 const double *lM, const double *u, const double *L, double *adot,
                                 double *lMdot)
 {
-    int whole = count / BATCH_BLOCK * BATCH_BLOCK;
-    for (int k = 0; k < whole; k += BATCH_BLOCK)
+    int k = 0;
+    for (; k + BATCH_BLOCK <= count; k += BATCH_BLOCK)
         derivative_block(b, first + k, a + k, lM + k, u + k, L + k, adot + k, lMdot + k);
-    if (whole == count) return;
-    /* The last, partial block: the inputs padded with copies of the last muscle's; the
-     * padding lanes read constants up to index n - 1 + BATCH_BLOCK - 1 < padded, and
-     * their results are dropped. */
-    double in[4][BATCH_BLOCK], out[2][BATCH_BLOCK];
-    for (int j = 0; j < BATCH_BLOCK; j++) {
-        int k = whole + j < count ? whole + j : count - 1;
-        in[0][j] = a[k];
-        in[1][j] = lM[k];
-        in[2][j] = u[k];
-        in[3][j] = L[k];
+    for (; k + BATCH_SMALL_BLOCK <= count; k += BATCH_SMALL_BLOCK)
+        derivative_small_block(b, first + k, a + k, lM + k, u + k, L + k, adot + k, lMdot + k);
+    if (k == count) return;
+    /* The last, partial small block: the inputs padded with copies of the last muscle's;
+     * the padding lanes read constants up to index n - 1 + BATCH_SMALL_BLOCK - 1 < padded,
+     * and their results are dropped. */
+    double in[4][BATCH_SMALL_BLOCK], out[2][BATCH_SMALL_BLOCK];
+    for (int j = 0; j < BATCH_SMALL_BLOCK; j++) {
+        int m = k + j < count ? k + j : count - 1;
+        in[0][j] = a[m];
+        in[1][j] = lM[m];
+        in[2][j] = u[m];
+        in[3][j] = L[m];
     }
-    derivative_block(b, first + whole, in[0], in[1], in[2], in[3], out[0], out[1]);
-    for (int k = whole; k < count; k++) {
-        adot[k] = out[0][k - whole];
-        lMdot[k] = out[1][k - whole];
+    derivative_small_block(b, first + k, in[0], in[1], in[2], in[3], out[0], out[1]);
+    for (int j = 0; k + j < count; j++) {
+        adot[k + j] = out[0][j];
+        lMdot[k + j] = out[1][j];
     }
 }

@@ -138,14 +138,16 @@ void gs_thelen_batch_free(gs_thelen_batch *b);
  * a[k], lM[k], u[k], L[k] of muscle first + k (k < count), the same equations, clamps and
  * corners, branch-free and vectorised, with gs_thelen_exp for exp. Agrees with the scalar
  * function to rounding: da/dt exactly, dl_M/dt within 1e-12 relative or 1e-14
- * max_fiber_velocity absolute (docs/muscles.md). Outputs may not alias inputs. */
+ * max_fiber_velocity absolute (docs/muscles.md), NaN where it gives NaN. A muscle's
+ * result does not depend on the other muscles of the call. Outputs may not alias inputs. */
 void gs_thelen_derivative_batch(const gs_thelen_batch *b, int first, int count, const double *a,
                                 const double *lM, const double *u, const double *L, double *adot,
                                 double *lMdot);
 
-/* The batch's exp: range reduction by ln 2 and a degree-13 polynomial; within 1 ulp of
- * the correctly rounded exp for every x that gives a normal result (0 below -745.2,
- * +inf above 709.79, NaN for NaN; docs/muscles.md gives the measured bound). */
+/* The batch's exp: reduction by ln 2 and a degree-11 polynomial, 2^k added to the
+ * exponent bits. Within 1 ulp of glibc's exp for x in [-708.39, 709.78] (results from
+ * 2.24e-308 to 1.79e308; measured, tests/test_muscle.c), 0 below (subnormal results
+ * flushed), +inf above, NaN for NaN. */
 double gs_thelen_exp(double x);
 
 /* ---- all muscles of a model, integrated by CVODE (one object per simulation) ---- */
