@@ -143,22 +143,28 @@ static void micro_kernel(int kc, const float *restrict a, const float *restrict 
             s1 = *(const v8f *)(o->bias + j0 + 8);
         }
         for (int i = 0; i < MR; i++) {
-            v8f *row = (v8f *)(c + i * rs);
+            const v8f *row = (const v8f *)(c + i * rs);
             if (from_c) {
                 s0 = row[0];
                 s1 = row[1];
             }
-            v8f r0 = s0 + acc[i][0], r1 = s1 + acc[i][1];
-            if (elu && o->y) {
+            acc[i][0] = s0 + acc[i][0];
+            acc[i][1] = s1 + acc[i][1];
+        }
+        if (elu && o->y) {
+            for (int i = 0; i < MR; i++) {
                 const v8f *y = (const v8f *)(o->y + (i0 + i) * rs + j0);
-                r0 *= gs_elu_grad8(y[0]);
-                r1 *= gs_elu_grad8(y[1]);
-            } else if (elu) {
-                r0 = gs_elu8(r0);
-                r1 = gs_elu8(r1);
+                acc[i][0] *= gs_elu_grad8(y[0]);
+                acc[i][1] *= gs_elu_grad8(y[1]);
             }
-            row[0] = r0;
-            row[1] = r1;
+        } else if (elu) {
+            _Static_assert(MR * NR / 8 <= GS_ELU_MAX_VECTORS, "a register tile is one gs_elu8_n");
+            gs_elu8_n(&acc[0][0], MR * NR / 8);
+        }
+        for (int i = 0; i < MR; i++) {
+            v8f *row = (v8f *)(c + i * rs);
+            row[0] = acc[i][0];
+            row[1] = acc[i][1];
         }
         return;
     }

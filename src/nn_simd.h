@@ -18,16 +18,35 @@ typedef int32_t gs_v8i __attribute__((vector_size(32), aligned(4)));
  * error < 2e-7 on that interval), times 2^n. n is rounded by adding 1.5 * 2^23 + 127
  * (the sum's low mantissa bits are then n + 127, which shifted left by 23 are the
  * exponent bits of 2^n). Below -87 it flushes to 0. */
-static inline gs_v8f gs_elu8(gs_v8f v)
+enum { GS_ELU_MAX_VECTORS = 12 };
+
+/* v[0..n) = f(v[0..n)), n <= GS_ELU_MAX_VECTORS, each step done for all n vectors before
+ * the next: n independent chains the core can overlap (a register tile at once). */
+static inline void gs_elu8_n(gs_v8f *v, int n)
 {
     const gs_v8f zero = {0}, lo = zero - 87.0f, shift = zero + (12582912.0f + 127.0f);
-    gs_v8f x = (gs_v8f)_mm256_max_ps((__m256)lo, _mm256_min_ps((__m256)v, (__m256)zero)); /* in [-87, 0] */
-    gs_v8f t = x * 1.44269504f + shift;   /* nearest integer to x / ln2, in the low bits */
-    gs_v8f n = t - shift;
-    gs_v8f r = x - n * 0.693145752f - n * 1.42860677e-6f; /* ln2 split in two parts */
-    gs_v8f p = 1.0f + r * (1.0f + r * (0.5f + r * (1.0f / 6 + r * (1.0f / 24 + r * (1.0f / 120 + r * (1.0f / 720))))));
-    gs_v8f e = p * (gs_v8f)((gs_v8i)t << 23) - 1.0f;
-    return (gs_v8f)_mm256_max_ps((__m256)zero, (__m256)v) + e; /* max(0, v) keeps a NaN */
+    gs_v8f x[GS_ELU_MAX_VECTORS], t[GS_ELU_MAX_VECTORS], p[GS_ELU_MAX_VECTORS];
+    for (int i = 0; i < n; i++) /* in [-87, 0] */
+        x[i] = (gs_v8f)_mm256_max_ps((__m256)lo, _mm256_min_ps((__m256)v[i], (__m256)zero));
+    for (int i = 0; i < n; i++) t[i] = x[i] * 1.44269504f + shift; /* nearest integer to x / ln2, in the low bits */
+    for (int i = 0; i < n; i++) {
+        gs_v8f k = t[i] - shift;
+        x[i] = x[i] - k * 0.693145752f - k * 1.42860677e-6f; /* r = x - k ln2, ln2 split in two parts */
+    }
+    for (int i = 0; i < n; i++) p[i] = 1.0f / 120 + x[i] * (1.0f / 720);
+    for (int i = 0; i < n; i++) p[i] = 1.0f / 24 + x[i] * p[i];
+    for (int i = 0; i < n; i++) p[i] = 1.0f / 6 + x[i] * p[i];
+    for (int i = 0; i < n; i++) p[i] = 0.5f + x[i] * p[i];
+    for (int i = 0; i < n; i++) p[i] = 1.0f + x[i] * p[i];
+    for (int i = 0; i < n; i++) p[i] = 1.0f + x[i] * p[i];
+    for (int i = 0; i < n; i++) /* max(0, v) keeps a NaN */
+        v[i] = (gs_v8f)_mm256_max_ps((__m256)zero, (__m256)v[i]) + (p[i] * (gs_v8f)((gs_v8i)t[i] << 23) - 1.0f);
+}
+
+static inline gs_v8f gs_elu8(gs_v8f v)
+{
+    gs_elu8_n(&v, 1);
+    return v;
 }
 
 /* f'(x) from the output y = f(x): 1 for y > 0, y + 1 otherwise (= min(y, 0) + 1). */
