@@ -598,7 +598,7 @@ static ALWAYS_INLINE double exp_inline(double x)
 
 double gs_thelen_exp(double x) { return exp_inline(x); }
 
-/* gs_thelen_derivative of BATCH_BLOCK muscles from i0 of b, branch-free (see the scalar
+/* gs_thelen_derivative of a block of muscles from i0 of b, branch-free (see the scalar
  * pieces above: the same operations in the same order, each `if` turned into a pick), in
  * three loops over the block (geometry and the exponents; the exponentials; the fiber
  * velocity) rather than one: each muscle's chain (square root, division, exp, division)
@@ -614,10 +614,10 @@ typedef struct {
     double ex[3 * BATCH_BLOCK];  /* their exponentials */
 } batch_block;
 
-static ALWAYS_INLINE void block_geometry(const gs_thelen_batch *b, int i0, int lanes, const double *restrict a,
-                                         const double *restrict lM, const double *restrict u,
-                                         const double *restrict L, double *restrict adot,
-                                         batch_block *restrict w)
+static ALWAYS_INLINE void block_geometry(const gs_thelen_batch *b, int i0, int lanes,
+                                         const double *restrict a, const double *restrict lM,
+                                         const double *restrict u, const double *restrict L,
+                                         double *restrict adot, batch_block *restrict w)
 {
     for (int j = 0; j < lanes; j++) {
         int i = i0 + j;
@@ -664,8 +664,9 @@ static ALWAYS_INLINE void block_exp(int lanes, batch_block *w)
     }
 }
 
-static ALWAYS_INLINE void block_velocity(const gs_thelen_batch *b, int i0, int lanes, const double *restrict lM,
-                                         const batch_block *restrict w, double *restrict lMdot)
+static ALWAYS_INLINE void block_velocity(const gs_thelen_batch *b, int i0, int lanes,
+                                         const double *restrict lM, const batch_block *restrict w,
+                                         double *restrict lMdot)
 {
     for (int j = 0; j < lanes; j++) {
         int i = i0 + j;
@@ -727,10 +728,10 @@ BATCH_VECTOR_WIDTH static void derivative_block(const gs_thelen_batch *b, int i0
     derivative_lanes(b, i0, BATCH_BLOCK, a, lM, u, L, adot, lMdot);
 }
 
-BATCH_VECTOR_WIDTH static void derivative_small_block(const gs_thelen_batch *b, int i0, const double *restrict a,
-                                                      const double *restrict lM, const double *restrict u,
-                                                      const double *restrict L, double *restrict adot,
-                                                      double *restrict lMdot)
+BATCH_VECTOR_WIDTH static void derivative_small_block(const gs_thelen_batch *b, int i0,
+                                                      const double *restrict a, const double *restrict lM,
+                                                      const double *restrict u, const double *restrict L,
+                                                      double *restrict adot, double *restrict lMdot)
 {
     derivative_lanes(b, i0, BATCH_SMALL_BLOCK, a, lM, u, L, adot, lMdot);
 }
