@@ -245,7 +245,10 @@ static double v_maxnorm(N_Vector x)
 {
     const double *xd = DAT(x);
     double m = 0.0;
-    for (sunindextype i = 0, n = LEN(x); i < n; i++) m = fmax(m, fabs(xd[i]));
+    for (sunindextype i = 0, n = LEN(x); i < n; i++) {
+        double v = fabs(xd[i]);
+        m = v > m ? v : m; /* fmax without the libm call (a NaN entry is skipped, as fmax does) */
+    }
     return m;
 }
 
@@ -267,7 +270,8 @@ static double v_wrmsnorm_per_block(N_Vector x, N_Vector w)
     double worst = 0.0;
     for (sunindextype k = 0, n = LEN(x); k + 1 < n; k += 2) {
         double e0 = xd[k] * wd[k], e1 = xd[k + 1] * wd[k + 1];
-        worst = fmax(worst, e0 * e0 + e1 * e1);
+        double e = e0 * e0 + e1 * e1;
+        worst = e > worst ? e : worst; /* fmax without the libm call */
     }
     return sqrt(0.5 * worst);
 }
@@ -276,7 +280,7 @@ static double v_min(N_Vector x)
 {
     const double *xd = DAT(x);
     double m = xd[0];
-    for (sunindextype i = 1, n = LEN(x); i < n; i++) m = fmin(m, xd[i]);
+    for (sunindextype i = 1, n = LEN(x); i < n; i++) m = xd[i] < m ? xd[i] : m; /* fmin without the libm call */
     return m;
 }
 
