@@ -202,7 +202,7 @@ void gs_mlp_cache_free(gs_mlp_cache *c)
  * block's activations are still in cache when the next layer (or the weight gradient)
  * reads them. Rows are independent in the forward pass; in the backward pass the weight
  * and bias gradients sum over rows in ascending blocks whose size is a multiple of the
- * product's k block (256 in nn_gemm.c), so every sum is bitwise the one over all rows at once. */
+ * product's k block (512 in nn_gemm.c), so every sum is bitwise the one over all rows at once. */
 enum { ROWS_PER_PASS = 512 };
 
 const float *gs_mlp_forward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B)
