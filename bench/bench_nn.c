@@ -8,7 +8,8 @@
  * 3. The PPO learning phase on 40,000 samples (200 envs x 200 steps, 4 epochs of
  *    4,000-sample minibatches, policy and value 512-256; median of UPDATES updates) and
  *    the rollout of a dummy 72-input, 100-output task, in seconds, with 1 and 2 threads;
- *    for each, the learning phase by stage (forward, backward, clip + Adam, other).
+ *    for each, the learning phase by stage (forward, backward, clip + Adam, other) as the
+ *    update itself timed them.
  * 4. The core's FMA peak at its current clock (12 independent 8-lane FMA chains), since
  *    the clock here moves with the load of the other core: the figures above as a
  *    fraction of it say more than the seconds alone.
@@ -95,40 +96,6 @@ __attribute__((optimize("O3", "fp-contract=fast"))) static double fma_peak(void)
     for (int i = 0; i < CHAINS; i++) s += acc[i][0];
     if (s != s) printf("(peak probe overflowed)\n");
     return 16.0 * CHAINS * iters / median(t, REPS) * 1e-9;
-}
-
-/* The learning phase by stage: forward of policy and value, their backward, gradient
- * clipping + Adam, each timed on one minibatch of random data (median of REPS) and scaled
- * by the number of minibatches; "other" (gathers, loss, shuffles) is the rest of learn_s. */
-static void stage_times(gs_ppo *p, double learn_s)
-{
-    const gs_ppo_config *c = &p->cfg;
-    gs_agent *ag = &p->agent;
-    int n = c->minibatch, A = p->action_size;
-    double mbs = (double)c->epochs * ((c->n_envs * c->n_steps + n - 1) / n);
-    gs_rng r;
-    gs_rng_seed(&r, 3, 0);
-    for (int i = 0; i < n * p->obs_size; i++) p->mb_obs[i] = (float)gs_rng_normal(&r);
-    for (int i = 0; i < n * A; i++) p->dmean[i] = (float)gs_rng_normal(&r) / n;
-    for (int i = 0; i < n; i++) p->dvalue[i] = (float)gs_rng_normal(&r) / n;
-    double tf[REPS], tb[REPS], to[REPS];
-    for (int k = 0; k < REPS; k++) {
-        double t0 = seconds();
-        gs_mlp_forward(&ag->pi, &p->pi_cache, p->mb_obs, n);
-        gs_mlp_forward(&ag->v, &p->v_cache, p->mb_obs, n);
-        double t1 = seconds();
-        gs_mlp_backward(&ag->pi, &p->pi_cache, p->mb_obs, n, p->dmean, NULL);
-        gs_mlp_backward(&ag->v, &p->v_cache, p->mb_obs, n, p->dvalue, NULL);
-        double t2 = seconds();
-        gs_clip_grad_norm(ag->grads, ag->n_params, c->max_grad_norm);
-        gs_adam_step(ag->params, ag->grads, ag->adam_m, ag->adam_v, ag->n_params, 1e-7f, 0.9f, 0.999f, 1e-5f,
-                     ag->adam_t + 1 + k);
-        to[k] = seconds() - t2;
-        tf[k] = t1 - t0, tb[k] = t2 - t1;
-    }
-    double f = median(tf, REPS) * mbs, b = median(tb, REPS) * mbs, o = median(to, REPS) * mbs;
-    printf("             stages: forward %.2f s, backward %.2f s, clip + Adam %.2f s, other %.2f s\n", f, b, o,
-           learn_s - f - b - o);
 }
 
 int main(void)
@@ -223,15 +190,18 @@ int main(void)
             return 1;
         }
         gs_ppo_stats st;
-        double tl[UPDATES], tr[UPDATES];
+        double tl[UPDATES], tr[UPDATES], tf[UPDATES], tb[UPDATES], to[UPDATES], tx[UPDATES];
         for (int u = 0; u < UPDATES; u++) {
             gs_ppo_update(p, &st);
             tl[u] = st.learn_s, tr[u] = st.rollout_s;
+            tf[u] = st.forward_s, tb[u] = st.backward_s, to[u] = st.optim_s;
+            tx[u] = st.learn_s - st.forward_s - st.backward_s - st.optim_s;
         }
         double learn_s = median(tl, UPDATES);
         printf("  %d thread%s: learning %6.2f s (%.1f GFLOP/s), rollout of the dummy task %.2f s (medians of %d)\n",
                threads, threads > 1 ? "s" : " ", learn_s, learn_flops / learn_s * 1e-9, median(tr, UPDATES), UPDATES);
-        stage_times(p, learn_s);
+        printf("             stages: forward %.2f s, backward %.2f s, clip + Adam %.2f s, other %.2f s\n",
+               median(tf, UPDATES), median(tb, UPDATES), median(to, UPDATES), median(tx, UPDATES));
         gs_ppo_destroy(p);
     }
     printf("FMA peak of one core at its current clock: %.1f GFLOP/s\n", fma_peak());

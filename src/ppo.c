@@ -226,7 +226,7 @@ void gs_ppo_destroy(gs_ppo *p)
     free(p);
 }
 
-static double seconds(void)
+double gs_ppo_clock(void)
 {
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
@@ -237,13 +237,13 @@ static double seconds(void)
 int gs_ppo_update(gs_ppo *p, gs_ppo_stats *st)
 {
     memset(st, 0, sizeof *st);
-    double t0 = seconds();
+    double t0 = gs_ppo_clock();
     gs_ppo_rollout(p, st);
     gs_ppo_gae(p);
-    double t1 = seconds();
+    double t1 = gs_ppo_clock();
     gs_ppo_learn(p, st);
     st->rollout_s = t1 - t0;
-    st->learn_s = seconds() - t1;
+    st->learn_s = gs_ppo_clock() - t1;
     p->update++;
     p->samples += (long)p->cfg.n_envs * p->cfg.n_steps;
     st->update = p->update;

@@ -40,8 +40,10 @@ void gs_ppo_loss(gs_agent *ag, const gs_ppo_config *cfg, gs_mlp_cache *pi_cache,
                  gs_ppo_loss_terms *out)
 {
     int n = b->n, A = ag->pi_arch.sizes[ag->pi_arch.n_layers];
+    double t0 = gs_ppo_clock();
     const float *mean = gs_mlp_forward(&ag->pi, pi_cache, b->obs, n);
     const float *v = gs_mlp_forward(&ag->v, v_cache, b->obs, n);
+    out->forward_s = gs_ppo_clock() - t0;
     double eps = cfg->clip, vclip = cfg->value_clip, inv_n = 1.0 / n;
     double pl = 0.0, vl = 0.0, kl = 0.0, clipped = 0.0;
     memset(dmean, 0, (size_t)n * A * sizeof *dmean);
@@ -79,8 +81,10 @@ void gs_ppo_loss(gs_agent *ag, const gs_ppo_config *cfg, gs_mlp_cache *pi_cache,
     }
     double h = gs_gaussian_entropy(ag->log_std, A);
     gs_gaussian_entropy_backward(A, (float)-cfg->ent_coef, ag->dlog_std);
+    double t1 = gs_ppo_clock();
     gs_mlp_backward(&ag->pi, pi_cache, b->obs, n, dmean, NULL);
     gs_mlp_backward(&ag->v, v_cache, b->obs, n, dvalue, NULL);
+    out->backward_s = gs_ppo_clock() - t1;
     out->policy_loss = pl;
     out->value_loss = vl;
     out->entropy = h;
@@ -129,6 +133,8 @@ void gs_ppo_learn(gs_ppo *p, gs_ppo_stats *st)
             gs_ppo_loss_terms lt;
             memset(ag->grads, 0, ag->n_params * sizeof *ag->grads);
             gs_ppo_loss(ag, c, &p->pi_cache, &p->v_cache, &b, p->dmean, p->dvalue, &lt);
+            st->forward_s += lt.forward_s;
+            st->backward_s += lt.backward_s;
             /* Early stop on the KL of the policy that is about to be stepped (as in
              * Stable-Baselines3 PPO), measured on this minibatch. */
             if (c->target_kl > 0.0 && lt.approx_kl > 1.5 * c->target_kl) {
@@ -137,10 +143,12 @@ void gs_ppo_learn(gs_ppo *p, gs_ppo_stats *st)
                 steps++;
                 break;
             }
+            double t0 = gs_ppo_clock();
             double norm = gs_clip_grad_norm(ag->grads, ag->n_params, c->max_grad_norm);
             ag->adam_t++;
             gs_adam_step(ag->params, ag->grads, ag->adam_m, ag->adam_v, ag->n_params, (float)lr,
                          (float)c->adam_beta1, (float)c->adam_beta2, (float)c->adam_eps, ag->adam_t);
+            st->optim_s += gs_ppo_clock() - t0;
             st->policy_loss += lt.policy_loss;
             st->value_loss += lt.value_loss;
             st->entropy += lt.entropy;

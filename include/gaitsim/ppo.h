@@ -69,7 +69,13 @@ typedef struct {
     int minibatches;        /* gradient steps taken (fewer after a KL stop) */
     double lr;              /* step size used */
     double rollout_s, learn_s; /* wall time (s) */
+    /* learn_s by stage: network forward passes, backward passes, gradient clip + Adam;
+     * the rest (gathers, loss terms, shuffles) is learn_s minus these */
+    double forward_s, backward_s, optim_s;
 } gs_ppo_stats;
+
+/* Monotonic wall clock in seconds. */
+double gs_ppo_clock(void);
 
 typedef struct {
     gs_ppo_config cfg;
@@ -136,6 +142,7 @@ typedef struct {
 
 typedef struct {
     double loss, policy_loss, value_loss, entropy, approx_kl, clip_frac;
+    double forward_s, backward_s; /* wall time of the network passes */
 } gs_ppo_loss_terms;
 
 /* The loss L = policy_loss + vf_coef value_loss - ent_coef entropy of one minibatch:
