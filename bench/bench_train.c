@@ -22,6 +22,8 @@ static double median(double *v, int n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+enum { ENVS = 8, STEPS = 100 }; /* samples per update: ENVS x STEPS */
+
 static int bench(const char *model, int updates, double target)
 {
     char dir[] = "/tmp/gs_bench_train_XXXXXX", err[2048];
@@ -30,9 +32,11 @@ static int bench(const char *model, int updates, double target)
         return -1;
     }
     gs_train_conf c = {0};
-    char n_updates[16];
+    char n_updates[16], n_envs[16], n_steps[16];
     snprintf(n_updates, sizeof n_updates, "%d", updates);
-    const char *kv[][2] = {{"model", model}, {"envs", "8"}, {"steps_per_env", "100"}, {"updates", n_updates},
+    snprintf(n_envs, sizeof n_envs, "%d", ENVS);
+    snprintf(n_steps, sizeof n_steps, "%d", STEPS);
+    const char *kv[][2] = {{"model", model}, {"envs", n_envs}, {"steps_per_env", n_steps}, {"updates", n_updates},
                            {"checkpoint_every", "1000000"}, {"threads", "1"}};
     for (size_t i = 0; i < sizeof kv / sizeof kv[0]; i++) gs_train_conf_set(&c, kv[i][0], kv[i][1], "bench", err, sizeof err);
     gs_train_settings s;
@@ -43,7 +47,7 @@ static int bench(const char *model, int updates, double target)
         fprintf(stderr, "bench_train: %s\n", err);
         rc = -1;
     } else {
-        double sps[64], roll[64], learn[64];
+        double sps[64], roll[64], learn[64], roll_us[64], learn_us[64];
         int n = 0;
         while (!gs_train_done(t) && n < 64) {
             gs_train_progress g;
@@ -56,13 +60,19 @@ static int bench(const char *model, int updates, double target)
             sps[n] = g.samples_per_s;
             roll[n] = g.ppo.rollout_s / wall;
             learn[n] = g.ppo.learn_s / wall;
+            roll_us[n] = 1e6 * g.ppo.rollout_s / (ENVS * STEPS);
+            learn_us[n] = 1e6 * g.ppo.learn_s / (ENVS * STEPS);
             n++;
         }
         if (n) {
             double m = median(sps, n);
-            printf("%-24s 8 envs x 100 steps, 512-256, 1 thread: %8.0f samples/s/core (median of %d updates), "
+            printf("%-24s %d envs x %d steps, 512-256, 1 thread: %8.0f samples/s/core (median of %d updates), "
                    "rollout %4.1f %%, learn %4.1f %%; target %.0f (%.2fx of it)\n",
-                   model, m, n, 100 * median(roll, n), 100 * median(learn, n), target, m / target);
+                   model, ENVS, STEPS, m, n, 100 * median(roll, n), 100 * median(learn, n), target, m / target);
+            double ru = median(roll_us, n), lu = median(learn_us, n);
+            printf("%-24s per sample: rollout %.0f us, learning %.0f us; the learning alone caps the rate "
+                   "at %.0f samples/s/core, the rollout alone at %.0f\n",
+                   "", ru, lu, 1e6 / lu, 1e6 / ru);
         }
         gs_train_close(t);
     }
