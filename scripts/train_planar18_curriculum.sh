@@ -9,7 +9,6 @@
 # stops cleanly on SIGINT and continues with `gaitsim-train --resume OUT_DIR/stageN`.
 set -e
 OUT=${1:-runs/planar18_curriculum}
-mkdir -p "$OUT"
 THREADS=${THREADS:-2}
 TRAIN=${TRAIN:-build/gaitsim-train}
 "$TRAIN" --model models/planar18.osim --out "$OUT/stage1" --envs 64 --steps-per-env 100 --hidden 256,128 \

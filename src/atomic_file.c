@@ -119,3 +119,30 @@ int gs_atomic_write(const char *path, const void *data, size_t n, char *err, siz
     }
     return gs_atomic_commit(&a, err, errsz);
 }
+
+int gs_make_dirs(const char *path, char *err, size_t errsz)
+{
+    size_t n = strlen(path);
+    char *p = malloc(n + 1);
+    if (!p) {
+        set_err(err, errsz, "%s: out of memory", path);
+        return -1;
+    }
+    memcpy(p, path, n + 1);
+    int rc = 0;
+    /* each prefix that ends before a '/' (and the whole path), parents first */
+    for (size_t i = 1; i <= n && rc == 0; i++) {
+        if (p[i] != '/' && p[i] != '\0') continue;
+        char c = p[i];
+        p[i] = '\0';
+        struct stat st;
+        if (mkdir(p, 0755) != 0 && (errno != EEXIST || stat(p, &st) != 0 || !S_ISDIR(st.st_mode))) {
+            set_err(err, errsz, "%s: cannot create the folder %s: %s", path, p,
+                    errno == EEXIST ? "a file of that name is in the way" : strerror(errno));
+            rc = -1;
+        }
+        p[i] = c;
+    }
+    free(p);
+    return rc;
+}

@@ -210,10 +210,7 @@ gs_train *gs_train_open(const gs_train_settings *s, const char *run_dir, int res
         cfg.total_updates = s->ppo.total_updates;
         t->s.ppo = cfg;
     } else {
-        if (mkdir(run_dir, 0755) && errno != EEXIST) {
-            snprintf(err, errsz, "%s: cannot create: %s", run_dir, strerror(errno));
-            goto fail;
-        }
+        if (gs_make_dirs(run_dir, err, errsz)) goto fail;
         if (access(t->ckpt, F_OK) == 0) {
             snprintf(err, errsz, "%s already holds a run (%s): continue it with --resume %s, or choose another --out",
                      run_dir, t->ckpt, run_dir);

@@ -1,5 +1,7 @@
-/* test_checkpoint.c: exact resume, refusal of damaged or mismatched files, and atomic
- * replacement under a writer killed at random moments. */
+/* test_checkpoint.c: exact resume, refusal of damaged or mismatched files, atomic
+ * replacement under a writer killed at random moments, and run folders made with their
+ * parents. */
+#include "gaitsim/atomic_file.h"
 #include "gaitsim/checkpoint.h"
 #include "gs_test.h"
 
@@ -235,6 +237,23 @@ TEST(killed_writer_leaves_old_or_new_checkpoint)
     gs_ppo_destroy(p);
 }
 
+TEST(run_folders_are_made_with_their_parents)
+{
+    char deep[400], file[400], under_file[450], err[600];
+    snprintf(deep, sizeof deep, "%s/runs/a/b/", dir);
+    CHECK(gs_make_dirs(deep, err, sizeof err) == 0, "%s", err);
+    struct stat st;
+    CHECK(stat(deep, &st) == 0 && S_ISDIR(st.st_mode), "%s is not a folder", deep);
+    CHECK(gs_make_dirs(deep, err, sizeof err) == 0, "a folder that exists: %s", err);
+    snprintf(file, sizeof file, "%s/runs/plain", dir);
+    CHECK(gs_atomic_write(file, "x", 1, err, sizeof err) == 0, "%s", err);
+    snprintf(under_file, sizeof under_file, "%s/deeper", file);
+    err[0] = '\0';
+    CHECK(gs_make_dirs(under_file, err, sizeof err) == -1, "a folder under a file was accepted");
+    CHECK(strstr(err, "plain") && strstr(err, "in the way"), "message: %s", err);
+    printf("  %s\n", err);
+}
+
 int main(void)
 {
     snprintf(dir, sizeof dir, "/tmp/gaitsim-test-checkpoint-%ld", (long)getpid());
@@ -242,6 +261,7 @@ int main(void)
     RUN(resume_from_checkpoint_is_bitwise_exact);
     RUN(damaged_and_mismatched_files_are_refused_with_the_reason);
     RUN(killed_writer_leaves_old_or_new_checkpoint);
+    RUN(run_folders_are_made_with_their_parents);
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd)) printf("  could not remove %s\n", dir);

@@ -992,8 +992,8 @@ static int scenario_mode(run_options *o)
             fprintf(stderr, "gaitsim-eval: --policy %s: %s\n", o->ctrl[c].name, err);
             goto out;
         }
-    if (mkdir(o->out_dir, 0755) && errno != EEXIST) {
-        fprintf(stderr, "gaitsim-eval: --out %s: cannot create the folder: %s\n", o->out_dir, strerror(errno));
+    if (gs_make_dirs(o->out_dir, err, sizeof err)) {
+        fprintf(stderr, "gaitsim-eval: --out %s\n", err);
         goto out;
     }
     run_state S;

@@ -33,4 +33,8 @@ void gs_atomic_abort(gs_atomic_file *a);
 /* Writes n bytes to path atomically. 0, or -1 with a message. */
 int gs_atomic_write(const char *path, const void *data, size_t n, char *err, size_t errsz);
 
+/* Creates the folder path and any missing parents (as mkdir -p; mode 0755). 0 when it
+ * exists afterwards, or -1 with a message naming the part that could not be made. */
+int gs_make_dirs(const char *path, char *err, size_t errsz);
+
 #endif
