@@ -235,8 +235,8 @@ static void coactivation(const gs_model *m, const recording *R, const int ev[2][
         for (int k = 0; k < GS_CI_NPAIRS; k++) {
             const gs_ci_pair *P = &gs_ci_pairs[k];
             if ((int)P->group != g || P->side != 'r') continue;
-            int ia = gs_model_muscle(m, P->agonist), ib = gs_model_muscle(m, P->antagonist);
-            if (ia < 0 || ib < 0) goto out; /* the model lacks the paper's muscles */
+            int ia, ib;
+            if (gs_ci_pair_columns(names, m->nmuscle, k, &ia, &ib, NULL)) goto out; /* the model lacks the paper's muscles */
             for (int i = 0; i < R->n; i++) {
                 col_ag[i] = R->act[(size_t)i * m->nmuscle + ia];
                 col_ant[i] = R->act[(size_t)i * m->nmuscle + ib];

@@ -41,21 +41,23 @@ int gs_coactivation_per_cycle(const double *t, const double *a_ag, const double 
     return ncycle;
 }
 
-/* Both sides of the paper's combinations, Gait2392 names. */
-#define THIGH_SIDE(s, c)                                                                       \
-    { GS_CI_THIGH, GS_CI_VASTUS_BICEPS_FEMORIS, c, "vas_int_" #s, "bifemlh_" #s },      \
-    { GS_CI_THIGH, GS_CI_VASTUS_BICEPS_FEMORIS, c, "vas_int_" #s, "bifemsh_" #s },      \
-    { GS_CI_THIGH, GS_CI_VASTUS_BICEPS_FEMORIS, c, "vas_lat_" #s, "bifemlh_" #s },      \
-    { GS_CI_THIGH, GS_CI_VASTUS_BICEPS_FEMORIS, c, "vas_lat_" #s, "bifemsh_" #s },      \
-    { GS_CI_THIGH, GS_CI_VASTUS_BICEPS_FEMORIS, c, "vas_med_" #s, "bifemlh_" #s },      \
-    { GS_CI_THIGH, GS_CI_VASTUS_BICEPS_FEMORIS, c, "vas_med_" #s, "bifemsh_" #s },      \
-    { GS_CI_THIGH, GS_CI_VASTUS_SEMITENDINOSUS, c, "vas_int_" #s, "semiten_" #s },      \
-    { GS_CI_THIGH, GS_CI_VASTUS_SEMITENDINOSUS, c, "vas_lat_" #s, "semiten_" #s },      \
-    { GS_CI_THIGH, GS_CI_VASTUS_SEMITENDINOSUS, c, "vas_med_" #s, "semiten_" #s }
-#define SHANK_SIDE(s, c)                                                                       \
-    { GS_CI_SHANK, GS_CI_TIBANT_SOLEUS, c, "tib_ant_" #s, "soleus_" #s },               \
-    { GS_CI_SHANK, GS_CI_TIBANT_GASTROCNEMIUS, c, "tib_ant_" #s, "med_gas_" #s },       \
-    { GS_CI_SHANK, GS_CI_TIBANT_GASTROCNEMIUS, c, "tib_ant_" #s, "lat_gas_" #s }
+/* Both sides of the paper's combinations, Gait2392 names, then the gait10dof18musc
+ * muscles that lump them (vasti; hamstrings = semimembranosus, semitendinosus and the long
+ * head of biceps femoris; gastroc = both heads). */
+#define THIGH_SIDE(s, c)                                                                                   \
+    { GS_CI_THIGH, GS_CI_VASTUS_BICEPS_FEMORIS, c, "vas_int_" #s, "bifemlh_" #s, "vasti_" #s, "hamstrings_" #s }, \
+    { GS_CI_THIGH, GS_CI_VASTUS_BICEPS_FEMORIS, c, "vas_int_" #s, "bifemsh_" #s, "vasti_" #s, "bifemsh_" #s },    \
+    { GS_CI_THIGH, GS_CI_VASTUS_BICEPS_FEMORIS, c, "vas_lat_" #s, "bifemlh_" #s, "vasti_" #s, "hamstrings_" #s }, \
+    { GS_CI_THIGH, GS_CI_VASTUS_BICEPS_FEMORIS, c, "vas_lat_" #s, "bifemsh_" #s, "vasti_" #s, "bifemsh_" #s },    \
+    { GS_CI_THIGH, GS_CI_VASTUS_BICEPS_FEMORIS, c, "vas_med_" #s, "bifemlh_" #s, "vasti_" #s, "hamstrings_" #s }, \
+    { GS_CI_THIGH, GS_CI_VASTUS_BICEPS_FEMORIS, c, "vas_med_" #s, "bifemsh_" #s, "vasti_" #s, "bifemsh_" #s },    \
+    { GS_CI_THIGH, GS_CI_VASTUS_SEMITENDINOSUS, c, "vas_int_" #s, "semiten_" #s, "vasti_" #s, "hamstrings_" #s }, \
+    { GS_CI_THIGH, GS_CI_VASTUS_SEMITENDINOSUS, c, "vas_lat_" #s, "semiten_" #s, "vasti_" #s, "hamstrings_" #s }, \
+    { GS_CI_THIGH, GS_CI_VASTUS_SEMITENDINOSUS, c, "vas_med_" #s, "semiten_" #s, "vasti_" #s, "hamstrings_" #s }
+#define SHANK_SIDE(s, c)                                                                                   \
+    { GS_CI_SHANK, GS_CI_TIBANT_SOLEUS, c, "tib_ant_" #s, "soleus_" #s, "tib_ant_" #s, "soleus_" #s },           \
+    { GS_CI_SHANK, GS_CI_TIBANT_GASTROCNEMIUS, c, "tib_ant_" #s, "med_gas_" #s, "tib_ant_" #s, "gastroc_" #s },  \
+    { GS_CI_SHANK, GS_CI_TIBANT_GASTROCNEMIUS, c, "tib_ant_" #s, "lat_gas_" #s, "tib_ant_" #s, "gastroc_" #s }
 
 const gs_ci_pair gs_ci_pairs[GS_CI_NPAIRS] = {
     THIGH_SIDE(r, 'r'), SHANK_SIDE(r, 'r'), THIGH_SIDE(l, 'l'), SHANK_SIDE(l, 'l'),
@@ -82,24 +84,31 @@ static int find_name(const char *const *names, int n, const char *name)
     return -1;
 }
 
+int gs_ci_pair_columns(const char *const *names, int nmuscle, int p, int *agonist, int *antagonist,
+                       const char **missing)
+{
+    const gs_ci_pair *P = &gs_ci_pairs[p];
+    *agonist = find_name(names, nmuscle, P->agonist);
+    *antagonist = find_name(names, nmuscle, P->antagonist);
+    if (*agonist >= 0 && *antagonist >= 0) return 0;
+    const char *absent = *agonist < 0 ? P->agonist : P->antagonist;
+    *agonist = find_name(names, nmuscle, P->agonist_lumped);
+    *antagonist = find_name(names, nmuscle, P->antagonist_lumped);
+    if (*agonist >= 0 && *antagonist >= 0) return 0;
+    if (missing) *missing = absent;
+    return -1;
+}
+
 int gs_ci_pairs_window(const char *const *names, int nmuscle, const double *act,
                        const double *t, int begin, int end, double *pair_ci,
                        const char **missing)
 {
+    int ag[GS_CI_NPAIRS], ant[GS_CI_NPAIRS];
+    for (int p = 0; p < GS_CI_NPAIRS; p++)
+        if (gs_ci_pair_columns(names, nmuscle, p, &ag[p], &ant[p], missing)) return -1;
     if (missing) *missing = NULL;
-    for (int p = 0; p < GS_CI_NPAIRS; p++) {
-        const char *need[2] = { gs_ci_pairs[p].agonist, gs_ci_pairs[p].antagonist };
-        for (int k = 0; k < 2; k++)
-            if (find_name(names, nmuscle, need[k]) < 0) {
-                if (missing) *missing = need[k];
-                return -1;
-            }
-    }
-    for (int p = 0; p < GS_CI_NPAIRS; p++) {
-        int ag = find_name(names, nmuscle, gs_ci_pairs[p].agonist);
-        int ant = find_name(names, nmuscle, gs_ci_pairs[p].antagonist);
-        pair_ci[p] = coactivation_strided(t, act + ag, act + ant, nmuscle, begin, end);
-    }
+    for (int p = 0; p < GS_CI_NPAIRS; p++)
+        pair_ci[p] = coactivation_strided(t, act + ag[p], act + ant[p], nmuscle, begin, end);
     return 0;
 }
 

@@ -191,6 +191,40 @@ TEST(coactivation_from_a_recording)
           missing && strcmp(missing, "bifemsh_l") == 0, "missing muscle named: %s", missing ? missing : "(none)");
 }
 
+TEST(coactivation_on_lumped_muscles)
+{
+    /* planar18 (gait10dof18musc) lumps the paper's muscles: each pair falls back to its
+     * lumped muscles, here constant activations 0.05 (m + 1) as above. */
+    const char *names[] = {
+        "hamstrings_r", "bifemsh_r", "glut_max_r", "iliopsoas_r", "rect_fem_r", "vasti_r", "gastroc_r",
+        "soleus_r", "tib_ant_r", "hamstrings_l", "bifemsh_l", "glut_max_l", "iliopsoas_l", "rect_fem_l",
+        "vasti_l", "gastroc_l", "soleus_l", "tib_ant_l",
+    };
+    enum { M = 18, N = 40 };
+    static double act[N * M];
+    for (int i = 0; i < N; i++)
+        for (int m = 0; m < M; m++) act[i * M + m] = 0.05 * (m + 1);
+    double pair_ci[GS_CI_NPAIRS];
+    const char *missing = "x";
+    CHECK(gs_ci_pairs_window(names, M, act, NULL, 0, N - 1, pair_ci, &missing) == 0 && !missing, "all found");
+    /* by hand: right side vasti (m = 5) against hamstrings (0), bifemsh (1); tib_ant (8)
+     * against soleus (7), gastroc (6) */
+    double a = 0.05, c[9];
+    for (int m = 0; m < 9; m++) c[m] = a * (m + 1);
+#define CI2(x, y) (200.0 * fmin(x, y) / ((x) + (y)))
+    double want_bf = 0.5 * (CI2(c[5], c[0]) + CI2(c[5], c[1])), want_st = CI2(c[5], c[0]);
+    double want_sol = CI2(c[8], c[7]), want_gas = CI2(c[8], c[6]);
+#undef CI2
+    CHECK_NEAR(gs_ci_group_mean(pair_ci, GS_CI_VASTUS_BICEPS_FEMORIS, 'r'), want_bf, 1e-12, "vasti-biceps femoris");
+    CHECK_NEAR(gs_ci_group_mean(pair_ci, GS_CI_VASTUS_SEMITENDINOSUS, 'r'), want_st, 1e-12, "vasti-hamstrings");
+    CHECK_NEAR(gs_ci_group_mean(pair_ci, GS_CI_TIBANT_SOLEUS, 'r'), want_sol, 1e-12, "tib_ant-soleus");
+    CHECK_NEAR(gs_ci_group_mean(pair_ci, GS_CI_TIBANT_GASTROCNEMIUS, 'r'), want_gas, 1e-12, "tib_ant-gastroc");
+    CHECK_NEAR(gs_ci_region_mean(pair_ci, GS_CI_SHANK, 'r'), 0.5 * (want_sol + want_gas), 1e-12, "shank");
+    names[15] = "gastrocnemius_l"; /* neither med_gas_l nor gastroc_l: refused, the paper's name given */
+    CHECK(gs_ci_pairs_window(names, M, act, NULL, 0, N - 1, pair_ci, &missing) == -1 &&
+          missing && strcmp(missing, "med_gas_l") == 0, "missing muscle named: %s", missing ? missing : "(none)");
+}
+
 TEST(resample_cycle)
 {
     /* A linear signal on non-uniform samples resamples exactly. */
@@ -332,6 +366,7 @@ int main(void)
     RUN(coactivation_pairs_table);
     RUN(coactivation_group_and_region_means);
     RUN(coactivation_from_a_recording);
+    RUN(coactivation_on_lumped_muscles);
     RUN(resample_cycle);
     RUN(temporal_coactivation);
     RUN(gait_events_synthetic_grf);

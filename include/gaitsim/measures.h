@@ -53,6 +53,9 @@ typedef struct {
     char side;              /* 'r' or 'l' */
     const char *agonist;    /* Gait2392 muscle name, e.g. "vas_int_r" */
     const char *antagonist; /* e.g. "bifemlh_r" */
+    /* the muscles of gait10dof18musc (planar18) that lump them, e.g. "vasti_r" and
+     * "hamstrings_r": used when the model lacks the Gait2392 pair */
+    const char *agonist_lumped, *antagonist_lumped;
 } gs_ci_pair;
 
 #define GS_CI_NPAIRS 24 /* (6 + 3 + 1 + 2) combinations x 2 sides */
@@ -61,10 +64,16 @@ extern const gs_ci_pair gs_ci_pairs[GS_CI_NPAIRS];
 const char *gs_ci_group_name(gs_ci_group g);   /* "vastus-biceps femoris", ... */
 const char *gs_ci_region_name(gs_ci_region r); /* "thigh", "shank" */
 
+/* The columns (indices into names) of pair p's agonist and antagonist: the Gait2392
+ * muscles when both are among names, else their lumped muscles. 0, or -1 with *missing
+ * (may be NULL) set to the first Gait2392 name that is absent. */
+int gs_ci_pair_columns(const char *const *names, int nmuscle, int p, int *agonist, int *antagonist,
+                       const char **missing);
+
 /* CI of every combination of gs_ci_pairs over samples [begin, end] of a recording of
  * nmuscle activations (act: nsample x nmuscle, row-major, column m is muscle names[m]).
- * Writes pair_ci (GS_CI_NPAIRS values). Returns 0, or -1 when a muscle of the table is
- * not among names, with *missing set to its name. t may be NULL. */
+ * Writes pair_ci (GS_CI_NPAIRS values). Returns 0, or -1 when a pair's muscles are not
+ * among names (gs_ci_pair_columns), with *missing set. t may be NULL. */
 int gs_ci_pairs_window(const char *const *names, int nmuscle, const double *act,
                        const double *t, int begin, int end, double *pair_ci,
                        const char **missing);
