@@ -213,7 +213,7 @@ static void coactivation(const gs_model *m, const recording *R, const int ev[2][
             const char *missing;
             if (gs_ci_pairs_window(names, m->nmuscle, R->act, R->t, ev[side][c], ev[side][c + 1], pair_ci,
                                    &missing))
-                goto out; /* the model lacks the paper's muscles */
+                goto out; /* the model lacks the paper's muscles and their lumped ones */
             thigh[side] += gs_ci_region_mean(pair_ci, GS_CI_THIGH, sc);
             shank[side] += gs_ci_region_mean(pair_ci, GS_CI_SHANK, sc);
             for (int g = 0; g < GS_CI_GROUP_COUNT; g++) group[g] += gs_ci_group_mean(pair_ci, (gs_ci_group)g, sc);
@@ -236,7 +236,8 @@ static void coactivation(const gs_model *m, const recording *R, const int ev[2][
             const gs_ci_pair *P = &gs_ci_pairs[k];
             if ((int)P->group != g || P->side != 'r') continue;
             int ia, ib;
-            if (gs_ci_pair_columns(names, m->nmuscle, k, &ia, &ib, NULL)) goto out; /* the model lacks the paper's muscles */
+            if (gs_ci_pair_columns(names, m->nmuscle, k, &ia, &ib, NULL))
+                goto out; /* the model lacks the paper's muscles and their lumped ones */
             for (int i = 0; i < R->n; i++) {
                 col_ag[i] = R->act[(size_t)i * m->nmuscle + ia];
                 col_ant[i] = R->act[(size_t)i * m->nmuscle + ib];
