@@ -159,6 +159,22 @@ TEST(coactivation_group_and_region_means)
     CHECK_NEAR(gs_ci_region_mean(pair_ci, GS_CI_THIGH, 0), 36.25, 1e-12, "thigh both sides");
 }
 
+/* Column m of a recording of constant activations holds 0.05 (m + 1). */
+static double constant_activation(int m) { return 0.05 * (m + 1); }
+
+/* gs_ci_pairs_window over 50 samples of constant activations of the nmuscle names. */
+static int constant_window(const char *const *names, int nmuscle, double *pair_ci, const char **missing)
+{
+    enum { N = 50 };
+    double *act = malloc(sizeof(double) * N * (size_t)nmuscle);
+    if (!act) return -2;
+    for (int i = 0; i < N; i++)
+        for (int m = 0; m < nmuscle; m++) act[i * nmuscle + m] = constant_activation(m);
+    int rc = gs_ci_pairs_window(names, nmuscle, act, NULL, 0, N - 1, pair_ci, missing);
+    free(act);
+    return rc;
+}
+
 TEST(coactivation_from_a_recording)
 {
     /* 23 columns: the 20 muscles of the table in a shuffled order plus 3 others. Column m
@@ -169,48 +185,42 @@ TEST(coactivation_from_a_recording)
         "tib_ant_r", "vas_med_l", "soleus_l", "bifemsh_r", "med_gas_l", "vas_int_r",
         "semiten_l", "lat_gas_r", "vas_lat_l", "bifemlh_l", "iliacus_r",
     };
-    enum { M = 23, N = 50 };
-    static double act[N * M];
-    for (int i = 0; i < N; i++)
-        for (int m = 0; m < M; m++) act[i * M + m] = 0.05 * (m + 1);
+    enum { M = 23 };
     double pair_ci[GS_CI_NPAIRS];
     const char *missing = "x";
-    CHECK(gs_ci_pairs_window(names, M, act, NULL, 0, N - 1, pair_ci, &missing) == 0 && !missing, "all found");
+    CHECK(constant_window(names, M, pair_ci, &missing) == 0 && !missing, "all found");
     for (int p = 0; p < GS_CI_NPAIRS; p++) {
         double c[2] = { NAN, NAN };
         for (int k = 0; k < 2; k++) {
             const char *want = k ? gs_ci_pairs[p].antagonist : gs_ci_pairs[p].agonist;
             for (int m = 0; m < M; m++)
-                if (strcmp(names[m], want) == 0) c[k] = 0.05 * (m + 1);
+                if (strcmp(names[m], want) == 0) c[k] = constant_activation(m);
         }
         CHECK_NEAR(pair_ci[p], 200.0 * fmin(c[0], c[1]) / (c[0] + c[1]), 1e-12,
                    "%s / %s", gs_ci_pairs[p].agonist, gs_ci_pairs[p].antagonist);
     }
     names[4] = "bifemsh_l_renamed";
-    CHECK(gs_ci_pairs_window(names, M, act, NULL, 0, N - 1, pair_ci, &missing) == -1 &&
+    CHECK(constant_window(names, M, pair_ci, &missing) == -1 &&
           missing && strcmp(missing, "bifemsh_l") == 0, "missing muscle named: %s", missing ? missing : "(none)");
 }
 
 TEST(coactivation_on_lumped_muscles)
 {
     /* planar18 (gait10dof18musc) lumps the paper's muscles: each pair falls back to its
-     * lumped muscles, here constant activations 0.05 (m + 1) as above. */
+     * lumped muscles, here with constant activations as above. */
     const char *names[] = {
         "hamstrings_r", "bifemsh_r", "glut_max_r", "iliopsoas_r", "rect_fem_r", "vasti_r", "gastroc_r",
         "soleus_r", "tib_ant_r", "hamstrings_l", "bifemsh_l", "glut_max_l", "iliopsoas_l", "rect_fem_l",
         "vasti_l", "gastroc_l", "soleus_l", "tib_ant_l",
     };
-    enum { M = 18, N = 40 };
-    static double act[N * M];
-    for (int i = 0; i < N; i++)
-        for (int m = 0; m < M; m++) act[i * M + m] = 0.05 * (m + 1);
+    enum { M = 18 };
     double pair_ci[GS_CI_NPAIRS];
     const char *missing = "x";
-    CHECK(gs_ci_pairs_window(names, M, act, NULL, 0, N - 1, pair_ci, &missing) == 0 && !missing, "all found");
+    CHECK(constant_window(names, M, pair_ci, &missing) == 0 && !missing, "all found");
     /* by hand: right side vasti (m = 5) against hamstrings (0), bifemsh (1); tib_ant (8)
      * against soleus (7), gastroc (6) */
-    double a = 0.05, c[9];
-    for (int m = 0; m < 9; m++) c[m] = a * (m + 1);
+    double c[9];
+    for (int m = 0; m < 9; m++) c[m] = constant_activation(m);
 #define CI2(x, y) (200.0 * fmin(x, y) / ((x) + (y)))
     double want_bf = 0.5 * (CI2(c[5], c[0]) + CI2(c[5], c[1])), want_st = CI2(c[5], c[0]);
     double want_sol = CI2(c[8], c[7]), want_gas = CI2(c[8], c[6]);
@@ -221,7 +231,7 @@ TEST(coactivation_on_lumped_muscles)
     CHECK_NEAR(gs_ci_group_mean(pair_ci, GS_CI_TIBANT_GASTROCNEMIUS, 'r'), want_gas, 1e-12, "tib_ant-gastroc");
     CHECK_NEAR(gs_ci_region_mean(pair_ci, GS_CI_SHANK, 'r'), 0.5 * (want_sol + want_gas), 1e-12, "shank");
     names[15] = "gastrocnemius_l"; /* neither med_gas_l nor gastroc_l: refused, the paper's name given */
-    CHECK(gs_ci_pairs_window(names, M, act, NULL, 0, N - 1, pair_ci, &missing) == -1 &&
+    CHECK(constant_window(names, M, pair_ci, &missing) == -1 &&
           missing && strcmp(missing, "med_gas_l") == 0, "missing muscle named: %s", missing ? missing : "(none)");
 }
 
