@@ -66,6 +66,8 @@ int gs_eval_aggregate(const gs_trial_result *const *trials, int n, gs_eval_cell 
     c->fall_time = STAT(fall_time);
     c->r_track = STAT(r_track_mean);
     c->walked = STAT(walked);
+    c->speed = STAT(speed);
+    c->mean_sq_activation = STAT(mean_sq_activation);
     c->ci_thigh = STAT(ci_thigh[2]);
     c->ci_shank = STAT(ci_shank[2]);
     for (int g = 0; g < GS_CI_GROUP_COUNT; g++)

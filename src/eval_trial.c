@@ -260,6 +260,9 @@ static void measures(const gs_trial_spec *s, const recording *R, gs_trial_result
     const gs_model *m = s->model;
     int n = R->n;
     r->r_track_mean = n ? r_track_sum / n : NAN;
+    double sq = 0;
+    for (size_t i = 0; i < (size_t)n * m->nmuscle; i++) sq += R->act[i] * R->act[i];
+    r->mean_sq_activation = n ? sq / n : NAN;
     /* RMS per joint coordinate (Table 1) */
     double *sim = malloc(sizeof(double) * (size_t)(n + 1) * (r->njoint + 1));
     double *ref = malloc(sizeof(double) * (size_t)(n + 1) * (r->njoint + 1));
@@ -380,6 +383,7 @@ int gs_eval_trial(const gs_trial_spec *s, gs_trial_result *r, char *err, size_t 
     gs_gait_config cfg;
     gs_gait_config_default(&cfg);
     cfg.episode_s = s->duration + 1.0; /* the trial, not the task, decides when to stop */
+    cfg.reference_obs = s->policy->obs_size == gs_gait_obs_size(m) + gs_gait_reference_obs_size(m);
     char spec[64];
     if (s->scenario == GS_SCENARIO_SLIPPERY) snprintf(spec, sizeof spec, "slippery:%.17g", s->condition);
     else if (s->scenario == GS_SCENARIO_UNEVEN) snprintf(spec, sizeof spec, "uneven:%.17g", s->condition);
@@ -494,7 +498,11 @@ int gs_eval_trial(const gs_trial_spec *s, gs_trial_result *r, char *err, size_t 
         r->fall_mu = fc->ncontact ? gs_terrain_mu(&terrain, fc->cop[0], fc->cop[2])
                                   : gs_terrain_mu(&terrain, pelvis.p[0], pelvis.p[2]);
     }
-    if (R.n > 0 && s->ref->forward >= 0) r->walked = R.q[(size_t)(R.n - 1) * m->ncoord + s->ref->forward] - x0;
+    r->speed = NAN;
+    if (R.n > 0 && s->ref->forward >= 0) {
+        r->walked = R.q[(size_t)(R.n - 1) * m->ncoord + s->ref->forward] - x0;
+        if (R.n > 1) r->speed = r->walked / ((R.n - 1) * dt_ctrl);
+    }
     measures(s, &R, r, r_track_sum);
     if (s->record && make_tables(m, &R, r)) {
         snprintf(err, errsz, "trial: out of memory for the recording");

@@ -57,6 +57,40 @@ void gs_agent_free(gs_agent *a)
     memset(a, 0, sizeof *a);
 }
 
+static int same_but_inputs(const gs_mlp_arch *a, const gs_mlp_arch *b)
+{
+    if (a->n_layers != b->n_layers || a->hidden != b->hidden || a->sizes[0] < b->sizes[0]) return 0;
+    for (int l = 1; l <= a->n_layers; l++)
+        if (a->sizes[l] != b->sizes[l]) return 0;
+    return 1;
+}
+
+static void copy_mlp_widened(gs_mlp *dst, const gs_mlp *src)
+{
+    const gs_mlp_arch *a = &dst->arch;
+    int nin = a->sizes[0], nin_src = src->arch.sizes[0];
+    for (int r = 0; r < a->sizes[1]; r++) {
+        memcpy(dst->w[0] + (size_t)r * nin, src->w[0] + (size_t)r * nin_src, (size_t)nin_src * sizeof(float));
+        memset(dst->w[0] + (size_t)r * nin + nin_src, 0, (size_t)(nin - nin_src) * sizeof(float));
+    }
+    for (int l = 0; l < a->n_layers; l++) {
+        size_t nw = (size_t)a->sizes[l + 1] * a->sizes[l];
+        if (l > 0) memcpy(dst->w[l], src->w[l], nw * sizeof(float));
+        memcpy(dst->b[l], src->b[l], (size_t)a->sizes[l + 1] * sizeof(float));
+    }
+}
+
+int gs_agent_copy_widened(gs_agent *dst, const gs_agent *src)
+{
+    if (!same_but_inputs(&dst->pi_arch, &src->pi_arch) || !same_but_inputs(&dst->v_arch, &src->v_arch) ||
+        dst->pi_arch.sizes[0] != dst->v_arch.sizes[0])
+        return -1;
+    copy_mlp_widened(&dst->pi, &src->pi);
+    copy_mlp_widened(&dst->v, &src->v);
+    memcpy(dst->log_std, src->log_std, (size_t)dst->pi_arch.sizes[dst->pi_arch.n_layers] * sizeof(float));
+    return 0;
+}
+
 /* one dimension's term of the log-probability, with its scale 1 / std */
 static inline float logp_term(float mean, float log_std, float inv_std, float act)
 {

@@ -73,6 +73,9 @@ int gs_objective_preset(gs_objective *o, const char *name)
         o->w_stiff = P[i].ws;
         for (int k = 0; k < 3; k++) o->stiff_target[k] = P[i].target;
         o->unit = GS_STIFFNESS_NM_PER_DEG;
+        o->act_scale = 1.0;
+        for (int k = 0; k < 3; k++) o->stiff_scale[k] = 1.0;
+        o->stiff_tolerance = 1.0;
         o->mu_lo = P[i].mu_lo;
         o->mu_hi = P[i].mu_hi;
         return 0;
@@ -119,6 +122,13 @@ int gs_gait_obs_size(const gs_model *m)
     return L.nroot_rot + (L.planar ? 1 + 2 : 6) + 1 + 2 * L.njoint + 2 * d + 2 * d;
 }
 
+int gs_gait_reference_obs_size(const gs_model *m)
+{
+    layout L;
+    find_layout(m, &L, NULL);
+    return 2 + (L.planar ? 1 : 2);
+}
+
 int gs_gait_action_size(const gs_model *m) { return m->nmuscle + m->nactuator; }
 
 const char *gs_gait_obs_name(const gs_model *m, int i, char *buf, size_t n)
@@ -143,6 +153,9 @@ const char *gs_gait_obs_name(const gs_model *m, int i, char *buf, size_t n)
     if (i < 2 * d) { snprintf(buf, n, "grf_%c_%c", i < d ? 'r' : 'l', axes[i % d]); return buf; }
     i -= 2 * d;
     if (i < 2 * d) { snprintf(buf, n, "cop_%c_%c", i < d ? 'r' : 'l', axes[i % d]); return buf; }
+    i -= 2 * d;
+    static const char *const reference_names[] = {"ref_phase_sin", "ref_phase_cos", "com_lag_x", "com_lag_z"};
+    if (i < 2 + (L.planar ? 1 : 2)) { snprintf(buf, n, "%s", reference_names[i]); return buf; }
     snprintf(buf, n, "?");
     return buf;
 }
@@ -221,6 +234,17 @@ static void write_obs(gait *g, float *obs)
         for (int i = 0; i < d; i++) obs[n++] = (float)(grf[f][i] / g->weight);
     for (int f = 0; f < 2; f++)
         for (int i = 0; i < d; i++) obs[n++] = (float)cop[f][i];
+    if (!g->cfg.reference_obs) return;
+    double phase = 2.0 * M_PI * gs_reference_phase(g->ref, g->t_ref0 + g->t);
+    obs[n++] = (float)sin(phase);
+    obs[n++] = (float)cos(phase);
+    double com[3], com_ref[3];
+    reference_at(g, g->t);
+    gs_kin_forward(m, g->kin_ref, g->q_ref);
+    gs_kin_com(m, k, com);
+    gs_kin_com(m, g->kin_ref, com_ref);
+    obs[n++] = (float)(com_ref[0] - com[0]);
+    if (!g->planar) obs[n++] = (float)(com_ref[2] - com[2]);
 }
 
 /* ---- reward ---- */
@@ -277,7 +301,7 @@ static void compute_reward(gait *g, gs_gait_reward *r)
         sa += a * a;
     }
     g->stats.sum_sq_activation += sa;
-    r->r_act = exp(-sa);
+    r->r_act = exp(-sa / o->act_scale);
     r->r_stiff = 0.0;
     if (o->w_stiff > 0) {
         double s2 = 0, K[6];
@@ -288,7 +312,7 @@ static void compute_reward(gait *g, gs_gait_reward *r)
         for (int j = 0; j < n; j++) {
             int k = which[j];
             g->last_stiffness[k] = stiffness_in_unit(g, K[j]);
-            double e = o->stiff_target[k % 3] - g->last_stiffness[k];
+            double e = (o->stiff_target[k % 3] - o->stiff_scale[k % 3] * g->last_stiffness[k]) / o->stiff_tolerance;
             s2 += e * e;
         }
         r->r_stiff = exp(-s2);
@@ -466,7 +490,7 @@ gs_env *gs_env_gait_create(const gs_model *m, const gs_reference *r, const gs_ga
     find_layout(m, &L, g->joints);
     g->nroot = L.nroot; g->nroot_rot = L.nroot_rot; g->planar = L.planar; g->njoint = L.njoint;
     memcpy(g->root_rot, L.root_rot, sizeof g->root_rot);
-    env->obs_size = gs_gait_obs_size(m);
+    env->obs_size = gs_gait_obs_size(m) + (c->reference_obs ? gs_gait_reference_obs_size(m) : 0);
     env->action_size = gs_gait_action_size(m);
     for (int k = 0; k < 6; k++) g->stiff_coord[k] = gs_model_coord(m, STIFFNESS_COORDS[k]);
     g->weight = m->total_mass * 9.80665;

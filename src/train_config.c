@@ -12,8 +12,9 @@
 #include <unistd.h>
 
 const char *const gs_train_keys[] = {
-    "task", "model", "reference", "objective", "weights", "stiffness_target", "stiffness_unit", "friction",
-    "episode_s", "substeps", "fall_height", "terrain", "init", "envs", "steps_per_env", "updates", "seed",
+    "task", "model", "reference", "objective", "weights", "stiffness_target", "stiffness_unit",
+    "activation_scale", "stiffness_scale", "stiffness_tolerance", "friction", "episode_s", "substeps",
+    "fall_height", "reference_obs", "terrain", "init", "envs", "steps_per_env", "updates", "seed",
     "threads", "checkpoint_every", "hidden", "activation", "init_log_std", "lr", "lr_schedule", "epochs",
     "minibatch", "gamma", "lambda", "clip", "value_clip", "vf_coef", "ent_coef", "target_kl",
     "max_grad_norm", "normalise_obs", NULL,
@@ -208,6 +209,8 @@ static int same_objective(const gs_objective *a, const gs_objective *b)
 {
     return a->w_track == b->w_track && a->w_act == b->w_act && a->w_stiff == b->w_stiff &&
            !memcmp(a->stiff_target, b->stiff_target, sizeof a->stiff_target) && a->unit == b->unit &&
+           a->act_scale == b->act_scale && !memcmp(a->stiff_scale, b->stiff_scale, sizeof a->stiff_scale) &&
+           a->stiff_tolerance == b->stiff_tolerance &&
            a->mu_lo == b->mu_lo && a->mu_hi == b->mu_hi;
 }
 
@@ -229,6 +232,11 @@ static int apply_objective_keys(const gs_train_conf *c, gs_objective *o, char *e
         else if (!strcmp(e->value, "rad")) o->unit = GS_STIFFNESS_NM_PER_RAD;
         else return bad(e, err, errsz, "deg (N m/deg) or rad (N m/rad)");
     }
+    if ((e = find_entry(c, "activation_scale")) && to_double(e, 1e-6, 1e6, &o->act_scale, err, errsz)) return -1;
+    if ((e = find_entry(c, "stiffness_scale")) && to_list(e, 1, 3, 1e-6, 1e6, o->stiff_scale, err, errsz) < 0)
+        return -1;
+    if ((e = find_entry(c, "stiffness_tolerance")) && to_double(e, 1e-6, 1e6, &o->stiff_tolerance, err, errsz))
+        return -1;
     if ((e = find_entry(c, "friction"))) {
         if (to_list(e, 1, 2, 0.0, 10.0, v, err, errsz) < 0) return -1;
         if (v[1] < v[0]) return bad(e, err, errsz, "mu or lo,hi with lo <= hi");
@@ -333,6 +341,7 @@ int gs_train_resolve(const gs_train_conf *c, gs_train_settings *s, char *err, si
     if ((e = find_entry(c, "episode_s")) && to_double(e, 1e-3, 1e6, &s->gait.episode_s, err, errsz)) return -1;
     if ((e = find_entry(c, "substeps")) && to_int(e, 1, 100000, &s->gait.substeps, err, errsz)) return -1;
     if ((e = find_entry(c, "fall_height")) && to_double(e, -10, 10, &s->gait.fall_height, err, errsz)) return -1;
+    if ((e = find_entry(c, "reference_obs")) && to_int(e, 0, 1, &s->gait.reference_obs, err, errsz)) return -1;
     if ((e = find_entry(c, "terrain"))) {
         gs_terrain t;
         char why[256];
@@ -384,9 +393,12 @@ int gs_train_write_config(const gs_train_settings *s, const char *path, char *er
         put_list(f, "weights", w, 3);
         put_list(f, "stiffness_target", o->stiff_target, 3);
         fprintf(f, "stiffness_unit = %s\n", o->unit == GS_STIFFNESS_NM_PER_DEG ? "deg" : "rad");
+        fprintf(f, "activation_scale = %.17g\n", o->act_scale);
+        put_list(f, "stiffness_scale", o->stiff_scale, 3);
+        fprintf(f, "stiffness_tolerance = %.17g\n", o->stiff_tolerance);
         put_list(f, "friction", mu, 2);
-        fprintf(f, "episode_s = %.17g\nsubsteps = %d\nfall_height = %.17g\nterrain = %s\n", s->gait.episode_s,
-                s->gait.substeps, s->gait.fall_height, s->gait.terrain);
+        fprintf(f, "episode_s = %.17g\nsubsteps = %d\nfall_height = %.17g\nreference_obs = %d\nterrain = %s\n",
+                s->gait.episode_s, s->gait.substeps, s->gait.fall_height, s->gait.reference_obs, s->gait.terrain);
     }
     if (*s->init) fprintf(f, "init = %s\n", s->init);
     fprintf(f, "envs = %d\nsteps_per_env = %d\nupdates = %d\nseed = %llu\nthreads = %d\ncheckpoint_every = %d\n",

@@ -48,6 +48,12 @@ static gs_env **make_envs(gs_train *t, int n, char *err, size_t errsz)
     return envs;
 }
 
+/* Observation entries this task adds to the paper's (the reference inputs), 0 if none. */
+static int reference_inputs(const gs_train *t)
+{
+    return t->model && t->s.gait.reference_obs ? gs_gait_reference_obs_size(t->model) : 0;
+}
+
 /* A stand-in environment of the right sizes, so a trainer can hold a checkpoint that is
  * only read for its parameters. */
 static void stub_reset(gs_env *env, uint64_t seed, float *obs) { memset(obs, 0, (size_t)env->obs_size * sizeof *obs); }
@@ -69,30 +75,43 @@ static gs_env *stub_create(const char *name, int obs_size, int action_size)
 }
 
 /* Fine-tuning: the parameters (networks and log std) and the observation normaliser of the
- * checkpoint at path go into p; p keeps its fresh Adam moments, counters and RNG streams. */
-static int load_init(gs_ppo *p, const char *path, char *err, size_t errsz)
+ * checkpoint at path go into p; p keeps its fresh Adam moments, counters and RNG streams.
+ * The checkpoint may lack the last `extra_inputs` observation entries of this task (a
+ * controller trained without the reference inputs): their weights start at zero and their
+ * statistics at mean 0, variance 1, so the controller starts as it was. */
+static int load_init(gs_ppo *p, const char *path, int extra_inputs, char *err, size_t errsz)
 {
     gs_ppo_config c;
-    if (gs_checkpoint_read_config(path, &c, err, errsz)) return -1;
+    gs_policy_checkpoint head;
+    if (gs_checkpoint_read_config(path, &c, err, errsz) ||
+        gs_checkpoint_load_policy(path, NULL, 0, p->action_size, &head, err, errsz))
+        return -1;
+    int obs = head.obs_size;
+    gs_policy_checkpoint_free(&head);
+    if (obs != p->obs_size && obs != p->obs_size - extra_inputs) {
+        snprintf(err, errsz, "%s: the controller observes %d values, this task %d", path, obs, p->obs_size);
+        return -1;
+    }
     gs_env **stubs = calloc((size_t)c.n_envs, sizeof *stubs);
     if (!stubs) {
         snprintf(err, errsz, "out of memory");
         return -1;
     }
-    for (int e = 0; e < c.n_envs; e++) stubs[e] = stub_create(c.env, p->obs_size, p->action_size);
+    for (int e = 0; e < c.n_envs; e++) stubs[e] = stub_create(c.env, obs, p->action_size);
     gs_ppo *q = gs_ppo_create(&c, stubs, 1, err, errsz);
     free(stubs);
     if (!q) return -1;
     int rc = gs_checkpoint_load(q, path, err, errsz);
-    if (!rc && (q->agent.n_params != p->agent.n_params || q->norm.n != p->norm.n)) {
+    if (!rc && gs_agent_copy_widened(&p->agent, &q->agent)) {
         snprintf(err, errsz, "%s: wrong architecture for this task", path);
         rc = -1;
     }
     if (!rc) {
-        memcpy(p->agent.params, q->agent.params, p->agent.n_params * sizeof *p->agent.params);
         p->norm.count = q->norm.count;
-        memcpy(p->norm.mean, q->norm.mean, (size_t)p->norm.n * sizeof *p->norm.mean);
-        memcpy(p->norm.m2, q->norm.m2, (size_t)p->norm.n * sizeof *p->norm.m2);
+        for (int i = 0; i < p->norm.n; i++) {
+            p->norm.mean[i] = i < obs ? q->norm.mean[i] : 0.0;
+            p->norm.m2[i] = i < obs ? q->norm.m2[i] : q->norm.count;
+        }
         p->norm.clip = q->norm.clip;
         p->norm.frozen = q->norm.frozen;
     }
@@ -237,7 +256,7 @@ gs_train *gs_train_open(const gs_train_settings *s, const char *run_dir, int res
     if (resume) {
         if (gs_checkpoint_load(t->ppo, t->ckpt, err, errsz)) goto fail;
         t->ckpt_update = t->ppo->update;
-    } else if (*s->init && load_init(t->ppo, s->init, err, errsz)) {
+    } else if (*s->init && load_init(t->ppo, s->init, reference_inputs(t), err, errsz)) {
         goto fail;
     }
     if (gs_train_write_config(&t->s, t->config, err, errsz)) goto fail;

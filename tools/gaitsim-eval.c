@@ -636,7 +636,8 @@ static int write_trials_csv(const run_state *S)
     if (!f) return -1;
     fputs("controller,condition,trial,seed,survived,fall_time,cause,fall_pelvis_height,fall_mu,walked,t_ref0,"
           "r_track,ci_thigh,ci_shank,ci_thigh_r,ci_thigh_l,ci_shank_r,ci_shank_l,stiffness_hip,stiffness_knee,"
-          "stiffness_ankle,foot_angle_hs,margin_hs,mos_hs,heel_strikes_r,heel_strikes_l,cycles,cycle_time", f);
+          "stiffness_ankle,foot_angle_hs,margin_hs,mos_hs,heel_strikes_r,heel_strikes_l,cycles,cycle_time,speed,"
+          "mean_sq_activation", f);
     const gs_trial_result *r0 = &S->res[S->first_ok];
     for (int jj = 0; jj < r0->njoint; jj++) fprintf(f, ",rms_deg_%s", m->coords[r0->joint[jj]].name);
     fputc('\n', f);
@@ -656,6 +657,8 @@ static int write_trials_csv(const run_state *S)
         for (size_t q = 0; q < sizeof v / sizeof v[0]; q++) csv_number(f, v[q]);
         fprintf(f, ",%d,%d,%d", r->nhs[0], r->nhs[1], r->ncycle);
         csv_number(f, r->cycle_time);
+        csv_number(f, r->speed);
+        csv_number(f, r->mean_sq_activation);
         for (int jj = 0; jj < r->njoint; jj++) csv_number(f, r->rms_deg[jj]);
         fputc('\n', f);
     }
@@ -691,7 +694,9 @@ static void json_cell(FILE *f, const gs_model *m, const gs_trial_result *r0, con
     fputs("},\n      ", f);
     json_stat(f, "fall_time_s", &e->fall_time); fputs(", ", f);
     json_stat(f, "r_track", &e->r_track); fputs(", ", f);
-    json_stat(f, "walked_m", &e->walked); fputs(",\n      ", f);
+    json_stat(f, "walked_m", &e->walked); fputs(", ", f);
+    json_stat(f, "speed_m_s", &e->speed); fputs(",\n      ", f);
+    json_stat(f, "mean_sq_activation", &e->mean_sq_activation); fputs(", ", f);
     json_stat(f, "ci_thigh", &e->ci_thigh); fputs(", ", f);
     json_stat(f, "ci_shank", &e->ci_shank); fputs(",\n      \"ci_group\": {", f);
     for (int g = 0; g < GS_CI_GROUP_COUNT; g++) {
@@ -744,6 +749,7 @@ typedef struct {
 
 static const measure_field anova_fields[] = {
     {"r_track", offsetof(gs_trial_result, r_track_mean)},
+    {"mean_sq_activation", offsetof(gs_trial_result, mean_sq_activation)},
     {"ci_thigh", offsetof(gs_trial_result, ci_thigh) + 2 * sizeof(double)},
     {"ci_shank", offsetof(gs_trial_result, ci_shank) + 2 * sizeof(double)},
     {"foot_angle_hs", offsetof(gs_trial_result, foot_angle_hs)},
@@ -986,12 +992,20 @@ static int scenario_mode(run_options *o)
         gs_model_free(m);
         return 1;
     }
-    for (int c = 0; c < o->nctrl; c++)
-        if (gs_checkpoint_load_policy(o->ctrl[c].path, "gait", gs_gait_obs_size(m), gs_gait_action_size(m),
-                                      &o->ctrl[c].pol, err, sizeof err)) {
+    for (int c = 0; c < o->nctrl; c++) {
+        gs_policy_checkpoint *pol = &o->ctrl[c].pol;
+        if (gs_checkpoint_load_policy(o->ctrl[c].path, "gait", 0, gs_gait_action_size(m), pol, err, sizeof err)) {
             fprintf(stderr, "gaitsim-eval: --policy %s: %s\n", o->ctrl[c].name, err);
             goto out;
         }
+        int paper = gs_gait_obs_size(m), with_reference = paper + gs_gait_reference_obs_size(m);
+        if (pol->obs_size != paper && pol->obs_size != with_reference) {
+            fprintf(stderr, "gaitsim-eval: --policy %s: %s observes %d values; the gait task on %s has %d (%d with "
+                    "the reference inputs)\n", o->ctrl[c].name, o->ctrl[c].path, pol->obs_size, m->name, paper,
+                    with_reference);
+            goto out;
+        }
+    }
     if (gs_make_dirs(o->out_dir, err, sizeof err)) {
         fprintf(stderr, "gaitsim-eval: --out %s\n", err);
         goto out;

@@ -54,6 +54,8 @@ typedef struct {
     double fall_pelvis_height; /* pelvis origin above the ground under it at the fall (m) */
     double fall_mu;            /* friction under the most loaded foot at the fall (pelvis when none) */
     double walked;             /* forward distance of the pelvis (m) */
+    double speed;              /* walked over the time it took (m/s) */
+    double mean_sq_activation; /* mean over control steps of sum_i a_i^2 */
     double r_track_mean;       /* mean r_track over the control steps */
     int njoint;                /* joint coordinates (outside the root joint, unlocked) */
     int *joint;                /* (njoint) model coordinate indices */
@@ -109,7 +111,7 @@ typedef struct {
 typedef struct {
     int n, survived;            /* trials, trials without a fall */
     int causes[4];              /* trials by gs_fall_cause */
-    gs_eval_stat fall_time, r_track, walked, ci_thigh, ci_shank, ci_group[GS_CI_GROUP_COUNT];
+    gs_eval_stat fall_time, r_track, walked, speed, mean_sq_activation, ci_thigh, ci_shank, ci_group[GS_CI_GROUP_COUNT];
     gs_eval_stat stiffness[GS_EVAL_NSTIFF], foot_angle_hs, margin_hs, mos_hs, cycle_time;
     int njoint, nmuscle;
     double *rms_deg;            /* (njoint) mean over trials */

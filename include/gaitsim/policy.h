@@ -34,6 +34,12 @@ int gs_agent_init(gs_agent *a, int obs_size, int action_size, const int *hidden,
                   gs_activation act, float init_log_std, gs_rng *rng, char *err, size_t errsz);
 void gs_agent_free(gs_agent *a);
 
+/* Copies the parameters of src into dst, whose networks are src's except for more inputs
+ * (appended at the end of the observation): the first-layer weights of the added inputs
+ * are set to zero, so dst acts and values exactly as src until it learns to use them.
+ * Returns 0, or -1 when the shapes differ otherwise. */
+int gs_agent_copy_widened(gs_agent *dst, const gs_agent *src);
+
 /* log N(act; mean, diag(exp(log_std))^2), summed over n dimensions. */
 float gs_gaussian_logp(const float *mean, const float *log_std, const float *act, int n);
 /* Adds dlogp * d logp / d mean into dmean (n) and dlogp * d logp / d log_std into dlog_std:

@@ -14,6 +14,13 @@
  *   centre of pressure of each foot relative to the pelvis origin, in the pelvis frame (2 x 3; m)
  * Planar models have fewer: pelvis_tilt (1), angular 1 + linear 2, height, joints, and the
  * sagittal (x, y) parts of GRF and COP.
+ * With reference_obs set (not in the paper), the reference's clock and target follow:
+ *   sin and cos of 2 pi x the reference phase (2; phase = reference time / period, looped)
+ *   the reference mass centre minus the model's, in ground axes: forward x, and lateral z
+ *   in 3D (1 or 2; m)
+ * Without them the reward depends on two things the controller cannot observe (the clock
+ * of the looping reference and the forward position it has reached), so a small error of
+ * cadence or speed accumulates over a long walk unseen (docs/task.md, "Long walks").
  *
  * Action (100 for fullbody92): one excitation per muscle (clipped to [0, 1]), then one
  * position offset per coordinate actuator (rad): the PD target is the reference angle plus
@@ -29,7 +36,8 @@
  *   r_com = exp(-0.5 |dp_com|^2), the mass centre in ground against the looping reference;
  *   r_A = exp(-sum_i a_i^2) over the muscle activations;
  *   r_S = exp(-sum_k (S_target,k - S_k)^2) over hip flexion, knee and ankle of both legs,
- *         S the joint stiffness (gs_msk_joint_stiffness) in the configured unit.
+ *         S the joint stiffness (gs_msk_joint_stiffness) in the configured unit;
+ *   both with optional scales (gs_objective) that give them a gradient on a given model.
  *
  * Episodes start by reference state initialisation at a random phase of the cycle; the
  * controller's first action sets both the excitations and the activations; fibers start
@@ -52,6 +60,12 @@ typedef struct {
     double w_track, w_act, w_stiff;
     double stiff_target[3];      /* hip flexion, knee, ankle, in `unit` */
     gs_stiffness_unit unit;
+    /* Scales of r_A and r_S (1 in the paper; docs/task.md, "Learnable forms of r_A and r_S"):
+     * r_A = exp(-sum_i a_i^2 / act_scale),
+     * r_S = exp(-sum_k ((S_target,k - stiff_scale_k S_k) / stiff_tolerance)^2). */
+    double act_scale;
+    double stiff_scale[3];       /* hip flexion, knee, ankle */
+    double stiff_tolerance;
     double mu_lo, mu_hi;         /* friction per episode, uniform in [mu_lo, mu_hi] */
 } gs_objective;
 
@@ -64,6 +78,7 @@ typedef struct {
     double episode_s;        /* episode length in training (s); 2 */
     int substeps;            /* physics steps per control step; 10 (100 Hz at 1 ms) */
     double fall_height;      /* pelvis height above ground below which the model fell (m); 0.6 */
+    int reference_obs;       /* 1: the observation ends with the reference inputs (above); 0 */
     char terrain[64];        /* terrain spec (gs_terrain_parse); "flat" uses the objective's friction */
     gs_msk_options msk;
 } gs_gait_config;
@@ -101,10 +116,13 @@ typedef struct {
 gs_env *gs_env_gait_create(const gs_model *m, const gs_reference *r, const gs_gait_config *c,
                            char *err, size_t errsz);
 
-/* Sizes the task would have on m. */
+/* Sizes the task would have on m: the paper's observation, and the entries the reference
+ * inputs add to it (reference_obs). */
 int gs_gait_obs_size(const gs_model *m);
+int gs_gait_reference_obs_size(const gs_model *m);
 int gs_gait_action_size(const gs_model *m);
-/* Name of observation entry i / action entry i (for docs and tests); writes into buf. */
+/* Name of observation entry i / action entry i (for docs and tests); writes into buf.
+ * Entries past the paper's observation are the reference inputs. */
 const char *gs_gait_obs_name(const gs_model *m, int i, char *buf, size_t n);
 const char *gs_gait_action_name(const gs_model *m, int i, char *buf, size_t n);
 
