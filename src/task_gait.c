@@ -412,13 +412,14 @@ static gs_step_status gait_step(gs_env *env, const float *action, float *obs, fl
     return done_time ? GS_STEP_TRUNCATED : GS_STEP_CONTINUE;
 }
 
+void gs_gait_observe(gs_env *env, float *obs) { write_obs(env->data, obs); }
+
 void gs_gait_reward_now(gs_env *env, gs_gait_reward *out)
 {
-    gait *g = env->data;
     float *obs = malloc((size_t)env->obs_size * sizeof *obs);
-    if (obs) write_obs(g, obs);
+    if (obs) gs_gait_observe(env, obs); /* compute_reward uses the state write_obs reads */
     free(obs);
-    compute_reward(g, out);
+    compute_reward(env->data, out);
 }
 
 void gs_gait_take_stats(gs_env *env, gs_gait_stats *into)

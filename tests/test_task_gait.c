@@ -3,6 +3,7 @@
 #include "gaitsim/task_gait.h"
 #include "gs_test.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -13,18 +14,23 @@ typedef struct {
     float *obs;
 } fixture;
 
-static int setup(fixture *f, const char *model, const char *ref)
+static int setup_with(fixture *f, const char *model, const char *ref, const gs_gait_config *c)
 {
     char err[512];
     memset(f, 0, sizeof *f);
     f->m = gs_model_load(model, NULL, err, sizeof err);
     if (f->m) f->r = gs_reference_load(ref, f->m, err, sizeof err);
-    gs_gait_config c;
-    gs_gait_config_default(&c);
-    if (f->r) f->env = gs_env_gait_create(f->m, f->r, &c, err, sizeof err);
+    if (f->r) f->env = gs_env_gait_create(f->m, f->r, c, err, sizeof err);
     if (!f->env) { printf("  %s\n", err); return -1; }
     f->obs = calloc((size_t)f->env->obs_size, sizeof *f->obs);
     return 0;
+}
+
+static int setup(fixture *f, const char *model, const char *ref)
+{
+    gs_gait_config c;
+    gs_gait_config_default(&c);
+    return setup_with(f, model, ref, &c);
 }
 
 static void teardown(fixture *f)
@@ -150,6 +156,103 @@ TEST(objective_presets_are_table_3)
     CHECK(gs_objective_preset(&o, "nonsense") == -1, "unknown preset");
 }
 
+/* The reference inputs: the paper's observation unchanged in front, then sin and cos of
+ * 2 pi t_ref / T and the reference mass centre minus the model's (zero on the reference
+ * frame; minus a forward shift of the body). */
+TEST(reference_inputs_carry_the_clock_and_the_mass_centre_lag)
+{
+    const char *models[2][2] = {{"models/planar18.osim", "data/walk_planar18.mot"},
+                                {"models/fullbody92.osim", "data/walk_fullbody92.mot"}};
+    for (int mi = 0; mi < 2; mi++) {
+        fixture paper, f;
+        gs_gait_config c;
+        gs_gait_config_default(&c);
+        c.reference_obs = 1;
+        if (setup(&paper, models[mi][0], models[mi][1]) < 0 || setup_with(&f, models[mi][0], models[mi][1], &c) < 0) {
+            CHECK(0, "setup");
+            return;
+        }
+        const gs_model *m = f.m;
+        int n0 = gs_gait_obs_size(m), nr = gs_gait_reference_obs_size(m);
+        CHECK(f.env->obs_size == n0 + nr && nr == (mi == 0 ? 3 : 4), "%s: %d + %d observations", m->name, n0, nr);
+        char buf[64];
+        CHECK(!strcmp(gs_gait_obs_name(m, n0, buf, sizeof buf), "ref_phase_sin"), "entry %d is %s", n0, buf);
+        CHECK(!strcmp(gs_gait_obs_name(m, n0 + 2, buf, sizeof buf), "com_lag_x"), "entry %d is %s", n0 + 2, buf);
+        double T = gs_reference_period(f.r);
+        for (int k = 0; k < 4; k++) {
+            double t = (0.1 + 0.3 * k) * T;
+            gs_gait_reset_at(paper.env, t, 0.8, paper.obs);
+            gs_gait_reset_at(f.env, t, 0.8, f.obs);
+            CHECK(!memcmp(paper.obs, f.obs, (size_t)n0 * sizeof *f.obs), "the paper's entries come first, unchanged");
+            CHECK_NEAR(f.obs[n0], sin(2 * M_PI * t / T), 1e-6, "sin of the phase at %.3f s", t);
+            CHECK_NEAR(f.obs[n0 + 1], cos(2 * M_PI * t / T), 1e-6, "cos of the phase at %.3f s", t);
+            for (int i = n0 + 2; i < n0 + nr; i++) CHECK_NEAR(f.obs[i], 0.0, 1e-6, "no lag on the reference frame");
+        }
+        /* the body 0.25 m ahead of the reference: the lag is -0.25 m forward, 0 sideways */
+        gs_sim *sim = gs_msk_sim(gs_gait_msk(f.env));
+        double *q = calloc((size_t)m->ncoord, sizeof *q), *qd = calloc((size_t)m->ncoord, sizeof *qd);
+        gs_sim_state(sim, q, qd);
+        q[f.r->forward] += 0.25;
+        gs_sim_reset(sim, q, qd);
+        gs_gait_observe(f.env, f.obs);
+        CHECK_NEAR(f.obs[n0 + 2], -0.25, 1e-6, "%s: forward lag of a body 0.25 m ahead", m->name);
+        if (nr == 4) CHECK_NEAR(f.obs[n0 + 3], 0.0, 1e-6, "no sideways lag");
+        /* one control step later the clock has advanced by 10 ms */
+        float *act = calloc((size_t)f.env->action_size, sizeof *act), rew;
+        double t0 = 0.7 * T;
+        gs_gait_reset_at(f.env, t0, 0.8, f.obs);
+        f.env->step(f.env, act, f.obs, &rew);
+        CHECK_NEAR(f.obs[n0], sin(2 * M_PI * (t0 + 0.01) / T), 1e-6, "sin of the phase after one step");
+        CHECK_NEAR(f.obs[n0 + 1], cos(2 * M_PI * (t0 + 0.01) / T), 1e-6, "cos of the phase after one step");
+        free(act); free(q); free(qd);
+        teardown(&paper);
+        teardown(&f);
+    }
+}
+
+/* r_A = exp(-sum a^2 / act_scale); r_S = exp(-sum ((S_t - s S) / tol)^2), so that scale
+ * and tolerance 2 with target 1 N m/deg give exactly the paper's form with target 0.5
+ * (planar18's joints are about that stiff, so the paper's form is not 0 there). */
+TEST(reward_scales_of_act_and_stiffness)
+{
+    gs_gait_config c[3];
+    for (int i = 0; i < 3; i++) {
+        gs_gait_config_default(&c[i]);
+        gs_objective_preset(&c[i].objective, "STIF1");
+        for (int k = 0; k < 3; k++) c[i].objective.stiff_target[k] = 0.5;
+    }
+    c[1].objective.act_scale = 4.0;
+    c[2].objective.act_scale = 4.0;
+    for (int k = 0; k < 3; k++) {
+        c[2].objective.stiff_scale[k] = 2.0;
+        c[2].objective.stiff_target[k] = 1.0;
+    }
+    c[2].objective.stiff_tolerance = 2.0;
+    fixture f[3];
+    gs_gait_reward r[3];
+    float *act = NULL, rew;
+    for (int i = 0; i < 3; i++) {
+        if (setup_with(&f[i], "models/planar18.osim", "data/walk_planar18.mot", &c[i]) < 0) { CHECK(0, "setup"); return; }
+        if (!act) {
+            act = calloc((size_t)f[i].env->action_size, sizeof *act);
+            for (int k = 0; k < f[i].env->action_size; k++) act[k] = 0.1f + 0.04f * (float)k;
+        }
+        gs_gait_reset_at(f[i].env, 0.4, 0.8, f[i].obs);
+        for (int s = 0; s < 3; s++) f[i].env->step(f[i].env, act, f[i].obs, &rew);
+        gs_gait_reward_now(f[i].env, &r[i]);
+    }
+    double sa = 0;
+    gs_muscles *mus = gs_msk_muscles(gs_gait_msk(f[1].env));
+    for (int i = 0; i < f[1].m->nmuscle; i++) sa += gs_muscles_activation(mus, i) * gs_muscles_activation(mus, i);
+    CHECK(sa > 0.5, "muscles are active (sum a^2 %.3f)", sa);
+    CHECK_NEAR(r[0].r_act, exp(-sa), 1e-12, "paper's r_A");
+    CHECK_NEAR(r[1].r_act, exp(-sa / 4.0), 1e-12, "r_A with act_scale 4");
+    CHECK(r[0].r_stiff > 1e-6 && r[0].r_stiff < 1.0, "r_S is informative here (%.3g)", r[0].r_stiff);
+    CHECK_NEAR(r[2].r_stiff, r[0].r_stiff, 1e-12, "scale and tolerance 2, target 1 = paper's form, target 0.5");
+    free(act);
+    for (int i = 0; i < 3; i++) teardown(&f[i]);
+}
+
 /* A planar18 walk with no muscle activity collapses: the fall is detected, reported as
  * terminated, and each reward stays within [0, 1]. Friction per episode stays in range. */
 TEST(a_passive_walk_falls_and_terminates)
@@ -183,5 +286,7 @@ int main(void)
     RUN(reward_terms_follow_the_paper_formulas);
     RUN(objective_presets_are_table_3);
     RUN(a_passive_walk_falls_and_terminates);
+    RUN(reference_inputs_carry_the_clock_and_the_mass_centre_lag);
+    RUN(reward_scales_of_act_and_stiffness);
     return TEST_SUMMARY();
 }

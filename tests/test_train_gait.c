@@ -494,6 +494,51 @@ TEST(act_fine_tuning_lowers_squared_activations)
     free(states);
 }
 
+/* Fine-tuning a controller of the paper's observation into a task with the reference
+ * inputs: the widened networks act and value exactly as the checkpoint's on any state,
+ * whatever the added inputs hold. */
+TEST(init_widens_a_controller_to_the_reference_inputs)
+{
+    char start[300], dir_a[256], dir_b[256], err[2048];
+    path_in(start, sizeof start, "learn/checkpoint.bin");
+    path_in(dir_a, sizeof dir_a, "init_paper");
+    path_in(dir_b, sizeof dir_b, "init_reference");
+    gs_train_settings sa, sb;
+    if (small_settings(&sa, 4, 10, "64,64", NULL, NULL) || small_settings(&sb, 4, 10, "64,64", "reference_obs", "1")) {
+        CHECK(0, "settings");
+        return;
+    }
+    snprintf(sa.init, sizeof sa.init, "%s", start);
+    snprintf(sb.init, sizeof sb.init, "%s", start);
+    gs_train *a = gs_train_open(&sa, dir_a, 0, err, sizeof err);
+    CHECK(a, "%s", err);
+    gs_train *b = a ? gs_train_open(&sb, dir_b, 0, err, sizeof err) : NULL;
+    CHECK(b, "%s", err);
+    if (!a || !b) { gs_train_close(a); return; }
+    gs_ppo *pa = gs_train_ppo(a), *pb = gs_train_ppo(b);
+    int D = pa->obs_size, E = pb->obs_size - D, A = pa->action_size;
+    CHECK(E == 3, "planar18 adds 3 reference inputs (%d)", E);
+    gs_rng rng;
+    gs_rng_seed(&rng, 5, 0);
+    double worst = 0;
+    for (int k = 0; k < 16; k++) {
+        float raw[D + E], xa[D], xb[D + E], mean_a[A], v_a;
+        for (int i = 0; i < D + E; i++) raw[i] = (float)(3.0 * gs_rng_normal(&rng));
+        gs_normaliser_apply(&pa->norm, raw, xa, 1);
+        gs_normaliser_apply(&pb->norm, raw, xb, 1);
+        memcpy(mean_a, gs_mlp_forward(&pa->agent.pi, &pa->pi_cache, xa, 1), sizeof mean_a);
+        v_a = gs_mlp_forward(&pa->agent.v, &pa->v_cache, xa, 1)[0];
+        const float *mean_b = gs_mlp_forward(&pb->agent.pi, &pb->pi_cache, xb, 1);
+        for (int i = 0; i < A; i++) worst = fmax(worst, fabs(mean_a[i] - mean_b[i]));
+        worst = fmax(worst, fabs(v_a - gs_mlp_forward(&pb->agent.v, &pb->v_cache, xb, 1)[0]));
+    }
+    printf("  widened controller vs the checkpoint's over 16 random states: max |difference| %.3g\n", worst);
+    CHECK(worst < 1e-6, "the widened networks differ by %.3g", worst);
+    CHECK(!memcmp(pa->agent.log_std, pb->agent.log_std, (size_t)A * sizeof(float)), "log std kept");
+    gs_train_close(a);
+    gs_train_close(b);
+}
+
 /* gaitsim-train --lcm into a log file: one TRAIN message per update with the reward
  * components by name, and the selected environment's states, at most 50 per simulated s. */
 TEST(training_streams_progress_and_one_environment)
@@ -549,6 +594,7 @@ int main(void)
     RUN(resume_from_a_mid_run_checkpoint_is_bitwise_identical);
     RUN(short_planar18_run_raises_r_track);
     RUN(act_fine_tuning_lowers_squared_activations);
+    RUN(init_widens_a_controller_to_the_reference_inputs);
     RUN(training_streams_progress_and_one_environment);
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);

@@ -143,6 +143,9 @@ gs_msk *gs_gait_msk(gs_env *env);
  * instead of a random phase); writes the observation. */
 void gs_gait_reset_at(gs_env *env, double t_ref, double mu, float *obs);
 
+/* Observation of the env's current state (obs_size floats), as a step would write it. */
+void gs_gait_observe(gs_env *env, float *obs);
+
 /* Reward components at the env's current state against the reference at its current time. */
 void gs_gait_reward_now(gs_env *env, gs_gait_reward *out);
 
