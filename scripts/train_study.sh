@@ -1,0 +1,75 @@
+#!/bin/sh
+# The seven controllers of the paper's experiment from scratch (docs/training.md, "The
+# study's controllers"; data/controllers/README.md has what each shipped one cost):
+#   stage1    standard, 1 s episodes (64 envs x 100 steps), MLP 256-128, lr 3e-4, seed 1
+#   stage2    standard, the paper's 2 s episodes (64 x 200), from stage1, seed 3
+#   standard  8 s episodes (32 x 800) with the reference inputs (reference_obs = 1: the
+#             phase of the reference and the mass-centre lag), from stage2, lr 2e-4, seed 11
+#   ACT, STIF0-3, ACT-random: Table 3's objectives fine-tuned from standard (16 x 800,
+#             lr 1e-4), with r_A and r_S scaled onto this model by the rule below
+# The scaling rule (docs/task.md, "Learnable forms of r_A and r_S"), from a flat-ground
+# evaluation of the standard controller (10 trials x 20 s):
+#   activation_scale = the standard's mean sum_i a_i^2, so r_A = exp(-1) at the standard;
+#   stiffness_scale  = 8.0 / the standard's mean stiffness per joint (N m/deg), so the
+#                      standard's hip, knee and ankle count as the paper's ACT knee, 8.0;
+#   stiffness_tolerance = 12 (paper N m/deg), so r_S has a gradient from every target.
+# Every stage resumes where it stopped (gaitsim-train --resume) when rerun, and prints its
+# wall time. Usage: scripts/train_study.sh [MODEL] [RUN_DIR]; environment THREADS (all
+# cores), STAGE1_UPDATES (700), STAGE2_UPDATES (1242), STANDARD_UPDATES (250),
+# FINE_TUNE_UPDATES (150).
+set -e
+MODEL=${1:-planar18}
+RUN=${2:-runs/study_$MODEL}
+THREADS=${THREADS:-$(nproc)}
+BIN=${BIN:-build}
+OSIM=models/$MODEL.osim
+mkdir -p "$RUN/controllers"
+
+now() { date +%s; }
+# train NAME UPDATES ARGS...: a fresh run into RUN/NAME, or the rest of an interrupted one
+train() {
+    name=$1 updates=$2; shift 2
+    t0=$(now)
+    if [ -f "$RUN/$name/checkpoint.bin" ]; then
+        "$BIN/gaitsim-train" --resume "$RUN/$name" --updates "$updates" --threads "$THREADS" > "$RUN/$name.log" 2>&1
+    else
+        "$BIN/gaitsim-train" --model "$OSIM" --out "$RUN/$name" --updates "$updates" --threads "$THREADS" "$@" \
+            > "$RUN/$name.log" 2>&1
+    fi
+    tail -n 1 "$RUN/$name.log"
+    echo "== $name: $(( $(now) - t0 )) s wall this time ($(tail -n 1 "$RUN/$name/progress.csv" | cut -d, -f2) samples)"
+}
+
+train stage1 "${STAGE1_UPDATES:-700}" --envs 64 --steps-per-env 100 --hidden 256,128 --lr 3e-4 \
+    --checkpoint-every 20 --seed 1
+train stage2 "${STAGE2_UPDATES:-1242}" --init "$RUN/stage1/checkpoint.bin" --envs 64 --steps-per-env 200 \
+    --lr 3e-4 --checkpoint-every 10 --seed 3
+train standard "${STANDARD_UPDATES:-250}" --init "$RUN/stage2/checkpoint.bin" --reference-obs 1 --episode-s 8 \
+    --envs 32 --steps-per-env 800 --lr 2e-4 --checkpoint-every 5 --seed 11
+cp "$RUN/standard/checkpoint.bin" "$RUN/controllers/${MODEL}_standard.ckpt"
+
+# the scaling rule: the standard controller's own activations and stiffness on flat ground
+"$BIN/gaitsim-eval" --model "$OSIM" --policy "standard=$RUN/controllers/${MODEL}_standard.ckpt" --scenario flat \
+    --trials 10 --duration 20 --threads "$THREADS" --out "$RUN/standard_flat" > "$RUN/standard_flat.log" 2>&1
+# mean of the named columns of trials.csv over the trials where they are finite
+column_means() {
+    awk -F, -v want="$*" 'NR == 1 { n = split(want, w, " "); for (i = 1; i <= NF; i++) col[$i] = i; next }
+        { for (k = 1; k <= n; k++) { v = $(col[w[k]]); if (v != "nan") { s[k] += v; c[k]++ } } }
+        END { for (k = 1; k <= n; k++) printf "%s%.6g", (k > 1 ? " " : ""), s[k] / c[k]; print "" }' \
+        "$RUN/standard_flat/trials.csv"
+}
+set -- $(column_means mean_sq_activation stiffness_hip stiffness_knee stiffness_ankle)
+ACT_SCALE=$1
+STIFF_SCALE=$(awk -v h="$2" -v k="$3" -v a="$4" 'BEGIN { printf "%.6g,%.6g,%.6g", 8 / h, 8 / k, 8 / a }')
+echo "== scaling rule: activation_scale $ACT_SCALE (the standard's sum a^2), stiffness_scale $STIFF_SCALE" \
+    "(8 N m/deg over its hip, knee, ankle stiffness $2, $3, $4 N m/deg)"
+SCALES="--activation-scale $ACT_SCALE --stiffness-scale $STIFF_SCALE --stiffness-tolerance 12"
+
+seed=21
+for o in ACT STIF0 STIF1 STIF2 STIF3 ACT-random; do
+    train "$o" "${FINE_TUNE_UPDATES:-150}" --objective "$o" $SCALES --init "$RUN/standard/checkpoint.bin" \
+        --reference-obs 1 --episode-s 8 --envs 16 --steps-per-env 800 --lr 1e-4 --checkpoint-every 5 --seed $seed
+    cp "$RUN/$o/checkpoint.bin" "$RUN/controllers/${MODEL}_$o.ckpt"
+    seed=$((seed + 1))
+done
+echo "train_study.sh: the seven controllers are in $RUN/controllers/"
