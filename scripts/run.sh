@@ -3,8 +3,8 @@
 #   1. a look at the paper's model (gaitsim-info);
 #   2. a 1 s muscle-driven simulation of it from the reference walk, written for OpenSim;
 #   3. a few PPO updates of the gait task on planar18 (the small model), to show training;
-#   4. the shipped controllers (data/controllers/) walking onto slippery ground: the paper's
-#      survival table with its statistics, summary.json, trials.csv and figures.
+#   4. the paper's experiment (scripts/reproduce_paper.sh --quick) with the seven shipped
+#      controllers: flat, slippery and uneven ground, the tables, tests and figures.
 set -e
 OUT=${GAITSIM_RUN_DIR:-runs/make-run}
 rm -rf "$OUT"
@@ -21,15 +21,8 @@ echo "== 3. gaitsim-train: 3 PPO updates of the gait task on planar18 (16 envs x
 build/gaitsim-train --model models/planar18.osim --out "$OUT/train" --envs 16 --steps-per-env 50 \
     --updates 3 --hidden 64,64 --threads 2
 echo
-set -- data/controllers/planar18_*.ckpt
-if [ -f "$1" ]; then
-    POLICIES=""
-    for c in "$@"; do
-        name=$(basename "$c" .ckpt | sed 's/^planar18_//')
-        POLICIES="$POLICIES --policy $name=$c"
-    done
-    echo "== 4. gaitsim-eval: the shipped controllers on slippery ground (5 m at mu 0.8, then 0.20-0.40)"
-    build/gaitsim-eval --model models/planar18.osim $POLICIES --scenario slippery --trials 4 --duration 10 \
-        --threads 2 --seed 1 --out "$OUT/eval"
-    echo "wrote $OUT/eval/summary.json, trials.csv and the figures (*.svg)"
-fi
+echo "== 4. the paper's experiment on planar18 with the seven shipped controllers (data/controllers/), short:"
+echo "   4 flat trials, 4 slippery trials per friction, 2 uneven trials per height scale, 10 s each"
+OUT="$OUT/study" sh scripts/reproduce_paper.sh --quick planar18
+echo "The full experiment (20 / 100 / 10 trials of 20 s): scripts/reproduce_paper.sh; its committed"
+echo "tables and figures are results/planar18/report.md, discussed in docs/results.md."

@@ -3,10 +3,13 @@
 # study's controllers"; data/controllers/README.md has what each shipped one cost):
 #   stage1    standard, 1 s episodes (64 envs x 100 steps), MLP 256-128, lr 3e-4, seed 1
 #   stage2    standard, the paper's 2 s episodes (64 x 200), from stage1, seed 3
-#   standard  8 s episodes (32 x 800) with the reference inputs (reference_obs = 1: the
+#   stage3    8 s episodes (32 x 800) with the reference inputs (reference_obs = 1: the
 #             phase of the reference and the mass-centre lag), from stage2, lr 2e-4, seed 11
-#   ACT, STIF0-3, ACT-random: Table 3's objectives fine-tuned from standard (16 x 800,
-#             lr 1e-4), with r_A and r_S scaled onto this model by the rule below
+#   standard  the trials' 20 s episodes (16 x 2000), from stage3, lr 2e-4, seed 12: over 8 s
+#             episodes the controller learnt to catch up a lagging mass centre but overshot
+#             beyond 8 s, where it had never been (docs/training.md)
+#   ACT, STIF0-3, ACT-random: Table 3's objectives fine-tuned from standard (20 s episodes,
+#             8 x 2000, lr 1e-4), with r_A and r_S scaled onto this model by the rule below
 # The scaling rule (docs/task.md, "Learnable forms of r_A and r_S"), from a flat-ground
 # evaluation of the standard controller (10 trials x 20 s):
 #   activation_scale = the standard's mean sum_i a_i^2, so r_A = exp(-1) at the standard;
@@ -15,7 +18,7 @@
 #   stiffness_tolerance = 12 (paper N m/deg), so r_S has a gradient from every target.
 # Every stage resumes where it stopped (gaitsim-train --resume) when rerun, and prints its
 # wall time. Usage: scripts/train_study.sh [MODEL] [RUN_DIR]; environment THREADS (all
-# cores), STAGE1_UPDATES (700), STAGE2_UPDATES (1242), STANDARD_UPDATES (250),
+# cores), STAGE1_UPDATES (700), STAGE2_UPDATES (1242), STAGE3_UPDATES (73), STANDARD_UPDATES (250),
 # FINE_TUNE_UPDATES (150).
 set -e
 MODEL=${1:-planar18}
@@ -44,8 +47,10 @@ train stage1 "${STAGE1_UPDATES:-700}" --envs 64 --steps-per-env 100 --hidden 256
     --checkpoint-every 20 --seed 1
 train stage2 "${STAGE2_UPDATES:-1242}" --init "$RUN/stage1/checkpoint.bin" --envs 64 --steps-per-env 200 \
     --lr 3e-4 --checkpoint-every 10 --seed 3
-train standard "${STANDARD_UPDATES:-250}" --init "$RUN/stage2/checkpoint.bin" --reference-obs 1 --episode-s 8 \
+train stage3 "${STAGE3_UPDATES:-73}" --init "$RUN/stage2/checkpoint.bin" --reference-obs 1 --episode-s 8 \
     --envs 32 --steps-per-env 800 --lr 2e-4 --checkpoint-every 5 --seed 11
+train standard "${STANDARD_UPDATES:-250}" --init "$RUN/stage3/checkpoint.bin" --reference-obs 1 --episode-s 20 \
+    --envs 16 --steps-per-env 2000 --lr 2e-4 --checkpoint-every 3 --seed 12
 cp "$RUN/standard/checkpoint.bin" "$RUN/controllers/${MODEL}_standard.ckpt"
 
 # the scaling rule: the standard controller's own activations and stiffness on flat ground
@@ -68,7 +73,7 @@ SCALES="--activation-scale $ACT_SCALE --stiffness-scale $STIFF_SCALE --stiffness
 seed=21
 for o in ACT STIF0 STIF1 STIF2 STIF3 ACT-random; do
     train "$o" "${FINE_TUNE_UPDATES:-150}" --objective "$o" $SCALES --init "$RUN/standard/checkpoint.bin" \
-        --reference-obs 1 --episode-s 8 --envs 16 --steps-per-env 800 --lr 1e-4 --checkpoint-every 5 --seed $seed
+        --reference-obs 1 --episode-s 20 --envs 8 --steps-per-env 2000 --lr 1e-4 --checkpoint-every 5 --seed $seed
     cp "$RUN/$o/checkpoint.bin" "$RUN/controllers/${MODEL}_$o.ckpt"
     seed=$((seed + 1))
 done

@@ -449,6 +449,7 @@ int gs_eval_trial(const gs_trial_spec *s, gs_trial_result *r, char *err, size_t 
     r->fall_time = r->fall_pelvis_height = r->fall_mu = NAN;
     for (int i = 0; i < nstep; i++) {
         gs_policy_checkpoint_act(s->policy, &cache, obs, 1, scratch, act);
+        if (!s->clipped_mean) gs_gait_expected_action(m, s->policy->log_std, act);
         float reward;
         gs_step_status st = env->step(env, act, obs, &reward);
         double *q = R.q + (size_t)i * m->ncoord;

@@ -160,6 +160,16 @@ const char *gs_gait_obs_name(const gs_model *m, int i, char *buf, size_t n)
     return buf;
 }
 
+void gs_gait_expected_action(const gs_model *m, const float *log_std, float *action)
+{
+    for (int i = 0; i < m->nmuscle; i++) {
+        double mu = action[i], sd = exp(log_std[i]), a = -mu / sd, b = (1.0 - mu) / sd;
+        double Pa = 0.5 * erfc(-a / M_SQRT2), Pb = 0.5 * erfc(-b / M_SQRT2);
+        double pa = exp(-0.5 * a * a) / sqrt(2.0 * M_PI), pb = exp(-0.5 * b * b) / sqrt(2.0 * M_PI);
+        action[i] = (float)(mu * (Pb - Pa) + sd * (pa - pb) + (1.0 - Pb));
+    }
+}
+
 const char *gs_gait_action_name(const gs_model *m, int i, char *buf, size_t n)
 {
     if (i < m->nmuscle) snprintf(buf, n, "excitation_%s", m->muscles[i].name);

@@ -1,5 +1,6 @@
 /* test_task_gait.c: the gait task's reward terms against the paper's formulas, reference
  * state initialisation, the objective presets and the fall test. */
+#include "gaitsim/rng.h"
 #include "gaitsim/task_gait.h"
 #include "gs_test.h"
 
@@ -253,6 +254,43 @@ TEST(reward_scales_of_act_and_stiffness)
     for (int i = 0; i < 3; i++) teardown(&f[i]);
 }
 
+/* The deterministic action: E[clip(mu + sigma z, 0, 1)] against a Monte Carlo mean of
+ * the clipped samples (4e5 draws: standard error below 8e-4), clip(mu) as sigma -> 0, and
+ * the arm targets untouched. */
+TEST(expected_action_is_the_mean_of_the_clipped_gaussian)
+{
+    char err[256];
+    gs_model *m = gs_model_load("models/fullbody92.osim", NULL, err, sizeof err);
+    if (!m) { CHECK(0, "%s", err); return; }
+    int A = gs_gait_action_size(m);
+    float *act = calloc((size_t)A, sizeof *act), *log_std = calloc((size_t)A, sizeof *log_std);
+    const double mus[4] = {-0.3, 0.0, 0.4, 1.2}, sds[4] = {0.3, 0.5, 0.2, 0.4};
+    gs_rng rng;
+    gs_rng_seed(&rng, 7, 0);
+    double worst = 0;
+    for (int k = 0; k < 4; k++) {
+        for (int i = 0; i < A; i++) { act[i] = (float)mus[k]; log_std[i] = (float)log(sds[k]); }
+        gs_gait_expected_action(m, log_std, act);
+        double mc = 0;
+        const int N = 400000;
+        for (int n = 0; n < N; n++) {
+            double u = mus[k] + sds[k] * gs_rng_normal(&rng);
+            mc += (u < 0 ? 0 : u > 1 ? 1 : u) / N;
+        }
+        worst = fmax(worst, fabs(act[0] - mc));
+        CHECK_NEAR(act[0], mc, 3e-3, "mu %.1f sigma %.1f", mus[k], sds[k]);
+        CHECK(act[m->nmuscle - 1] == act[0], "every excitation alike");
+        CHECK(act[m->nmuscle] == (float)mus[k], "arm targets are not clipped");
+    }
+    printf("  E[clip(mu + sigma z)] vs Monte Carlo over 4 (mu, sigma): max |difference| %.2g\n", worst);
+    for (int i = 0; i < A; i++) { act[i] = 0.3f; log_std[i] = -12.0f; }
+    gs_gait_expected_action(m, log_std, act);
+    CHECK_NEAR(act[0], 0.3, 1e-6, "sigma -> 0 gives clip(mu)");
+    free(act);
+    free(log_std);
+    gs_model_free(m);
+}
+
 /* A planar18 walk with no muscle activity collapses: the fall is detected, reported as
  * terminated, and each reward stays within [0, 1]. Friction per episode stays in range. */
 TEST(a_passive_walk_falls_and_terminates)
@@ -288,5 +326,6 @@ int main(void)
     RUN(a_passive_walk_falls_and_terminates);
     RUN(reference_inputs_carry_the_clock_and_the_mass_centre_lag);
     RUN(reward_scales_of_act_and_stiffness);
+    RUN(expected_action_is_the_mean_of_the_clipped_gaussian);
     return TEST_SUMMARY();
 }

@@ -49,9 +49,11 @@ static const char usage_text[] =
     "               --scenario flat|slippery|uneven [--friction LIST] [--height-scale LIST]\n"
     "               [--trials N] [--duration S] [--seed S] [--threads T] --out DIR\n"
     "               [--record NAME:CONDITION:TRIAL] [--reference MOT] [--emg STO]\n"
-    "               [--stiffness-every K] [--alpha A]\n"
+    "               [--stiffness-every K] [--alpha A] [--clipped-mean]\n"
     "      Runs one of the paper's experiments on a set of controllers (checkpoints of the\n"
-    "      gait task on model M; each acts by its policy mean): flat (mu 0.8, or --friction),\n"
+    "      gait task on model M; each acts deterministically: its excitations are the mean\n"
+    "      of what its Gaussian policy delivers once clipped to [0, 1], or with\n"
+    "      --clipped-mean the policy mean clipped): flat (mu 0.8, or --friction),\n"
     "      slippery (5 m run-in at mu 0.8, then each mu of --friction, default\n"
     "      0.20,0.25,0.30,0.35,0.40, 100 trials), uneven (5 m flat, then Perlin terrain at\n"
     "      each --height-scale, default 0.01,0.02,0.03,0.04 m, 10 trials; flat: 10 trials).\n"
@@ -504,7 +506,7 @@ typedef struct {
     int nctrl;
     double cond[64];
     int ncond;
-    int trials, threads, stiffness_every;
+    int trials, threads, stiffness_every, clipped_mean;
     double duration, alpha;
     uint64_t seed;
     int rec_ctrl, rec_cond, rec_trial; /* the trial --record names, -1: none */
@@ -582,7 +584,7 @@ static void trial_job(void *ctx, int i)
     gs_trial_spec spec = {
         .model = S->m, .ref = S->ref, .policy = &o->ctrl[c].pol, .scenario = o->scenario,
         .condition = o->cond[j], .duration = o->duration, .seed = gs_eval_trial_seed(o->seed, j, k),
-        .stiffness_every = o->stiffness_every,
+        .stiffness_every = o->stiffness_every, .clipped_mean = o->clipped_mean,
         .record = c == o->rec_ctrl && j == o->rec_cond && k == o->rec_trial,
     };
     int rc = gs_eval_trial(&spec, &S->res[i], S->errs[i], sizeof S->errs[i]);
@@ -792,8 +794,10 @@ static int write_summary_json(const run_state *S, const gs_eval_cell *cells, con
     json_string(f, o->model_path);
     fputs(", \"reference\": ", f);
     json_string(f, o->ref_path);
-    fprintf(f, ", \"trials\": %d, \"duration_s\": %.17g, \"seed\": %llu, \"stiffness_every\": %d,\n \"condition_kind\": \"%s\", \"conditions\": [",
+    fprintf(f, ", \"trials\": %d, \"duration_s\": %.17g, \"seed\": %llu, \"stiffness_every\": %d,\n \"action\": \"%s\","
+            " \"condition_kind\": \"%s\", \"conditions\": [",
             o->trials, o->duration, (unsigned long long)o->seed, o->stiffness_every,
+            o->clipped_mean ? "clipped_mean" : "expected_excitation",
             o->scenario == GS_SCENARIO_UNEVEN ? "height_scale_m" : "friction");
     for (int j = 0; j < o->ncond; j++) fprintf(f, "%s%.17g", j ? ", " : "", o->cond[j]);
     fputs("],\n \"controllers\": [", f);
@@ -1171,6 +1175,11 @@ int main(int argc, char **argv)
         }
         if (strcmp(a, "--json") == 0) {
             json = 1;
+            continue;
+        }
+        if (strcmp(a, "--clipped-mean") == 0) {
+            o.clipped_mean = 1;
+            scenario_flags++;
             continue;
         }
         static const char *const with_value[] = {"--stats", "--alpha", "--model", "--reference", "--policy",

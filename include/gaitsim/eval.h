@@ -3,8 +3,9 @@
  * trial (docs/evaluation.md has the definitions and their sources).
  *
  * A trial is a pure function of its spec: the start phase of the reference and (uneven)
- * the terrain come from the seed alone, the controller acts deterministically (the policy
- * mean), so any trial can be rerun from its seed, on any thread.
+ * the terrain come from the seed alone, the controller acts deterministically (the mean
+ * excitation it delivers, gs_gait_expected_action), so any trial can be rerun from its
+ * seed, on any thread.
  *
  * Sampling: every measure is taken after each control step (100 Hz with the task's
  * defaults); joint stiffness every `stiffness_every` control steps (held between). */
@@ -37,6 +38,8 @@ typedef struct {
     uint64_t seed;       /* everything random in the trial comes from it */
     int stiffness_every; /* control steps between joint-stiffness samples (>= 1) */
     int record;          /* 1: keep the coordinate and muscle-state tables */
+    int clipped_mean;    /* 0: excitations are the mean the stochastic controller delivers
+                          * (gs_gait_expected_action); 1: the policy mean, clipped */
 } gs_trial_spec;
 
 /* Joint stiffness coordinates, the paper's three (both legs are averaged). */

@@ -121,6 +121,15 @@ gs_env *gs_env_gait_create(const gs_model *m, const gs_reference *r, const gs_ga
 int gs_gait_obs_size(const gs_model *m);
 int gs_gait_reference_obs_size(const gs_model *m);
 int gs_gait_action_size(const gs_model *m);
+/* The deterministic action of a Gaussian controller (mean mu, log standard deviation
+ * log_std per entry) on this task, in place: each excitation becomes the mean of what the
+ * trained, stochastic controller delivers, E[clip(mu + sigma z, 0, 1)] with z ~ N(0, 1),
+ *   mu (Phi(b) - Phi(a)) + sigma (phi(a) - phi(b)) + 1 - Phi(b),  a = -mu / sigma, b = (1 - mu) / sigma,
+ * and the arm targets (not clipped) stay mu. clip(mu) alone is a different controller when
+ * sigma is large: with sigma 0.3 an excitation whose mean is 0 delivers 0.12 in training
+ * (docs/task.md, "Long walks"). */
+void gs_gait_expected_action(const gs_model *m, const float *log_std, float *action);
+
 /* Name of observation entry i / action entry i (for docs and tests); writes into buf.
  * Entries past the paper's observation are the reference inputs. */
 const char *gs_gait_obs_name(const gs_model *m, int i, char *buf, size_t n);
