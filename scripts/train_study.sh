@@ -8,17 +8,17 @@
 #   standard  the trials' 20 s episodes (16 x 2000), from stage3, lr 2e-4, seed 12: over 8 s
 #             episodes the controller learnt to catch up a lagging mass centre but overshot
 #             beyond 8 s, where it had never been (docs/training.md)
-#   ACT, STIF0-3, ACT-random: Table 3's objectives fine-tuned from standard (20 s episodes,
-#             8 x 2000, lr 1e-4), with r_A and r_S scaled onto this model by the rule below
+#   ACT, STIF0-3, ACT-random: Table 3's objectives fine-tuned from standard (10 s episodes,
+#             16 x 1000, lr 2e-4), with r_A and r_S scaled onto this model by the rule below
 # The scaling rule (docs/task.md, "Learnable forms of r_A and r_S"), from a flat-ground
 # evaluation of the standard controller (10 trials x 20 s):
 #   activation_scale = the standard's mean sum_i a_i^2, so r_A = exp(-1) at the standard;
 #   stiffness_scale  = 8.0 / the standard's mean stiffness per joint (N m/deg), so the
 #                      standard's hip, knee and ankle count as the paper's ACT knee, 8.0;
-#   stiffness_tolerance = 12 (paper N m/deg), so r_S has a gradient from every target.
+#   stiffness_tolerance = 24 (paper N m/deg), so r_S has a gradient from every target.
 # Every stage resumes where it stopped (gaitsim-train --resume) when rerun, and prints its
 # wall time. Usage: scripts/train_study.sh [MODEL] [RUN_DIR]; environment THREADS (all
-# cores), STAGE1_UPDATES (700), STAGE2_UPDATES (1242), STAGE3_UPDATES (73), STANDARD_UPDATES (250),
+# cores), STAGE1_UPDATES (700), STAGE2_UPDATES (1242), STAGE3_UPDATES (73), STANDARD_UPDATES (135),
 # FINE_TUNE_UPDATES (150).
 set -e
 MODEL=${1:-planar18}
@@ -49,7 +49,7 @@ train stage2 "${STAGE2_UPDATES:-1242}" --init "$RUN/stage1/checkpoint.bin" --env
     --lr 3e-4 --checkpoint-every 10 --seed 3
 train stage3 "${STAGE3_UPDATES:-73}" --init "$RUN/stage2/checkpoint.bin" --reference-obs 1 --episode-s 8 \
     --envs 32 --steps-per-env 800 --lr 2e-4 --checkpoint-every 5 --seed 11
-train standard "${STANDARD_UPDATES:-250}" --init "$RUN/stage3/checkpoint.bin" --reference-obs 1 --episode-s 20 \
+train standard "${STANDARD_UPDATES:-135}" --init "$RUN/stage3/checkpoint.bin" --reference-obs 1 --episode-s 20 \
     --envs 16 --steps-per-env 2000 --lr 2e-4 --checkpoint-every 3 --seed 12
 cp "$RUN/standard/checkpoint.bin" "$RUN/controllers/${MODEL}_standard.ckpt"
 
@@ -68,12 +68,12 @@ ACT_SCALE=$1
 STIFF_SCALE=$(awk -v h="$2" -v k="$3" -v a="$4" 'BEGIN { printf "%.6g,%.6g,%.6g", 8 / h, 8 / k, 8 / a }')
 echo "== scaling rule: activation_scale $ACT_SCALE (the standard's sum a^2), stiffness_scale $STIFF_SCALE" \
     "(8 N m/deg over its hip, knee, ankle stiffness $2, $3, $4 N m/deg)"
-SCALES="--activation-scale $ACT_SCALE --stiffness-scale $STIFF_SCALE --stiffness-tolerance 12"
+SCALES="--activation-scale $ACT_SCALE --stiffness-scale $STIFF_SCALE --stiffness-tolerance 24"
 
 seed=21
 for o in ACT STIF0 STIF1 STIF2 STIF3 ACT-random; do
     train "$o" "${FINE_TUNE_UPDATES:-150}" --objective "$o" $SCALES --init "$RUN/standard/checkpoint.bin" \
-        --reference-obs 1 --episode-s 20 --envs 8 --steps-per-env 2000 --lr 1e-4 --checkpoint-every 5 --seed $seed
+        --reference-obs 1 --episode-s 10 --envs 16 --steps-per-env 1000 --lr 2e-4 --checkpoint-every 5 --seed $seed
     cp "$RUN/$o/checkpoint.bin" "$RUN/controllers/${MODEL}_$o.ckpt"
     seed=$((seed + 1))
 done

@@ -12,10 +12,11 @@
 static const char *const CONTROLLERS[] = {"standard", "ACT", "STIF0", "STIF1", "STIF2", "STIF3", "ACT-random"};
 #define NCONTROLLERS (int)(sizeof CONTROLLERS / sizeof CONTROLLERS[0])
 
-/* Lower bound of the mean r_track over a 10 s walk: far below what the controllers reach
- * (docs/results.md) and far above a walk that shuffles or drifts off the reference's
- * phase (about 0.75 for the first controller shipped, which stayed up but lost the phase). */
-#define MIN_R_TRACK 0.85
+/* Lower bound of the mean r_track over a 10 s walk: below what the shipped controllers
+ * reach (0.94-0.97 over 20 s, docs/results.md) and above a walk that stays up but slips
+ * off the reference's phase (0.85 over 10 s for the first controller shipped, whose phase
+ * drifted 0.05 s per second; docs/task.md, "Long walks"). */
+#define MIN_R_TRACK 0.9
 
 TEST(shipped_controllers_walk_10_s_on_flat_ground)
 {
