@@ -16,7 +16,8 @@
 #            (scripts/train_study.sh: resumable, all cores, each stage's time printed) in
 #            runs/study_<MODEL>/, and evaluate those instead of the shipped ones
 #   --quick  4 / 4 / 2 trials of 10 s instead of 20 / 100 / 10 of 20 s (make run uses it)
-# Environment: THREADS (all cores), OUT (results/<MODEL>), SEED (1).
+# Environment: THREADS (all cores), OUT (results/<MODEL>), SEED (1), CONTROLLERS (the
+# folder of the checkpoints; data/controllers, or runs/study_<MODEL>/controllers with --train).
 set -e
 TRAIN=0
 QUICK=0
@@ -25,7 +26,7 @@ for a in "$@"; do
     case "$a" in
     --train) TRAIN=1 ;;
     --quick) QUICK=1 ;;
-    -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
     -*) echo "reproduce_paper.sh: unknown option $a (see --help)" >&2; exit 2 ;;
     *) MODEL=$a ;;
     esac
@@ -41,9 +42,9 @@ now() { date +%s; }
 T_ALL=$(now)
 if [ $TRAIN = 1 ]; then
     sh scripts/train_study.sh "$MODEL" "runs/study_$MODEL"
-    CTRL_DIR="runs/study_$MODEL/controllers"
+    CTRL_DIR=${CONTROLLERS:-runs/study_$MODEL/controllers}
 else
-    CTRL_DIR=data/controllers
+    CTRL_DIR=${CONTROLLERS:-data/controllers}
 fi
 
 ALL="standard ACT STIF0 STIF1 STIF2 STIF3 ACT-random"
