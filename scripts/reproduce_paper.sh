@@ -69,8 +69,13 @@ run_stage() { # name, then the command; prints its wall time, keeps its output i
     name=$1; shift
     t0=$(now)
     echo "== $name"
-    "$@" > "$OUT/$name.txt" 2>&1 || { cat "$OUT/$name.txt" >&2; echo "reproduce_paper.sh: $name failed" >&2; exit 1; }
-    grep -v '^\[' "$OUT/$name.txt" | grep -v 'ETA' | sed -n '1,60p'
+    # the tools' progress bars redraw with carriage returns: keep the text, not the bars
+    status=0
+    "$@" > "$OUT/$name.raw" 2>&1 || status=$?
+    tr '\r' '\n' < "$OUT/$name.raw" | grep -v '^\[' > "$OUT/$name.txt"
+    rm -f "$OUT/$name.raw"
+    [ $status = 0 ] || { cat "$OUT/$name.txt" >&2; echo "reproduce_paper.sh: $name failed ($status)" >&2; exit 1; }
+    sed -n '1,60p' "$OUT/$name.txt"
     echo "   $name: $(( $(now) - t0 )) s wall"
 }
 
