@@ -211,6 +211,9 @@ static void write_obs(gait *g, float *obs)
     gs_sim_state(sim, g->q, g->qdot);
     gs_kin_forward(m, k, g->q);
     gs_kin_partials(m, k);
+    /* the reference at the same time, for the reference inputs and for compute_reward */
+    reference_at(g, g->t);
+    gs_kin_forward(m, g->kin_ref, g->q_ref);
     const gs_pose *P = &k->body[0];
     double w[3] = {0, 0, 0}, v[3] = {0, 0, 0};
     for (int c = m->joints[0].coord_begin; c < m->joints[0].coord_begin + g->nroot; c++) {
@@ -249,8 +252,6 @@ static void write_obs(gait *g, float *obs)
     obs[n++] = (float)sin(phase);
     obs[n++] = (float)cos(phase);
     double com[3], com_ref[3];
-    reference_at(g, g->t);
-    gs_kin_forward(m, g->kin_ref, g->q_ref);
     gs_kin_com(m, k, com);
     gs_kin_com(m, g->kin_ref, com_ref);
     obs[n++] = (float)(com_ref[0] - com[0]);
@@ -278,8 +279,8 @@ static void compute_reward(gait *g, gs_gait_reward *r)
 {
     const gs_model *m = g->m;
     const gs_objective *o = &g->cfg.objective;
-    /* g->q, g->qdot and g->kin hold the current state (write_obs ran first). */
-    reference_at(g, g->t);
+    /* g->q, g->qdot and g->kin hold the current state, g->q_ref, g->qdot_ref and
+     * g->kin_ref the reference at g->t (write_obs ran first). */
     double sp = 0, sv = 0;
     for (int i = 0; i < g->njoint; i++) {
         int c = g->joints[i];
@@ -287,7 +288,6 @@ static void compute_reward(gait *g, gs_gait_reward *r)
         sp += dq * dq;
         sv += dv * dv;
     }
-    gs_kin_forward(m, g->kin_ref, g->q_ref);
     double pe[GS_EE_COUNT][3], pe_ref[GS_EE_COUNT][3], se = 0, com[3], com_ref[3];
     int present[GS_EE_COUNT];
     end_effectors(m, g->kin, pe, present);
