@@ -676,6 +676,56 @@ static void read_path(build *B, xmlNode *mn, gs_muscle *mu)
         }
 }
 
+/* A Millard2012EquilibriumMuscle's own properties (gs_millard_props), each with OpenSim
+ * 4.6's default (Millard2012EquilibriumMuscle, ActiveForceLengthCurve, ForceVelocityCurve,
+ * FiberForceLengthCurve and TendonForceLengthCurve::constructProperties); the optional
+ * curve properties stay NaN when absent. */
+static void read_millard_properties(build *B, xmlNode *n, gs_muscle *mu)
+{
+    loader *L = &B->L;
+    gs_millard_props *p = &mu->millard;
+    xmlNode *afl = child(n, "ActiveForceLengthCurve"), *fv = child(n, "ForceVelocityCurve");
+    xmlNode *fpe = child(n, "FiberForceLengthCurve"), *fse = child(n, "TendonForceLengthCurve");
+    struct { xmlNode *at; const char *tag; double *dst; double dflt; } fields[] = {
+        {n, "activation_time_constant", &p->activation_time_constant, 0.010},
+        {n, "deactivation_time_constant", &p->deactivation_time_constant, 0.040},
+        {n, "minimum_activation", &p->minimum_activation, 0.01},
+        {n, "default_activation", &p->default_activation, 0.05},
+        {n, "fiber_damping", &p->fiber_damping, 0.1},
+        {afl, "min_norm_active_fiber_length", &p->afl_min_norm_length, 0.47 - 0.0259},
+        {afl, "transition_norm_fiber_length", &p->afl_transition_norm_length, 0.73},
+        {afl, "max_norm_active_fiber_length", &p->afl_max_norm_length, 1.8123},
+        {afl, "shallow_ascending_slope", &p->afl_shallow_slope, 0.8616},
+        {afl, "minimum_value", &p->afl_min_value, 0.1},
+        {fv, "concentric_slope_at_vmax", &p->fv_conc_slope_vmax, 0.0},
+        {fv, "concentric_slope_near_vmax", &p->fv_conc_slope_near, 0.25},
+        {fv, "isometric_slope", &p->fv_iso_slope, 5.0},
+        {fv, "eccentric_slope_at_vmax", &p->fv_ecc_slope_vmax, 0.0},
+        {fv, "eccentric_slope_near_vmax", &p->fv_ecc_slope_near, 0.15},
+        {fv, "max_eccentric_velocity_force_multiplier", &p->fv_ecc_force_max, 1.4},
+        {fv, "concentric_curviness", &p->fv_conc_curviness, 0.6},
+        {fv, "eccentric_curviness", &p->fv_ecc_curviness, 0.9},
+        {fpe, "strain_at_zero_force", &p->fpe_strain_zero, 0.0},
+        {fpe, "strain_at_one_norm_force", &p->fpe_strain_iso, 0.7},
+        {fpe, "stiffness_at_low_force", &p->fpe_k_low, NAN},
+        {fpe, "stiffness_at_one_norm_force", &p->fpe_k_iso, NAN},
+        {fpe, "curviness", &p->fpe_curviness, NAN},
+        {fse, "strain_at_one_norm_force", &p->fse_strain_iso, 0.049},
+        {fse, "stiffness_at_one_norm_force", &p->fse_k_iso, NAN},
+        {fse, "norm_force_at_toe_end", &p->fse_f_toe, NAN},
+        {fse, "curviness", &p->fse_curviness, NAN},
+    };
+    for (size_t i = 0; i < sizeof fields / sizeof fields[0] && !L->failed; i++) {
+        *fields[i].dst = fields[i].dflt;
+        if (!fields[i].at) continue;
+        get_vec(L, fields[i].at, fields[i].tag, fields[i].dst, 1, 0);
+        if (!L->failed && child(fields[i].at, fields[i].tag) && !isfinite(*fields[i].dst))
+            fail(L, child(fields[i].at, fields[i].tag), "muscle \"%s\": <%s> must be finite", mu->name, fields[i].tag);
+    }
+    p->ignore_tendon_compliance = get_bool(n, "ignore_tendon_compliance", 0);
+    p->ignore_activation_dynamics = get_bool(n, "ignore_activation_dynamics", 0);
+}
+
 static void read_muscle(build *B, xmlNode *n, gs_muscle_type type)
 {
     gs_model *m = B->m;
@@ -715,6 +765,8 @@ static void read_muscle(build *B, xmlNode *n, gs_muscle_type type)
         get_vec(L, child(n, "TendonForceLengthCurve"), "strain_at_one_norm_force", &mu->FmaxTendonStrain, 1, 0);
         get_vec(L, child(n, "FiberForceLengthCurve"), "strain_at_one_norm_force", &mu->FmaxMuscleStrain, 1, 0);
         get_vec(L, child(n, "ForceVelocityCurve"), "max_eccentric_velocity_force_multiplier", &mu->Flen, 1, 0);
+        read_millard_properties(B, n, mu);
+        if (L->failed) return;
     }
     if (!(mu->max_isometric_force > 0) || !(mu->optimal_fiber_length > 0) || !(mu->tendon_slack_length > 0)) {
         fail(L, n, "muscle \"%s\": max_isometric_force, optimal_fiber_length and tendon_slack_length must be > 0", mu->name);

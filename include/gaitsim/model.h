@@ -107,8 +107,30 @@ typedef struct {
     int loc_coord[3];      /* moving: coordinate of each component (-1: constant fn) */
 } gs_path_point;
 
+/* A Millard2012EquilibriumMuscle's own properties, with OpenSim 4.6's defaults where the
+ * file gives none. The optional curve properties (fpe_k_low, fpe_k_iso, fpe_curviness;
+ * fse_k_iso, fse_f_toe, fse_curviness) are NaN when absent: OpenSim then computes them
+ * (FiberForceLengthCurve, TendonForceLengthCurve::ensureCurveUpToDate). */
+typedef struct {
+    double activation_time_constant, deactivation_time_constant; /* s */
+    double minimum_activation, default_activation;
+    double fiber_damping;
+    int ignore_tendon_compliance, ignore_activation_dynamics;
+    /* ActiveForceLengthCurve */
+    double afl_min_norm_length, afl_transition_norm_length, afl_max_norm_length;
+    double afl_shallow_slope, afl_min_value;
+    /* ForceVelocityCurve */
+    double fv_conc_slope_vmax, fv_conc_slope_near, fv_iso_slope, fv_ecc_slope_vmax, fv_ecc_slope_near;
+    double fv_ecc_force_max, fv_conc_curviness, fv_ecc_curviness;
+    /* FiberForceLengthCurve */
+    double fpe_strain_zero, fpe_strain_iso, fpe_k_low, fpe_k_iso, fpe_curviness;
+    /* TendonForceLengthCurve */
+    double fse_strain_iso, fse_k_iso, fse_f_toe, fse_curviness;
+} gs_millard_props;
+
 /* Thelen 2003 parameters as OpenSim's Thelen2003Muscle names them. A Millard2012
- * muscle is read into the same fields (see docs/models.md for the mapping). */
+ * muscle is read into the same fields (see docs/models.md for the mapping), and its own
+ * properties into `millard`. */
 typedef struct {
     char name[GS_NAME_MAX];
     gs_muscle_type type;            /* as written in the file */
@@ -129,6 +151,7 @@ typedef struct {
     double maximum_pennation_angle; /* rad */
     double minimum_activation;
     double default_activation;
+    gs_millard_props millard;       /* GS_MUSCLE_MILLARD2012 only */
     int point_begin, npoint;        /* path points [begin, begin+n) in model->points */
     int crossed_begin, ncrossed;    /* coordinates it crosses: model->crossed_coords[begin..] */
 } gs_muscle;
