@@ -67,6 +67,7 @@ static void joint_parent_frame(const gs_model *m, const gs_kin *k, const gs_join
 void gs_kin_forward(const gs_model *m, gs_kin *k, const double *q)
 {
     if (q != k->q) memcpy(k->q, q, (size_t)m->ncoord * sizeof *q);
+    gs_coupler_apply(m, k->q);
     for (int b = 0; b < m->nbody; b++) {
         const gs_joint *j = &m->joints[b];
         double RGF[9], pGF[3], RFM[9], pFM[3] = {0, 0, 0}, Rk[9];

@@ -671,8 +671,10 @@ static void read_path(build *B, xmlNode *mn, gs_muscle *mu)
     xmlNode *wraps = child(child(gp, "PathWrapSet"), "objects");
     for (xmlNode *w = wraps ? wraps->children : NULL; w; w = w->next)
         if (is_elem(w, NULL)) {
-            if (!B->nwrapped++) { B->first_wrap = w; snprintf(B->first_wrapped, GS_NAME_MAX, "%s", mu->name); }
-            break;
+            if (!mu->nwrap++ && !B->nwrapped++) {
+                B->first_wrap = w;
+                snprintf(B->first_wrapped, GS_NAME_MAX, "%s", mu->name);
+            }
         }
 }
 
@@ -870,6 +872,40 @@ static void read_end_effectors(build *B, const xmlNode *model)
     }
 }
 
+/* ConstraintSet: each enforced CoordinateCouplerConstraint becomes a gs_coupler (one
+ * independent coordinate); other constraints are warned about in check_unsupported. */
+static void read_constraints(build *B, const xmlNode *model)
+{
+    gs_model *m = B->m;
+    xmlNode *objs = objects_of(model, "ConstraintSet");
+    for (xmlNode *n = objs ? objs->children : NULL; n && !B->L.failed; n = n->next) {
+        if (!is_elem(n, "CoordinateCouplerConstraint") || !get_bool(n, "isEnforced", 1)) continue;
+        gs_coupler c;
+        memset(&c, 0, sizeof c);
+        attr_name(n, c.name);
+        char ind[256], dep[256];
+        text_of(n, "independent_coordinate_names", ind, sizeof ind);
+        text_of(n, "dependent_coordinate_name", dep, sizeof dep);
+        if (strchr(ind, ' ')) {
+            fail(&B->L, n, "CoordinateCouplerConstraint \"%s\": one independent coordinate expected, found \"%s\"",
+                 c.name, ind);
+            return;
+        }
+        c.independent = coordinate_ref(B, n, ind);
+        c.dependent = c.independent >= 0 ? coordinate_ref(B, n, dep) : -1;
+        if (c.dependent < 0) return;
+        xmlNode *fn = find_function(child(n, "coupled_coordinates_function"));
+        if (!fn) {
+            fail(&B->L, n, "CoordinateCouplerConstraint \"%s\": <coupled_coordinates_function> needs a function", c.name);
+            return;
+        }
+        if (read_function(&B->L, fn, &c.fn) < 0) return;
+        c.scale_factor = get_num(&B->L, n, "scale_factor", 1.0);
+        m->couplers = realloc(m->couplers, (size_t)(m->ncoupler + 1) * sizeof *m->couplers);
+        m->couplers[m->ncoupler++] = c;
+    }
+}
+
 static void check_unsupported(build *B, const xmlNode *model)
 {
     if (B->nwrapped)
@@ -877,7 +913,7 @@ static void check_unsupported(build *B, const xmlNode *model)
              "their lengths differ from OpenSim's", B->nwrapped, B->nwrapped == 1 ? "" : "s", B->first_wrapped);
     xmlNode *objs = objects_of(model, "ConstraintSet");
     for (xmlNode *n = objs ? objs->children : NULL; n; n = n->next)
-        if (is_elem(n, NULL)) {
+        if (is_elem(n, NULL) && !(is_elem(n, "CoordinateCouplerConstraint") && get_bool(n, "isEnforced", 1))) {
             warn(&B->L, n, "constraint <%s> is not supported and is ignored", (const char *)n->name);
             break;
         }
@@ -903,6 +939,16 @@ static void find_crossed_coords(gs_model *m)
                 all &= moves[pt->body];
                 drives_point |= pt->coord == c || pt->loc_coord[0] == c || pt->loc_coord[1] == c || pt->loc_coord[2] == c;
             }
+            for (int k = 0; k < m->ncoupler; k++)
+                if (m->couplers[k].independent == c) {
+                    const unsigned char *dm = &m->coord_moves_body[(size_t)m->couplers[k].dependent * m->nbody];
+                    int dsome = 0, dall = 1;
+                    for (int p = mu->point_begin; p < mu->point_begin + mu->npoint; p++) {
+                        dsome |= dm[m->points[p].body];
+                        dall &= dm[m->points[p].body];
+                    }
+                    some |= dsome && !dall;
+                }
             if ((some && !all) || drives_point) m->crossed_coords[total++] = c;
         }
         mu->ncrossed = total - mu->crossed_begin;
@@ -969,6 +1015,7 @@ gs_model *gs_model_load(const char *path, const gs_load_options *opt, char *err,
         if (!B.L.failed) read_forces(&B, model);
         if (!B.L.failed) read_contacts(&B, model);
         if (!B.L.failed) read_end_effectors(&B, model);
+        if (!B.L.failed) read_constraints(&B, model);
         if (!B.L.failed) check_unsupported(&B, model);
         if (!B.L.failed && m->nbody == 0) fail(&B.L, model, "the model has no bodies");
     }
@@ -1003,6 +1050,8 @@ void gs_model_free(gs_model *m)
         for (int k = 0; k < 6; k++) free_function(&m->joints[j].axes[k].fn);
     for (int p = 0; p < m->npoint; p++)
         for (int k = 0; k < 3; k++) free_function(&m->points[p].loc_fn[k]);
+    for (int c = 0; c < m->ncoupler; c++) free_function(&m->couplers[c].fn);
+    free(m->couplers);
     free(m->bodies); free(m->joints); free(m->coords); free(m->muscles); free(m->points);
     free(m->spheres); free(m->actuators); free(m->coord_moves_body); free(m->crossed_coords);
     free(m);

@@ -114,6 +114,9 @@ static void muscle_length_gradient(const gs_model *m, const gs_kin *k, int mus, 
             if (moves[bodies[s_]]) s += gs_v3_dot(w, T[s_]) + gs_v3_dot(v0, F[s_]);
         grad[c] += s;
     }
+    /* A coupled coordinate moves with its independent one (chain rule). */
+    for (int i = 0; i < m->ncoupler; i++)
+        grad[m->couplers[i].independent] += grad[m->couplers[i].dependent] * gs_coupler_slope(m, i, k->q);
 }
 
 void gs_path_moment_arms(const gs_model *m, gs_kin *k)

@@ -152,6 +152,7 @@ typedef struct {
     double minimum_activation;
     double default_activation;
     gs_millard_props millard;       /* GS_MUSCLE_MILLARD2012 only */
+    int nwrap;                      /* PathWraps of its path (not yet applied: see docs/models.md) */
     int point_begin, npoint;        /* path points [begin, begin+n) in model->points */
     int crossed_begin, ncrossed;    /* coordinates it crosses: model->crossed_coords[begin..] */
 } gs_muscle;
@@ -169,6 +170,16 @@ typedef struct {
     double optimal_force; /* N m per unit control */
     double min_control, max_control;
 } gs_coord_actuator;
+
+/* A CoordinateCouplerConstraint: coordinate `dependent` = scale_factor * fn(q[independent]),
+ * imposed by construction (gs_kin_forward sets it; moment arms about `independent` include
+ * its effect through d(dependent)/d(independent), as OpenSim's computeMomentArm does). */
+typedef struct {
+    char name[GS_NAME_MAX];
+    int dependent, independent; /* coordinate indices */
+    gs_function fn;
+    double scale_factor;
+} gs_coupler;
 
 /* Named end-effector points, used by the tracking reward. body -1 when absent. */
 typedef enum { GS_EE_HEAD, GS_EE_HAND_R, GS_EE_HAND_L, GS_EE_FOOT_R, GS_EE_FOOT_L, GS_EE_COUNT } gs_end_effector_id;
@@ -189,6 +200,7 @@ typedef struct gs_model {
     int npoint;    gs_path_point *points;
     int nsphere;   gs_contact_sphere *spheres;
     int nactuator; gs_coord_actuator *actuators;
+    int ncoupler;  gs_coupler *couplers;
     gs_end_effector end_effectors[GS_EE_COUNT];
     unsigned char *coord_moves_body; /* ncoord x nbody: 1 if coordinate c moves body b */
     int *crossed_coords;  /* per muscle, the coordinates that can change its length: those that
@@ -211,5 +223,10 @@ int gs_model_body(const gs_model *m, const char *name);   /* index or -1 */
 int gs_model_coord(const gs_model *m, const char *name);  /* index or -1 */
 int gs_model_muscle(const gs_model *m, const char *name); /* index or -1 */
 int gs_model_ndof(const gs_model *m);                     /* unlocked coordinates */
+
+/* Coupled coordinates: q[dependent] of every coupler from its independent coordinate. */
+void gs_coupler_apply(const gs_model *m, double *q);
+/* d q[dependent] / d q[independent] of coupler i at q. */
+double gs_coupler_slope(const gs_model *m, int i, const double *q);
 
 #endif
