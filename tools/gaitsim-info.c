@@ -11,6 +11,7 @@
  * its tendon force, and the joint stiffness of every rotational coordinate (the paper's
  * Methods, gaitsim/stiffness.h). Errors go to stderr, exit 1. */
 #include "gaitsim/kinematics.h"
+#include "gaitsim/millard.h"
 #include "gaitsim/muscle.h"
 #include "gaitsim/stiffness.h"
 #include "gaitsim/storage.h"
@@ -154,11 +155,36 @@ typedef struct {
     double *stiffness; /* ncoord (N m/rad), rotational free coordinates */
 } equilibrium;
 
-static void compute_equilibrium(const gs_model *m, gs_kin *k, double a, equilibrium *eq)
+/* A Millard2012 muscle's equilibrium force (N) at MTU length L and its series stiffness
+ * dF/dL (N/m, central difference over 1 um: at a static equilibrium dF/dL is
+ * 1/(1/K_fiber + 1/K_tendon), docs/muscles.md). Returns -1 with err on bad curve properties. */
+static int millard_equilibrium(const gs_muscle *mu, double a, double L, double *force, double *kmtu, char *err,
+                               size_t errsz)
+{
+    gs_millard p;
+    double lM, Fp, Fm, h = 1e-6;
+    if (gs_millard_init(&p, mu, err, errsz) < 0) return -1;
+    gs_millard_equilibrium(&p, a, L, &lM, force);
+    gs_millard_equilibrium(&p, a, L + h, &lM, &Fp);
+    gs_millard_equilibrium(&p, a, L - h, &lM, &Fm);
+    *kmtu = (Fp - Fm) / (2 * h);
+    return 0;
+}
+
+static int compute_equilibrium(const gs_model *m, gs_kin *k, double a, equilibrium *eq)
 {
     double *kmtu = calloc((size_t)m->nmuscle + 1, sizeof *kmtu);
     int *coords = calloc((size_t)m->ncoord + 1, sizeof *coords), n = 0;
     for (int i = 0; i < m->nmuscle; i++) {
+        if (m->muscles[i].type == GS_MUSCLE_MILLARD2012) {
+            char err[256];
+            if (millard_equilibrium(&m->muscles[i], a, k->mtu_length[i], &eq->force[i], &kmtu[i], err, sizeof err) < 0) {
+                fprintf(stderr, "gaitsim-info: %s: %s\n", m->path, err);
+                free(kmtu); free(coords);
+                return -1;
+            }
+            continue;
+        }
         gs_thelen p;
         gs_thelen_eval ev;
         double lM;
@@ -173,6 +199,7 @@ static void compute_equilibrium(const gs_model *m, gs_kin *k, double a, equilibr
     gs_joint_stiffness_at(m, k, k->q, eq->force, kmtu, coords, n, K);
     for (int j = 0; j < n; j++) eq->stiffness[coords[j]] = K[j];
     free(K); free(kmtu); free(coords);
+    return 0;
 }
 
 static void print_pose(const gs_model *m, gs_kin *k, int muscles, int json, const equilibrium *eq)
@@ -315,8 +342,8 @@ int main(int argc, char **argv)
             gs_path_lengths(m, k);
             gs_path_moment_arms(m, k);
             equilibrium eq = {calloc((size_t)m->nmuscle + 1, sizeof(double)), calloc((size_t)m->ncoord + 1, sizeof(double))};
-            if (have_activation) compute_equilibrium(m, k, activation, &eq);
-            print_pose(m, k, muscles, json, have_activation ? &eq : NULL);
+            if (have_activation && compute_equilibrium(m, k, activation, &eq) < 0) rc = 1;
+            else print_pose(m, k, muscles, json, have_activation ? &eq : NULL);
             free(eq.force);
             free(eq.stiffness);
         }
