@@ -43,6 +43,11 @@ void gs_model_scale(gs_model *m, double s, double k)
         scale3(m->spheres[i].location, s);
         m->spheres[i].radius *= s;
     }
+    for (int i = 0; i < m->nwrapobj; i++) {
+        scale3(m->wrap_objects[i].p, s);
+        m->wrap_objects[i].radius *= s;
+        m->wrap_objects[i].length *= s;
+    }
     for (int e = 0; e < GS_EE_COUNT; e++) scale3(m->end_effectors[e].location, s);
     m->total_mass *= k;
 }

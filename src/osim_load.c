@@ -239,6 +239,9 @@ typedef struct {
     int *joint_child;      /* per file joint, child body index */
     int *joint_parent;     /* per file joint, parent body index (-1 ground) */
     int nfile_joint;
+    int cap_wrapobj, cap_pathwrap;
+    char (*unsupported_wraps)[GS_NAME_MAX]; /* wrap objects of a type gaitsim does not wrap over */
+    int nunsupported_wraps;
     int nwrapped;                      /* muscles whose path wrapping is ignored */
     xmlNode *first_wrap;               /* the first such wrap, for the warning's line */
     char first_wrapped[GS_NAME_MAX];   /* and its muscle */
@@ -605,6 +608,121 @@ static void muscle_defaults(gs_muscle *mu, gs_muscle_type type)
     mu->default_activation = 0.05;
 }
 
+/* WrapCylinder's quadrant (WrapObject::extendFinalizeFromProperties): "all" or a signed
+ * axis. Returns -1 for anything else. */
+static int parse_quadrant(const char *q, int *axis, int *sign)
+{
+    *axis = 0;
+    *sign = 0;
+    if (!q[0] || !strcmp(q, "all") || !strcmp(q, "ALL") || !strcmp(q, "All")) return 0;
+    const char *c = q;
+    int neg = *c == '-';
+    if (*c == '-' || *c == '+') c++;
+    if (c[1] || !strchr("xyzXYZ", c[0])) return -1;
+    *axis = (c[0] | 32) - 'x';
+    *sign = neg ? -1 : 1;
+    return 0;
+}
+
+static void read_wrap_cylinder(build *B, xmlNode *n, int body)
+{
+    gs_model *m = B->m;
+    GROW(m->wrap_objects, m->nwrapobj, B->cap_wrapobj);
+    gs_wrap_object *w = &m->wrap_objects[m->nwrapobj];
+    memset(w, 0, sizeof *w);
+    attr_name(n, w->name);
+    w->type = GS_WRAP_CYLINDER;
+    w->body = body;
+    w->active = get_bool(n, "active", 1);
+    double ang[3] = {0, 0, 0};
+    char quadrant[32];
+    if (get_vec(&B->L, n, "xyz_body_rotation", ang, 3, 0) < 0 || get_vec(&B->L, n, "translation", w->p, 3, 0) < 0)
+        return;
+    gs_m3_from_xyz_body(ang, w->R);
+    w->radius = get_num(&B->L, n, "radius", 1.0);
+    w->length = get_num(&B->L, n, "length", 1.0);
+    if (B->L.failed) return;
+    if (!(w->radius > 0) || !(w->length >= 0) || !isfinite(w->radius) || !isfinite(w->length)) {
+        fail(&B->L, n, "WrapCylinder \"%s\": radius > 0 and length >= 0 expected", w->name);
+        return;
+    }
+    text_of(n, "quadrant", quadrant, sizeof quadrant);
+    if (parse_quadrant(quadrant, &w->wrap_axis, &w->wrap_sign) < 0) {
+        fail(&B->L, child(n, "quadrant"), "WrapCylinder \"%s\": quadrant \"%s\" (expected all, x, -x, y, -y, z or -z)",
+             w->name, quadrant);
+        return;
+    }
+    m->nwrapobj++;
+}
+
+/* The WrapObjectSet of every body (after sort_tree: body indices are final). WrapCylinder
+ * is read; other wrap objects are remembered so that path wraps over them are reported
+ * as ignored. */
+static void read_wrap_objects(build *B, const xmlNode *model)
+{
+    xmlNode *objs = objects_of(model, "BodySet");
+    for (xmlNode *bn = objs ? objs->children : NULL; bn && !B->L.failed; bn = bn->next) {
+        if (!is_elem(bn, "Body")) continue;
+        char name[GS_NAME_MAX];
+        attr_name(bn, name);
+        int body = body_index(B->m, name);
+        xmlNode *wraps = child(child(bn, "WrapObjectSet"), "objects");
+        for (xmlNode *w = wraps ? wraps->children : NULL; w && !B->L.failed; w = w->next) {
+            if (!is_elem(w, NULL)) continue;
+            if (is_elem(w, "WrapCylinder")) {
+                read_wrap_cylinder(B, w, body);
+                continue;
+            }
+            B->unsupported_wraps = realloc(B->unsupported_wraps,
+                                           (size_t)(B->nunsupported_wraps + 1) * sizeof *B->unsupported_wraps);
+            attr_name(w, B->unsupported_wraps[B->nunsupported_wraps++]);
+        }
+    }
+}
+
+/* The PathWraps of muscle mu (PathWrapSet): each over a WrapCylinder, with its range of
+ * path points; a wrap over another wrap object type is ignored with the loader's warning. */
+static void read_path_wraps(build *B, const xmlNode *gp, gs_muscle *mu)
+{
+    gs_model *m = B->m;
+    xmlNode *wraps = child(child(gp, "PathWrapSet"), "objects");
+    mu->wrap_begin = m->npathwrap;
+    mu->nwrap = 0;
+    int ignored = 0;
+    for (xmlNode *w = wraps ? wraps->children : NULL; w && !B->L.failed; w = w->next) {
+        if (!is_elem(w, NULL)) continue;
+        char obj[256];
+        text_of(w, "wrap_object", obj, sizeof obj);
+        int o = 0;
+        while (o < m->nwrapobj && strcmp(m->wrap_objects[o].name, obj)) o++;
+        if (o == m->nwrapobj) {
+            int known = 0;
+            for (int u = 0; u < B->nunsupported_wraps && !known; u++) known = !strcmp(B->unsupported_wraps[u], obj);
+            if (!known) {
+                fail(&B->L, w, "muscle \"%s\": unknown wrap object \"%s\"", mu->name, obj);
+                return;
+            }
+            if (!ignored++ && !B->nwrapped++) {
+                B->first_wrap = w;
+                snprintf(B->first_wrapped, GS_NAME_MAX, "%s", mu->name);
+            }
+            continue;
+        }
+        if (mu->nwrap == GS_PATH_MAX_WRAPS) {
+            fail(&B->L, w, "muscle \"%s\": more than %d path wraps", mu->name, GS_PATH_MAX_WRAPS);
+            return;
+        }
+        double range[2] = {-1, -1};
+        if (get_vec(&B->L, w, "range", range, 2, 0) < 0) return;
+        GROW(m->path_wraps, m->npathwrap, B->cap_pathwrap);
+        gs_path_wrap *pw = &m->path_wraps[m->npathwrap++];
+        pw->object = o;
+        pw->start = (int)range[0];
+        pw->end = (int)range[1];
+        mu->nwrap++;
+    }
+}
+
 static void read_path(build *B, xmlNode *mn, gs_muscle *mu)
 {
     gs_model *m = B->m;
@@ -668,14 +786,7 @@ static void read_path(build *B, xmlNode *mn, gs_muscle *mu)
              mu->npoint == 1 ? "" : "s");
         return;
     }
-    xmlNode *wraps = child(child(gp, "PathWrapSet"), "objects");
-    for (xmlNode *w = wraps ? wraps->children : NULL; w; w = w->next)
-        if (is_elem(w, NULL)) {
-            if (!mu->nwrap++ && !B->nwrapped++) {
-                B->first_wrap = w;
-                snprintf(B->first_wrapped, GS_NAME_MAX, "%s", mu->name);
-            }
-        }
+    read_path_wraps(B, gp, mu);
 }
 
 /* A Millard2012EquilibriumMuscle's own properties (gs_millard_props), each with OpenSim
@@ -909,8 +1020,9 @@ static void read_constraints(build *B, const xmlNode *model)
 static void check_unsupported(build *B, const xmlNode *model)
 {
     if (B->nwrapped)
-        warn(&B->L, B->first_wrap, "path wrapping is not supported and is ignored on %d muscle%s (the first is \"%s\"): "
-             "their lengths differ from OpenSim's", B->nwrapped, B->nwrapped == 1 ? "" : "s", B->first_wrapped);
+        warn(&B->L, B->first_wrap, "path wrapping over wrap objects other than WrapCylinder is not supported and is "
+             "ignored on %d muscle%s (the first is \"%s\"): their lengths differ from OpenSim's", B->nwrapped,
+             B->nwrapped == 1 ? "" : "s", B->first_wrapped);
     xmlNode *objs = objects_of(model, "ConstraintSet");
     for (xmlNode *n = objs ? objs->children : NULL; n; n = n->next)
         if (is_elem(n, NULL) && !(is_elem(n, "CoordinateCouplerConstraint") && get_bool(n, "isEnforced", 1))) {
@@ -938,6 +1050,11 @@ static void find_crossed_coords(gs_model *m)
                 some |= moves[pt->body];
                 all &= moves[pt->body];
                 drives_point |= pt->coord == c || pt->loc_coord[0] == c || pt->loc_coord[1] == c || pt->loc_coord[2] == c;
+            }
+            for (int w = mu->wrap_begin; w < mu->wrap_begin + mu->nwrap; w++) {
+                int wb = m->wrap_objects[m->path_wraps[w].object].body;
+                some |= moves[wb];
+                all &= moves[wb];
             }
             for (int k = 0; k < m->ncoupler; k++)
                 if (m->couplers[k].independent == c) {
@@ -1012,6 +1129,7 @@ gs_model *gs_model_load(const char *path, const gs_load_options *opt, char *err,
         if (!B.L.failed) read_bodies(&B, model);
         if (!B.L.failed) read_joints(&B, model);
         if (!B.L.failed) sort_tree(&B, model);
+        if (!B.L.failed) read_wrap_objects(&B, model);
         if (!B.L.failed) read_forces(&B, model);
         if (!B.L.failed) read_contacts(&B, model);
         if (!B.L.failed) read_end_effectors(&B, model);
@@ -1019,7 +1137,7 @@ gs_model *gs_model_load(const char *path, const gs_load_options *opt, char *err,
         if (!B.L.failed) check_unsupported(&B, model);
         if (!B.L.failed && m->nbody == 0) fail(&B.L, model, "the model has no bodies");
     }
-    free(B.joint_nodes); free(B.joint_child); free(B.joint_parent);
+    free(B.joint_nodes); free(B.joint_child); free(B.joint_parent); free(B.unsupported_wraps);
     xmlFreeDoc(doc);
     if (B.L.failed) {
         gs_model_free(m);
@@ -1051,7 +1169,7 @@ void gs_model_free(gs_model *m)
     for (int p = 0; p < m->npoint; p++)
         for (int k = 0; k < 3; k++) free_function(&m->points[p].loc_fn[k]);
     for (int c = 0; c < m->ncoupler; c++) free_function(&m->couplers[c].fn);
-    free(m->couplers);
+    free(m->couplers); free(m->wrap_objects); free(m->path_wraps);
     free(m->bodies); free(m->joints); free(m->coords); free(m->muscles); free(m->points);
     free(m->spheres); free(m->actuators); free(m->coord_moves_body); free(m->crossed_coords);
     free(m);

@@ -11,6 +11,7 @@
  * coordinate that moves every point of the path moves it rigidly. */
 #include "gaitsim/kinematics.h"
 #include "mat3.h"
+#include "path_internal.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -34,6 +35,8 @@ static const double *point_local(const gs_path_point *p, const double *q, double
     return buf;
 }
 
+/* Length of muscle mus, after setting its points' active flags and ground positions; a
+ * path with wraps is then wrapped (path_wrap.c). */
 static double muscle_length(const gs_model *m, gs_kin *k, int mus)
 {
     const gs_muscle *mu = &m->muscles[mus];
@@ -53,7 +56,40 @@ static double muscle_length(const gs_model *m, gs_kin *k, int mus)
         }
         prev = pos;
     }
+    if (mu->nwrap) {
+        gs_path_node nodes[PATH_MAX_NODES];
+        gs_path_wrapped_nodes(m, k, mus, nodes, &L);
+    }
     return L;
+}
+
+/* The current path of muscle mus as nodes: its active points, and the wrap points of its
+ * wraps (after muscle_length at this pose). Returns the count. */
+static int path_nodes(const gs_model *m, const gs_kin *k, int mus, gs_path_node *nodes)
+{
+    const gs_muscle *mu = &m->muscles[mus];
+    if (mu->nwrap) {
+        double L;
+        return gs_path_wrapped_nodes(m, k, mus, nodes, &L);
+    }
+    int n = 0;
+    for (int i = mu->point_begin; i < mu->point_begin + mu->npoint && n < PATH_MAX_NODES; i++) {
+        if (!k->point_active[i]) continue;
+        memcpy(nodes[n].pos, &k->point_pos[3 * i], sizeof nodes[n].pos);
+        nodes[n].body = m->points[i].body;
+        nodes[n].point = i;
+        nodes[n].wrap = -1;
+        n++;
+    }
+    return n;
+}
+
+/* 1 when the path between nodes a and b lies on a wrap surface (the two wrap points of one
+ * wrap object): no straight segment joins them, and OpenSim applies no force there (both
+ * are fixed in the wrap object's body). */
+static int on_surface(const gs_model *m, const gs_path_node *a, const gs_path_node *b)
+{
+    return a->wrap >= 0 && b->wrap >= 0 && m->path_wraps[a->wrap].object == m->path_wraps[b->wrap].object;
 }
 
 void gs_path_lengths(const gs_model *m, gs_kin *k)
@@ -68,34 +104,33 @@ static void muscle_length_gradient(const gs_model *m, const gs_kin *k, int mus, 
     int bodies[PATH_MAX_BODIES], nb = 0;
     double F[PATH_MAX_BODIES][3], T[PATH_MAX_BODIES][3];
     memset(grad, 0, (size_t)m->ncoord * sizeof *grad);
-    int idx[256], n = 0;
-    for (int i = mu->point_begin; i < mu->point_begin + mu->npoint && n < 256; i++)
-        if (k->point_active[i]) idx[n++] = i;
+    gs_path_node nodes[PATH_MAX_NODES];
+    int n = path_nodes(m, k, mus, nodes);
     for (int a = 0; a < n; a++) {
-        const gs_path_point *p = &m->points[idx[a]];
-        const double *pos = &k->point_pos[3 * idx[a]];
+        const gs_path_point *p = nodes[a].point >= 0 ? &m->points[nodes[a].point] : NULL;
+        const double *pos = nodes[a].pos;
         double g[3] = {0, 0, 0};
         for (int side = -1; side <= 1; side += 2) {
             int b = a + side;
-            if (b < 0 || b >= n) continue;
-            const double *o = &k->point_pos[3 * idx[b]];
+            if (b < 0 || b >= n || on_surface(m, &nodes[a], &nodes[b])) continue;
+            const double *o = nodes[b].pos;
             double d[3] = {pos[0] - o[0], pos[1] - o[1], pos[2] - o[2]};
             double len = sqrt(gs_v3_dot(d, d));
             if (len > 0)
                 for (int i = 0; i < 3; i++) g[i] += d[i] / len; /* d|p - o|/dp */
         }
-        int slot = 0;
-        while (slot < nb && bodies[slot] != p->body) slot++;
+        int body = nodes[a].body, slot = 0;
+        while (slot < nb && bodies[slot] != body) slot++;
         if (slot == nb) {
             if (nb == PATH_MAX_BODIES) continue; /* paths cross far fewer bodies */
-            bodies[nb++] = p->body;
+            bodies[nb++] = body;
             memset(F[slot], 0, sizeof F[slot]);
             memset(T[slot], 0, sizeof T[slot]);
         }
         double t[3];
         gs_v3_cross(pos, g, t);
         for (int i = 0; i < 3; i++) { F[slot][i] += g[i]; T[slot][i] += t[i]; }
-        if (p->type == GS_POINT_MOVING) {
+        if (p && p->type == GS_POINT_MOVING) {
             const double *R = k->body[p->body].R;
             for (int i = 0; i < 3; i++) {
                 int c = p->loc_coord[i];

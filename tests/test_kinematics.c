@@ -109,21 +109,24 @@ TEST(muscle_lengths_and_moment_arms_match_opensim)
         if (!m || !poses || !mus) return;
         gs_kin *k = gs_kin_alloc(m);
         double *q = calloc((size_t)m->ncoord, sizeof *q), worst_len = 0, worst_r = 0;
-        int nr = 0, wrapped = 0;
+        double multi_len = 0, multi_r = 0; /* muscles with two or more path wraps (docs/models.md) */
+        int nr = 0, nmulti = 0;
         char worst_where[160] = "";
         for (int r = 0; r < mus->nrow; r++) {
             int pr = pose_row(poses, mus->cell[r][0]);
             int i = gs_model_muscle(m, mus->cell[r][1]);
             CHECK(i >= 0 && pr >= 0, "muscle %s known", mus->cell[r][1]);
             if (i < 0 || pr < 0) continue;
-            if (m->muscles[i].nwrap) { wrapped++; continue; } /* path wrapping is not applied yet */
             pose_q(m, poses, pr, q);
             gs_kin_forward(m, k, q);
             gs_kin_partials(m, k);
             gs_path_lengths(m, k);
             gs_path_moment_arms(m, k);
+            int multi = m->muscles[i].nwrap > 1;
             double e = fabs(k->mtu_length[i] - csv_num(mus, r, csv_col(mus, "mtu_length")));
-            if (e > worst_len) worst_len = e;
+            nmulti += multi;
+            if (multi && e > multi_len) multi_len = e;
+            if (!multi && e > worst_len) worst_len = e;
             for (int col = 0; col < mus->ncol; col++) {
                 if (strncmp(mus->head[col], "r_", 2)) continue;
                 int c = gs_model_coord(m, mus->head[col] + 2);
@@ -131,17 +134,27 @@ TEST(muscle_lengths_and_moment_arms_match_opensim)
                 if (c < 0) continue;
                 double er = fabs(k->moment_arm[(size_t)i * m->ncoord + c] - csv_num(mus, r, col));
                 nr++;
-                if (er > worst_r) {
+                if (multi) {
+                    if (er > multi_r) multi_r = er;
+                } else if (er > worst_r) {
                     worst_r = er;
                     snprintf(worst_where, sizeof worst_where, "pose %s %s about %s", mus->cell[r][0], mus->cell[r][1],
                              mus->head[col] + 2);
                 }
             }
         }
-        printf("  %s: %d muscle rows (%d with path wrapping skipped), length worst error %.3g m; %d moment arms, "
-               "worst error %.3g m (%s)\n", CASES[ci].model, mus->nrow, wrapped, worst_len, nr, worst_r, worst_where);
+        printf("  %s: %d muscle rows, length worst error %.3g m; %d moment arms, worst error %.3g m (%s)\n",
+               CASES[ci].model, mus->nrow, worst_len, nr, worst_r, worst_where);
         CHECK(worst_len < 1e-6, "MTU lengths within 1e-6 m (worst %.3g)", worst_len);
         CHECK(worst_r < 1e-5, "moment arms within 1e-5 m (worst %.3g at %s)", worst_r, worst_where);
+        if (nmulti) {
+            /* Known gap: where both of a gastrocnemius' two cylinders engage, OpenSim's path
+             * is up to 5 mm shorter than gaitsim's repetition of its iteration. */
+            printf("  %d rows of muscles with two path wraps: length worst error %.3g m, moment arm %.3g m\n", nmulti,
+                   multi_len, multi_r);
+            CHECK(multi_len < 6e-3 && multi_r < 5e-4, "two-wrap paths within their known gap (%.3g m, %.3g m)",
+                  multi_len, multi_r);
+        }
         free(q);
         gs_kin_free(k);
         gs_model_free(m);
@@ -186,6 +199,73 @@ TEST(moment_arms_equal_finite_differences_of_length)
     }
     printf("  gait2392 random poses: worst |r - FD| = %.3g\n", worst);
     CHECK(worst < 1e-7, "analytic moment arms match central differences (worst %.3g)", worst);
+    free(q);
+    gs_kin_free(k);
+    gs_model_free(m);
+}
+
+/* Rajagopal 2016: the patella coordinates follow the knees (CoordinateCouplerConstraint),
+ * and the knee moment arms of the muscles over the patella (which wrap over a cylinder on
+ * the femur) equal central differences of their length with the patella following, at
+ * the oracle's poses. For other wrapped muscles the difference is reported, not bounded:
+ * OpenSim's cylinder wrap is not always stationary in its tangent points, so its moment
+ * arms (the force method, which gaitsim's equal to 3e-10 m) are not always the derivative
+ * of its length (docs/models.md). */
+TEST(rajagopal_couplers_and_wrapped_moment_arms)
+{
+    gs_model *m = load(CASES[2].model);
+    csv_table *poses = table(CASES[2].prefix, "poses");
+    if (!m || !poses) { CHECK(0, "model and poses"); return; }
+    CHECK(m->ncoupler == 2, "two couplers, found %d", m->ncoupler);
+    CHECK(m->nwrapobj == 40 && m->npathwrap == 46, "40 cylinders and 46 path wraps, found %d and %d", m->nwrapobj,
+          m->npathwrap);
+    gs_kin *k = gs_kin_alloc(m);
+    double *q = calloc((size_t)m->ncoord, sizeof *q), worst = 0, worst_patella = 0;
+    int knee = gs_model_coord(m, "knee_angle_r"), beta = gs_model_coord(m, "knee_angle_r_beta"), compared = 0;
+    int npatella = 0, above = 0;
+    char where[192] = "";
+    for (int pose = 0; pose < poses->nrow; pose++) {
+        pose_q(m, poses, pose, q);
+        q[beta] = 0.0;
+        gs_kin_forward(m, k, q);
+        CHECK_NEAR(k->q[beta], q[knee], 1e-15, "knee_angle_r_beta follows knee_angle_r (linear 1, 0)");
+        gs_kin_partials(m, k);
+        gs_path_lengths(m, k);
+        gs_path_moment_arms(m, k);
+        double *r = malloc((size_t)m->nmuscle * m->ncoord * sizeof *r), *Lp = malloc((size_t)m->nmuscle * sizeof *Lp);
+        memcpy(r, k->moment_arm, (size_t)m->nmuscle * m->ncoord * sizeof *r);
+        const double h = 1e-6;
+        for (int c = 0; c < m->ncoord; c++) {
+            if (m->coords[c].locked || c == beta || c == gs_model_coord(m, "knee_angle_l_beta")) continue;
+            double q0 = q[c];
+            q[c] = q0 + h; gs_kin_forward(m, k, q); gs_path_lengths(m, k);
+            memcpy(Lp, k->mtu_length, (size_t)m->nmuscle * sizeof *Lp);
+            q[c] = q0 - h; gs_kin_forward(m, k, q); gs_path_lengths(m, k);
+            q[c] = q0;
+            for (int i = 0; i < m->nmuscle; i++) {
+                double fd = -(Lp[i] - k->mtu_length[i]) / (2 * h), e = fabs(fd - r[(size_t)i * m->ncoord + c]);
+                if (e > 1e-3) continue; /* a wrap engaging inside [q-h, q+h] kinks the length */
+                compared++;
+                above += e > 1e-6;
+                int over_patella = 0;
+                for (int ci = 0; ci < m->muscles[i].ncrossed; ci++)
+                    over_patella |= m->crossed_coords[m->muscles[i].crossed_begin + ci] == beta;
+                if (over_patella && c == knee) {
+                    npatella++;
+                    if (e > worst_patella) worst_patella = e;
+                }
+                if (e > worst) {
+                    worst = e;
+                    snprintf(where, sizeof where, "%s about %s", m->muscles[i].name, m->coords[c].name);
+                }
+            }
+        }
+        free(r); free(Lp);
+    }
+    printf("  rajagopal oracle poses: %d knee moment arms over the patella, worst |r - FD| = %.3g; all %d moment "
+           "arms: %d differ by more than 1e-6, worst %.3g (%s)\n", npatella, worst_patella, compared, above, worst, where);
+    CHECK(npatella == 4 * poses->nrow, "4 muscles over the right patella at each pose, found %d rows", npatella);
+    CHECK(worst_patella < 1e-7, "knee moment arms over the patella match central differences (worst %.3g)", worst_patella);
     free(q);
     gs_kin_free(k);
     gs_model_free(m);
@@ -270,6 +350,7 @@ int main(void)
     RUN(body_origins_and_com_match_opensim);
     RUN(muscle_lengths_and_moment_arms_match_opensim);
     RUN(moment_arms_equal_finite_differences_of_length);
+    RUN(rajagopal_couplers_and_wrapped_moment_arms);
     RUN(moment_arm_derivatives_equal_second_differences_of_length);
     RUN(moment_arm_derivatives_at_a_conditional_switch);
     return TEST_SUMMARY();

@@ -152,7 +152,7 @@ typedef struct {
     double minimum_activation;
     double default_activation;
     gs_millard_props millard;       /* GS_MUSCLE_MILLARD2012 only */
-    int nwrap;                      /* PathWraps of its path (not yet applied: see docs/models.md) */
+    int wrap_begin, nwrap;          /* its PathWraps [begin, begin+n) in model->path_wraps */
     int point_begin, npoint;        /* path points [begin, begin+n) in model->points */
     int crossed_begin, ncrossed;    /* coordinates it crosses: model->crossed_coords[begin..] */
 } gs_muscle;
@@ -170,6 +170,30 @@ typedef struct {
     double optimal_force; /* N m per unit control */
     double min_control, max_control;
 } gs_coord_actuator;
+
+/* Path wrapping (OpenSim's WrapObject subclasses on a body, and a path's PathWrap). Only
+ * WrapCylinder is supported: a cylinder of `radius` and `length` along the z axis of its
+ * own frame, placed in the body by x_body = R x_cyl + p (R from xyz_body_rotation, a
+ * body-fixed X-Y-Z sequence). quadrant "+x", "-y", ... restricts wrapping to one side:
+ * wrap_axis 0..2 and wrap_sign +-1; "all" is wrap_sign 0. */
+typedef enum { GS_WRAP_CYLINDER } gs_wrap_type;
+
+typedef struct {
+    char name[GS_NAME_MAX];
+    gs_wrap_type type;
+    int body;
+    double R[9], p[3];
+    double radius, length; /* m */
+    int wrap_axis, wrap_sign;
+    int active;
+} gs_wrap_object;
+
+#define GS_PATH_MAX_WRAPS 8 /* PathWraps on one path */
+
+typedef struct {
+    int object;     /* index into model->wrap_objects */
+    int start, end; /* range of path points (1-based, inclusive); < 1: the path's first / last */
+} gs_path_wrap;
 
 /* A CoordinateCouplerConstraint: coordinate `dependent` = scale_factor * fn(q[independent]),
  * imposed by construction (gs_kin_forward sets it; moment arms about `independent` include
@@ -201,6 +225,8 @@ typedef struct gs_model {
     int nsphere;   gs_contact_sphere *spheres;
     int nactuator; gs_coord_actuator *actuators;
     int ncoupler;  gs_coupler *couplers;
+    int nwrapobj;  gs_wrap_object *wrap_objects;
+    int npathwrap; gs_path_wrap *path_wraps;
     gs_end_effector end_effectors[GS_EE_COUNT];
     unsigned char *coord_moves_body; /* ncoord x nbody: 1 if coordinate c moves body b */
     int *crossed_coords;  /* per muscle, the coordinates that can change its length: those that

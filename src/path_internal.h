@@ -1,0 +1,26 @@
+/* path_internal.h: a muscle's current path as path.c and path_wrap.c share it: the active
+ * path points and, where a PathWrap wraps the path over a cylinder, the wrap's two tangent
+ * points (fixed in the wrap object's body) with the length of the path between them on
+ * the surface (OpenSim's GeometryPath "current path" with its PathWrapPoints). */
+#ifndef GAITSIM_PATH_INTERNAL_H
+#define GAITSIM_PATH_INTERNAL_H
+
+#include "gaitsim/kinematics.h"
+
+#define PATH_MAX_NODES 256
+
+typedef struct {
+    double pos[3];         /* in ground (m) */
+    double local[3];       /* wrap points: in the body frame (m) */
+    int body;
+    int point;             /* model path point index, -1 for a wrap point */
+    int wrap;              /* wrap points: model path wrap index; -1 otherwise */
+    double surface_length; /* second wrap point: path length on the surface from the first (m) */
+} gs_path_node;
+
+/* The current path of muscle mus (which has path wraps) at the pose of k, after the
+ * active flags and positions of its points are set: writes the nodes and returns their
+ * count; *length is the path length (straight segments plus the surface lengths). */
+int gs_path_wrapped_nodes(const gs_model *m, const gs_kin *k, int mus, gs_path_node *nodes, double *length);
+
+#endif

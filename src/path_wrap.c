@@ -1,0 +1,427 @@
+/* path_wrap.c: path wrapping over WrapCylinder as OpenSim 4.6 computes it (opensim-core
+ * OpenSim/Simulation/Wrap/WrapCylinder.cpp wrapLine, _make_spiral_path,
+ * _adjust_tangent_point; WrapMath.cpp; OpenSim/Simulation/Model/GeometryPath.cpp
+ * applyWrapObjects, calcPathLengthChange, calcPathLength; Apache 2.0). OpenSim's cylinder
+ * wrap is not a geodesic solver: it takes the tangent points of the two end points in
+ * their own planes normal to the axis, slides them along the axis onto the plane through
+ * both end points and an "apex" on the cylinder, and joins them by a helix of length
+ * sqrt((r theta)^2 + axial^2); with more than one wrap on a path it also slides the
+ * tangent points until the path is tangent to the helix within 0.1 degree and repeats the
+ * wraps (up to 8 passes) until the length changes by less than 0.5 mm. gaitsim repeats
+ * those steps, so that its lengths are OpenSim's. */
+#include "path_internal.h"
+#include "mat3.h"
+
+#include <math.h>
+#include <string.h>
+
+/* WrapObject::WrapAction */
+enum { NO_WRAP, INSIDE_RADIUS, WRAPPED, MANDATORY_WRAP };
+
+#define TANGENCY_THRESHOLD (0.1 * M_PI / 180.0) /* WrapCylinder.cpp */
+#define MAX_TANGENCY_ITERATIONS 100             /* WrapCylinder.cpp MAX_ITERATIONS */
+#define SPIRAL_SEGMENT 0.002                    /* _make_spiral_path: one sample per 2 mm */
+#define MAX_WRAP_PASSES 8                       /* applyWrapObjects, two or more wraps */
+#define PASS_CONVERGED 0.0005                   /* m, applyWrapObjects */
+#define LINE_EPSILON 0.00001                    /* WrapMath.cpp */
+
+typedef struct { double v[3]; } vec3;
+
+static vec3 v3(double x, double y, double z) { vec3 r = {{x, y, z}}; return r; }
+static vec3 add(vec3 a, vec3 b) { return v3(a.v[0] + b.v[0], a.v[1] + b.v[1], a.v[2] + b.v[2]); }
+static vec3 sub(vec3 a, vec3 b) { return v3(a.v[0] - b.v[0], a.v[1] - b.v[1], a.v[2] - b.v[2]); }
+static vec3 mul(vec3 a, double s) { return v3(a.v[0] * s, a.v[1] * s, a.v[2] * s); }
+static double dot(vec3 a, vec3 b) { return a.v[0] * b.v[0] + a.v[1] * b.v[1] + a.v[2] * b.v[2]; }
+static double norm(vec3 a) { return sqrt(dot(a, a)); }
+static double dist2(vec3 a, vec3 b) { vec3 d = sub(a, b); return dot(d, d); }
+static vec3 cross(vec3 a, vec3 b)
+{
+    return v3(a.v[1] * b.v[2] - a.v[2] * b.v[1], a.v[2] * b.v[0] - a.v[0] * b.v[2], a.v[0] * b.v[1] - a.v[1] * b.v[0]);
+}
+static vec3 unit_or_zero(vec3 a)
+{
+    double n = norm(a);
+    return n > 0 ? mul(a, 1.0 / n) : v3(0, 0, 0);
+}
+static int dsign(double x) { return x >= 0.0 ? 1 : -1; } /* SimmMacros DSIGN */
+static double safe_acos(double c) { return acos(c > 1 ? 1 : (c < -1 ? -1 : c)); }
+
+/* The cylinder's axis is z through the origin (WrapCylinder.cpp: p0 = (0, 0, -1),
+ * dn = (0, 0, 1)); the closest axis point to p is (0, 0, p_z). */
+static vec3 on_axis(vec3 p) { return v3(0, 0, p.v[2]); }
+static const vec3 AXIS = {{0, 0, 1}};
+
+/* WrapMath::GetClosestPointOnLineToPoint: the point of the line through line_pt along
+ * `dir` (any length; zero gives line_pt) closest to pt. */
+static vec3 closest_on_line(vec3 pt, vec3 line_pt, vec3 dir)
+{
+    vec3 u = unit_or_zero(dir);
+    return add(line_pt, mul(u, dot(sub(pt, line_pt), u)));
+}
+
+/* WrapMath::IntersectLines: closest points of lines p1p2 and p3p4, with s and t their
+ * parameters as fractions of p1->p2 and p3->p4. Returns 0 (s = t = NaN) when parallel. */
+static int intersect_lines(vec3 p1, vec3 p2, vec3 p3, vec3 p4, vec3 *i1, double *s, vec3 *i2, double *t)
+{
+    vec3 d1 = sub(p2, p1), d2 = sub(p4, p3);
+    double m1 = norm(d1), m2 = norm(d2);
+    d1 = unit_or_zero(d1);
+    d2 = unit_or_zero(d2);
+    vec3 c = cross(d1, d2);
+    double denom = dot(c, c);
+    if (fabs(denom) < 1e-10) { /* SimmMacros EQUAL_WITHIN_ERROR */
+        *s = *t = NAN;
+        return 0;
+    }
+    vec3 w = sub(p3, p1);
+    /* determinants of the rows (w, d1, c) and (w, d2, c) */
+    double dt = dot(w, cross(d1, c)), ds = dot(w, cross(d2, c));
+    *t = dt / denom;
+    *i2 = add(p3, mul(d2, *t));
+    *s = ds / denom;
+    *i1 = add(p1, mul(d1, *s));
+    *s /= m1;
+    *t /= m2;
+    return 1;
+}
+
+/* WrapMath::IntersectLineSegPlane: segment p1p2 with the plane n.x + d = 0. */
+static int intersect_segment_plane(vec3 p1, vec3 p2, vec3 n, double d, vec3 *out)
+{
+    vec3 v = sub(p2, p1);
+    double dp = dot(v, n);
+    if (fabs(dp) < LINE_EPSILON) return 0;
+    double t = (-d - dot(n, p1)) / dp;
+    if (t < -LINE_EPSILON || t > 1.0 + LINE_EPSILON) return 0;
+    *out = add(p1, mul(v, t));
+    return 1;
+}
+
+typedef struct {
+    int code;
+    vec3 r1, r2;        /* tangent points (cylinder frame) */
+    double length;      /* on the surface (m) */
+} wrap_result;
+
+/* Rodrigues rotation of v about unit axis a by angle. */
+static vec3 rotate(vec3 v, vec3 a, double angle)
+{
+    double c = cos(angle), s = sin(angle);
+    return add(add(mul(v, c), mul(cross(a, v), s)), mul(a, dot(a, v) * (1 - c)));
+}
+
+/* _adjust_tangent_point: when the line pt -> r and the helix start r -> w differ in their
+ * angle to the axis by more than the threshold, slide r 1.5 times towards where the line
+ * pt -> w meets r's axial line. Returns 1 when r moved. */
+static int adjust_tangent_point(vec3 pt, vec3 *r, vec3 w)
+{
+    vec3 pr = unit_or_zero(sub(*r, pt)), rw = unit_or_zero(sub(w, *r));
+    double alpha = safe_acos(dot(pr, AXIS)), omega = safe_acos(dot(rw, AXIS));
+    if (!(fabs(alpha - omega) > TANGENCY_THRESHOLD)) return 0;
+    vec3 pa = closest_on_line(pt, *r, AXIS), wa = closest_on_line(w, *r, AXIS), i1, i2 = *r;
+    double s, t;
+    intersect_lines(pt, w, pa, wa, &i1, &s, &i2, &t);
+    *r = add(*r, mul(sub(i2, *r), 1.5));
+    return 1;
+}
+
+/* _make_spiral_path: the helix from r1 to r2 (the long way round when far_side) and its
+ * length; with tangency adjustment (paths with several wraps) r1 and r2 slide first. */
+static double spiral_path(double radius, vec3 p1, vec3 p2, int far_side, int adjust, vec3 *r1, vec3 *r2)
+{
+    double sense = far_side ? -1.0 : 1.0, length = 0;
+    for (int iterations = 0;; iterations++) {
+        vec3 r1a = on_axis(*r1), r2a = on_axis(*r2), axial = sub(r2a, r1a);
+        vec3 uu = mul(sub(*r1, r1a), 1.0 / radius), vv = mul(sub(*r2, r2a), 1.0 / radius);
+        double theta = safe_acos(dot(uu, vv) / (norm(uu) * norm(vv)));
+        if (far_side) theta = 2.0 * M_PI - theta;
+        double x = radius * theta, y = norm(axial);
+        length = sqrt(x * x + y * y);
+        int nseg = (int)(length / SPIRAL_SEGMENT);
+        if (!adjust || nseg < 2 || iterations >= MAX_TANGENCY_ITERATIONS) return length;
+        /* the helix points at 1/nseg from each end (_calc_spiral_wrap_point) */
+        vec3 ax = unit_or_zero(cross(uu, vv));
+        double t = 1.0 / nseg;
+        vec3 w1 = add(add(r1a, mul(rotate(uu, ax, sense * t * theta), radius)), mul(axial, t));
+        vec3 w2 = add(add(r1a, mul(rotate(uu, ax, sense * (1 - t) * theta), radius)), mul(axial, 1 - t));
+        int moved = adjust_tangent_point(p1, r1, w1);
+        moved |= adjust_tangent_point(p2, r2, w2);
+        if (!moved) return length;
+    }
+}
+
+/* The two tangent point candidates of p on the circle of the cylinder at p's height. */
+static void tangent_candidates(double radius, vec3 p, vec3 *ra, vec3 *rb, double *dist_to_axis)
+{
+    vec3 pa = on_axis(p), vv = sub(p, pa);
+    double d = norm(vv);
+    vv = unit_or_zero(vv);
+    double h = radius * (radius / d);
+    vec3 pp = add(pa, mul(vv, h));
+    double w = sqrt(radius * radius - h * h);
+    vec3 uu = cross(AXIS, vv);
+    *ra = add(pp, mul(uu, w));
+    *rb = sub(pp, mul(uu, w));
+    *dist_to_axis = d;
+}
+
+/* WrapCylinder::wrapLine of segment p1 p2 (cylinder frame). */
+static wrap_result wrap_line(const gs_wrap_object *w, vec3 p1, vec3 p2, int adjust)
+{
+    wrap_result res;
+    memset(&res, 0, sizeof res);
+    double radius = w->radius, r2 = radius * radius;
+    int axis = w->wrap_axis, sign = w->wrap_sign, constrained = sign != 0, far_side = 0, long_wrap = 0;
+    res.code = WRAPPED;
+    if (dist2(p1, on_axis(p1)) < r2 || dist2(p2, on_axis(p2)) < r2) { res.code = INSIDE_RADIUS; return res; }
+    vec3 near12 = v3(0, 0, 0), near00 = v3(0, 0, 0);
+    double t12 = NAN, t00;
+    intersect_lines(p1, p2, v3(0, 0, -0.5 * w->length), v3(0, 0, 0.5 * w->length), &near12, &t12, &near00, &t00);
+    int hits = dist2(near12, near00) < r2 && t12 > 0.0 && t12 < 1.0;
+    if (!constrained) {
+        if (!hits) { res.code = NO_WRAP; return res; }
+        res.code = MANDATORY_WRAP;
+    }
+    vec3 p11 = on_axis(p1), p22 = on_axis(p2), r1a, r1b, r2a, r2b;
+    double d1, d2;
+    tangent_candidates(radius, p1, &r1a, &r1b, &d1);
+    tangent_candidates(radius, p2, &r2a, &r2b, &d2);
+    if (constrained) {
+        int s1 = dsign(p1.v[axis]), s2 = dsign(p2.v[axis]);
+        if (s1 == sign || s2 == sign) {
+            if (hits) res.code = MANDATORY_WRAP;
+            else if (s1 != s2 && dsign(near12.v[axis]) != sign) res.code = WRAPPED;
+            else { res.code = NO_WRAP; return res; }
+        }
+        vec3 r1am = sub(r1a, p11), r1bm = sub(r1b, p11), r2am = sub(r2a, p22), r2bm = sub(r2b, p22);
+        double alpha = safe_acos(dot(r1am, r2bm) / (norm(r1am) * norm(r2bm)));
+        double beta = safe_acos(dot(r1bm, r2am) / (norm(r1bm) * norm(r2am)));
+        /* which candidates lie on the active side; alpha > beta: the a-b pair is the
+         * longer way round */
+        int a1 = dsign(r1a.v[axis]) == sign, b1 = dsign(r1b.v[axis]) == sign;
+        int a2 = dsign(r2a.v[axis]) == sign, b2 = dsign(r2b.v[axis]) == sign;
+        int use_ab; /* 1: r1a with r2b; 0: r1b with r2a */
+        if (a1 == b1) {
+            if (a2) use_ab = 0;
+            else if (!a1 && b2) use_ab = 1;
+            else if (a1) use_ab = 1;
+            else use_ab = alpha > beta;
+            far_side = (!a1 && !a2 && !b2) ? 1 : (use_ab ? alpha > beta : !(alpha > beta));
+        } else {
+            use_ab = a1;
+            far_side = use_ab ? alpha > beta : !(alpha > beta);
+        }
+        res.r1 = use_ab ? r1a : r1b;
+        res.r2 = use_ab ? r2b : r2a;
+        vec3 sum_musc = add(sub(res.r1, p1), sub(res.r2, p2)), sum_r = add(sub(res.r1, p11), sub(res.r2, p22));
+        long_wrap = dot(sum_r, sum_musc) < 0.0;
+    } else {
+        vec3 r1am = unit_or_zero(sub(r1a, p11)), r1bm = unit_or_zero(sub(r1b, p11));
+        vec3 r2am = unit_or_zero(sub(r2a, p22)), r2bm = unit_or_zero(sub(r2b, p22));
+        double dot1 = dot(r1am, r2am), dot2 = dot(r1am, r2bm), dot3 = dot(r1bm, r2am), dot4 = dot(r1bm, r2bm);
+        if (dot1 > dot2 && dot1 > dot3 && dot1 > dot4) res.r1 = r1a, res.r2 = r2a;
+        else if (dot2 > dot3 && dot2 > dot4) res.r1 = r1a, res.r2 = r2b;
+        else if (dot3 > dot4) res.r1 = r1b, res.r2 = r2a;
+        else res.r1 = r1b, res.r2 = r2b;
+    }
+    /* The apex: the cylinder point nearest (far_side: farthest) to the point of p1 p2 that
+     * divides it in the ratio of the end points' distances to the axis. */
+    double t = d1 / (d1 + d2);
+    vec3 mpt = add(p1, mul(sub(p2, p1), t)), axispt = on_axis(mpt);
+    vec3 l1 = unit_or_zero(sub(p1, axispt)), l2 = unit_or_zero(sub(p2, axispt));
+    vec3 pn = unit_or_zero(cross(l1, l2));
+    vec3 apex1 = add(axispt, mul(unit_or_zero(cross(AXIS, pn)), radius));
+    vec3 apex2 = add(axispt, mul(unit_or_zero(cross(pn, AXIS)), radius));
+    int first_nearer = dist2(mpt, apex1) < dist2(mpt, apex2);
+    vec3 apex = far_side ? (first_nearer ? apex2 : apex1) : (first_nearer ? apex1 : apex2);
+    /* Slide r1, r2 along the axis onto the plane of p1, p2 and the apex, when that moves
+     * each towards the other end's height. */
+    vec3 n = unit_or_zero(cross(unit_or_zero(sub(p1, apex)), unit_or_zero(sub(p2, apex))));
+    double d = -dot(p1, n);
+    vec3 r1p, r2p;
+    if (intersect_segment_plane(sub(res.r1, mul(AXIS, 10.0)), add(res.r1, mul(AXIS, 10.0)), n, d, &r1p) &&
+        dist2(closest_on_line(r1p, p11, p22), p22) < dist2(p11, p22))
+        res.r1 = r1p;
+    if (intersect_segment_plane(sub(res.r2, mul(AXIS, 10.0)), add(res.r2, mul(AXIS, 10.0)), n, d, &r2p) &&
+        dist2(closest_on_line(r2p, p22, p11), p11) < dist2(p22, p11))
+        res.r2 = r2p;
+    double half = 0.5 * w->length;
+    if ((res.r1.v[2] < -half || res.r1.v[2] > half) && (res.r2.v[2] < -half || res.r2.v[2] > half)) {
+        res.code = NO_WRAP;
+        return res;
+    }
+    res.length = spiral_path(radius, p1, p2, long_wrap, adjust, &res.r1, &res.r2);
+    return res;
+}
+
+/* Ground position of body b's local point, and back. */
+static vec3 to_ground(const gs_kin *k, int b, vec3 local)
+{
+    vec3 g;
+    gs_kin_point(k, b, local.v, g.v);
+    return g;
+}
+
+static vec3 to_body(const gs_kin *k, int b, vec3 ground)
+{
+    vec3 l = ground;
+    if (b < 0) return l;
+    const gs_pose *P = &k->body[b];
+    double d[3] = {ground.v[0] - P->p[0], ground.v[1] - P->p[1], ground.v[2] - P->p[2]};
+    gs_m3_tapply(P->R, d, l.v);
+    return l;
+}
+
+/* wrapPathSegment: nodes a, b over the wrap object of path wrap pw. */
+static wrap_result wrap_segment(const gs_model *m, const gs_kin *k, const gs_path_node *a, const gs_path_node *b,
+                                const gs_wrap_object *w, int adjust)
+{
+    vec3 p[2], pa = v3(a->pos[0], a->pos[1], a->pos[2]), pb = v3(b->pos[0], b->pos[1], b->pos[2]);
+    vec3 ends[2] = {pa, pb};
+    for (int i = 0; i < 2; i++) {
+        vec3 lb = to_body(k, w->body, ends[i]);
+        double d[3] = {lb.v[0] - w->p[0], lb.v[1] - w->p[1], lb.v[2] - w->p[2]};
+        gs_m3_tapply(w->R, d, p[i].v);
+    }
+    (void)m;
+    return wrap_line(w, p[0], p[1], adjust);
+}
+
+/* A wrap point node from a tangent point in the cylinder frame. */
+static gs_path_node wrap_node(const gs_kin *k, const gs_wrap_object *w, int pw, vec3 r_cyl, double surface_length)
+{
+    gs_path_node nd;
+    memset(&nd, 0, sizeof nd);
+    vec3 lb;
+    gs_m3_apply(w->R, r_cyl.v, lb.v);
+    for (int i = 0; i < 3; i++) nd.local[i] = lb.v[i] + w->p[i];
+    vec3 g = to_ground(k, w->body, v3(nd.local[0], nd.local[1], nd.local[2]));
+    memcpy(nd.pos, g.v, sizeof nd.pos);
+    nd.body = w->body;
+    nd.point = -1;
+    nd.wrap = pw;
+    nd.surface_length = surface_length;
+    return nd;
+}
+
+static double node_dist(const gs_path_node *a, const gs_path_node *b)
+{
+    return sqrt(dist2(v3(a->pos[0], a->pos[1], a->pos[2]), v3(b->pos[0], b->pos[1], b->pos[2])));
+}
+
+/* Wrap object of a node, -1 for a path point. */
+static int node_object(const gs_model *m, const gs_path_node *nd)
+{
+    return nd->wrap < 0 ? -1 : m->path_wraps[nd->wrap].object;
+}
+
+/* GeometryPath::calcPathLength. */
+static double path_length(const gs_model *m, const gs_path_node *nodes, int n)
+{
+    double L = 0;
+    for (int i = 1; i < n; i++) {
+        int o1 = node_object(m, &nodes[i - 1]), o2 = node_object(m, &nodes[i]);
+        L += o1 >= 0 && o1 == o2 ? nodes[i].surface_length : node_dist(&nodes[i - 1], &nodes[i]);
+    }
+    return L;
+}
+
+static void remove_wrap_nodes(gs_path_node *nodes, int *n, int pw)
+{
+    for (int j = 0; j < *n; j++)
+        if (nodes[j].wrap == pw) {
+            memmove(&nodes[j], &nodes[j + 2], (size_t)(*n - j - 2) * sizeof *nodes);
+            *n -= 2;
+            return;
+        }
+}
+
+/* One PathWrap (applyWrapObjects' inner body): returns the last wrapPathSegment code, or
+ * -1 when the wrap's range has no active point (OpenSim then stops wrapping the path). */
+static int apply_wrap(const gs_model *m, const gs_kin *k, const gs_muscle *mu, int pw, int single,
+                      gs_path_node *nodes, int *n)
+{
+    const gs_path_wrap *w = &m->path_wraps[pw];
+    const gs_wrap_object *obj = &m->wrap_objects[w->object];
+    remove_wrap_nodes(nodes, n, pw);
+    if (!obj->active) return NO_WRAP;
+    int first = w->start < 1 ? 0 : w->start - 1, last = w->end < 1 ? mu->npoint - 1 : w->end - 1;
+    if (last > mu->npoint - 1) last = mu->npoint - 1;
+    int jf = first, jr = last;
+    while (jf <= last && !k->point_active[mu->point_begin + jf]) jf++;
+    while (jr >= first && !k->point_active[mu->point_begin + jr]) jr--;
+    if (jf > last || jr < first) return -1;
+    int start = -1, end = -1;
+    for (int j = 0; j < *n; j++) {
+        if (nodes[j].point == mu->point_begin + jf) start = j;
+        if (nodes[j].point == mu->point_begin + jr) end = j;
+    }
+    if (start < 0 || end < 0) return -1;
+    int code = NO_WRAP, best_at = -1;
+    double best_change = INFINITY;
+    wrap_result best;
+    memset(&best, 0, sizeof best);
+    for (int a = start; a < end; a++) {
+        int oa = node_object(m, &nodes[a]), ob = node_object(m, &nodes[a + 1]);
+        if (oa >= 0 && ob >= 0 && oa == ob) continue;
+        wrap_result r = wrap_segment(m, k, &nodes[a], &nodes[a + 1], obj, !single);
+        code = r.code;
+        if (code == MANDATORY_WRAP) {
+            best = r;
+            best_at = a + 1;
+            break;
+        }
+        if (code == WRAPPED) {
+            gs_path_node t1 = wrap_node(k, obj, pw, r.r1, 0), t2 = wrap_node(k, obj, pw, r.r2, r.length);
+            double change = node_dist(&nodes[a], &t1) + r.length + node_dist(&t2, &nodes[a + 1]) -
+                            node_dist(&nodes[a], &nodes[a + 1]);
+            if (change < best_change) best = r, best_at = a + 1, best_change = change;
+        }
+    }
+    if (best_at >= 0 && *n + 2 <= PATH_MAX_NODES) {
+        memmove(&nodes[best_at + 2], &nodes[best_at], (size_t)(*n - best_at) * sizeof *nodes);
+        nodes[best_at] = wrap_node(k, obj, pw, best.r1, 0);
+        nodes[best_at + 1] = wrap_node(k, obj, pw, best.r2, best.length);
+        *n += 2;
+    }
+    return code;
+}
+
+int gs_path_wrapped_nodes(const gs_model *m, const gs_kin *k, int mus, gs_path_node *nodes, double *length)
+{
+    const gs_muscle *mu = &m->muscles[mus];
+    int n = 0;
+    for (int i = mu->point_begin; i < mu->point_begin + mu->npoint && n < PATH_MAX_NODES - 2 * mu->nwrap; i++) {
+        if (!k->point_active[i]) continue;
+        gs_path_node *nd = &nodes[n++];
+        memset(nd, 0, sizeof *nd);
+        memcpy(nd->pos, &k->point_pos[3 * i], sizeof nd->pos);
+        nd->body = m->points[i].body;
+        nd->point = i;
+        nd->wrap = -1;
+    }
+    int nw = mu->nwrap, order[GS_PATH_MAX_WRAPS], result[GS_PATH_MAX_WRAPS];
+    for (int i = 0; i < nw; i++) order[i] = i, result[i] = NO_WRAP;
+    int passes = nw < 2 ? 1 : MAX_WRAP_PASSES, stop = 0;
+    double last = INFINITY;
+    for (int pass = 0; pass < passes && !stop; pass++) {
+        for (int i = 0; i < nw && !stop; i++) {
+            int code = apply_wrap(m, k, mu, mu->wrap_begin + order[i], nw == 1, nodes, &n);
+            if (code < 0) stop = 1;
+            else result[i] = code;
+        }
+        if (stop) break;
+        double L = path_length(m, nodes, n);
+        if (fabs(L - last) < PASS_CONVERGED) break;
+        last = L;
+        /* applyWrapObjects: the first wrap missed and the second found an end point inside
+         * its object: wrap in the other order. */
+        if (pass == 0 && nw > 1 && result[0] == NO_WRAP && result[1] == INSIDE_RADIUS) {
+            order[0] = 1;
+            order[1] = 0;
+            remove_wrap_nodes(nodes, &n, mu->wrap_begin);
+        }
+    }
+    *length = path_length(m, nodes, n);
+    return n;
+}
