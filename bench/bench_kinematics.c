@@ -77,5 +77,6 @@ int main(int argc, char **argv)
     bench_model("models/fullbody92.osim");
     bench_model("models/planar18.osim");
     bench_model("models/opensim/gait2392_thelen2003muscle.osim");
+    bench_model("../shared/opensim/rajagopal/Rajagopal2016.osim"); /* 40 wrap cylinders, 2 couplers */
     return 0;
 }
