@@ -3,6 +3,7 @@
 #include "gaitsim/kinematics.h"
 #include "gs_test.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -23,22 +24,153 @@ static char *read_all(const char *path)
     return s;
 }
 
-/* The small model with the first occurrence of `from` replaced by `to`, in /tmp. */
-static const char *mutated(const char *name, const char *from, const char *to)
+/* The small model with the first occurrence of each edit[2i] replaced by edit[2i+1]
+ * (applied in turn), in /tmp. */
+static const char *mutated_n(const char *name, const char *const *edit, int nedit)
 {
     static char path[256];
     char *s = read_all(SMALL_MODEL);
+    for (int e = 0; e < nedit && s; e++) {
+        char *at = strstr(s, edit[2 * e]);
+        if (!at) { free(s); return NULL; }
+        size_t head = (size_t)(at - s), from = strlen(edit[2 * e]), to = strlen(edit[2 * e + 1]);
+        char *t = malloc(strlen(s) - from + to + 1);
+        memcpy(t, s, head);
+        memcpy(t + head, edit[2 * e + 1], to);
+        strcpy(t + head + to, at + from);
+        free(s);
+        s = t;
+    }
     if (!s) return NULL;
-    char *at = strstr(s, from);
-    if (!at) { free(s); return NULL; }
     snprintf(path, sizeof path, "/tmp/gaitsim_test_%d_%s.osim", (int)getpid(), name);
     FILE *f = fopen(path, "wb");
-    fwrite(s, 1, (size_t)(at - s), f);
-    fputs(to, f);
-    fputs(at + strlen(from), f);
+    fputs(s, f);
     fclose(f);
     free(s);
     return path;
+}
+
+static const char *mutated(const char *name, const char *from, const char *to)
+{
+    const char *edit[2] = {from, to};
+    return mutated_n(name, edit, 1);
+}
+
+/* The loader's stderr (warnings) while loading path, into out. */
+static gs_model *load_capturing(const char *path, char *out, size_t outsz, char *err, size_t errsz)
+{
+    fflush(stderr);
+    FILE *tmp = tmpfile();
+    int saved = dup(2);
+    dup2(fileno(tmp), 2);
+    gs_model *m = gs_model_load(path, NULL, err, errsz);
+    fflush(stderr);
+    dup2(saved, 2);
+    close(saved);
+    rewind(tmp);
+    size_t n = fread(out, 1, outsz - 1, tmp);
+    out[n] = 0;
+    fclose(tmp);
+    return m;
+}
+
+#define PELVIS_WRAPS "<WrapObjectSet name=\"wrapobjectset\">\n\t\t\t\t\t\t<objects />"
+#define HAMSTRINGS_WRAPS "<PathWrapSet>\n\t\t\t\t\t\t\t<objects />"
+#define CONSTRAINTS "<ConstraintSet name=\"constraintset\">\n\t\t\t<objects />"
+#define CYLINDER(quadrant)                                                                                    \
+    "<WrapObjectSet><objects><WrapCylinder name=\"c\"><xyz_body_rotation>0 0 0.5</xyz_body_rotation>"        \
+    "<translation>-0.05 -0.1 0.07</translation><quadrant>" quadrant "</quadrant><radius>0.04</radius>"        \
+    "<length>0.2</length></WrapCylinder><WrapSphere name=\"s\"><radius>0.01</radius></WrapSphere></objects>"
+#define COUPLER(independent)                                                                                  \
+    "<ConstraintSet><objects><CoordinateCouplerConstraint name=\"k\"><coupled_coordinates_function>"         \
+    "<LinearFunction><coefficients>0.5 0.1</coefficients></LinearFunction></coupled_coordinates_function>"    \
+    "<independent_coordinate_names>" independent "</independent_coordinate_names>"                           \
+    "<dependent_coordinate_name>knee_angle_l</dependent_coordinate_name><scale_factor>2</scale_factor>"        \
+    "</CoordinateCouplerConstraint></objects>"
+
+/* Path wrapping and couplers: what the loader reads, the warning for wrap objects it does
+ * not support, and its errors. */
+TEST(wrap_cylinders_and_couplers)
+{
+    /* the pelvis' WrapObjectSet (ground's is indented differently) */
+    const char *good[] = {PELVIS_WRAPS, CYLINDER("-y"), HAMSTRINGS_WRAPS,
+                          "<PathWrapSet><objects><PathWrap name=\"w\"><wrap_object>c</wrap_object><range>1 2</range>"
+                          "</PathWrap><PathWrap name=\"v\"><wrap_object>s</wrap_object></PathWrap></objects>",
+                          CONSTRAINTS, COUPLER("knee_angle_r")};
+    const char *path = mutated_n("wraps", good, 3);
+    CHECK(path != NULL, "could not make the wrapped model");
+    if (!path) return;
+    char warnings[4096], err[512];
+    gs_model *m = load_capturing(path, warnings, sizeof warnings, err, sizeof err);
+    CHECK(m != NULL, "%s", err);
+    if (m) {
+        CHECK(m->nwrapobj == 1 && m->npathwrap == 1, "one cylinder and one path wrap, found %d and %d", m->nwrapobj,
+              m->npathwrap);
+        const gs_wrap_object *w = &m->wrap_objects[0];
+        CHECK(w->body == gs_model_body(m, "pelvis") && w->wrap_axis == 1 && w->wrap_sign == -1 && w->radius == 0.04 &&
+                  w->length == 0.2 && w->p[2] == 0.07,
+              "the cylinder as written (body %d axis %d sign %d)", w->body, w->wrap_axis, w->wrap_sign);
+        CHECK_NEAR(w->R[0], cos(0.5), 1e-15, "xyz_body_rotation");
+        const gs_muscle *h = &m->muscles[gs_model_muscle(m, "hamstrings_r")];
+        CHECK(h->nwrap == 1 && m->path_wraps[h->wrap_begin].start == 1 && m->path_wraps[h->wrap_begin].end == 2,
+              "hamstrings_r wraps over c in points 1..2");
+        CHECK(strstr(warnings, "WrapCylinder") && strstr(warnings, "hamstrings_r"),
+              "the WrapSphere path wrap is reported as ignored: \"%s\"", warnings);
+        CHECK(m->ncoupler == 1, "one coupler");
+        gs_kin *k = gs_kin_alloc(m);
+        double *q = calloc((size_t)m->ncoord, sizeof *q);
+        gs_model_default_q(m, q);
+        q[gs_model_coord(m, "knee_angle_r")] = -0.6;
+        gs_kin_forward(m, k, q);
+        CHECK_NEAR(k->q[gs_model_coord(m, "knee_angle_l")], 2 * (0.5 * -0.6 + 0.1), 1e-15,
+                   "dependent = scale_factor * f(independent)");
+        free(q);
+        gs_kin_free(k);
+    }
+    gs_model_free(m);
+    remove(path);
+
+    const char *bad_quadrant[] = {PELVIS_WRAPS, CYLINDER("w")};
+    const char *unknown_object[] = {HAMSTRINGS_WRAPS,
+                                    "<PathWrapSet><objects><PathWrap><wrap_object>nowhere</wrap_object></PathWrap>"
+                                    "</objects>"};
+    const char *two_independent[] = {CONSTRAINTS, COUPLER("knee_angle_r hip_flexion_r")};
+    struct { const char *name, *const *edit; int n; const char *expect; } bad[] = {
+        {"bad_quadrant", bad_quadrant, 1, "quadrant \"w\""},
+        {"unknown_wrap_object", unknown_object, 1, "unknown wrap object \"nowhere\""},
+        {"coupler_two_inputs", two_independent, 1, "one independent coordinate expected"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        const char *edit[2] = {bad[i].edit[0], bad[i].edit[1]};
+        const char *p2 = mutated_n(bad[i].name, edit, 1);
+        CHECK(p2 != NULL, "%s: could not make the bad file", bad[i].name);
+        if (!p2) continue;
+        gs_model *b = gs_model_load(p2, NULL, err, sizeof err);
+        CHECK(!b && strstr(err, p2) && strstr(err, bad[i].expect), "%s: \"%s\"", bad[i].name, err);
+        printf("  %-22s -> %s\n", bad[i].name, err);
+        gs_model_free(b);
+        remove(p2);
+    }
+}
+
+/* Rajagopal 2016 loads with nothing ignored: its 40 cylinders, 46 path wraps, 2 couplers
+ * and its Millard muscles' own properties. */
+TEST(rajagopal_loads_with_nothing_ignored)
+{
+    char warnings[4096], err[512];
+    gs_model *m = load_capturing("../shared/opensim/rajagopal/Rajagopal2016.osim", warnings, sizeof warnings, err,
+                                 sizeof err);
+    CHECK(m != NULL, "%s", err);
+    if (!m) return;
+    CHECK(!strstr(warnings, "ignored"), "no warning: \"%s\"", warnings);
+    CHECK(m->nwrapobj == 40 && m->npathwrap == 46 && m->ncoupler == 2, "%d cylinders, %d path wraps, %d couplers",
+          m->nwrapobj, m->npathwrap, m->ncoupler);
+    const gs_muscle *a = &m->muscles[gs_model_muscle(m, "addbrev_r")];
+    CHECK(a->type == GS_MUSCLE_MILLARD2012 && a->millard.ignore_tendon_compliance && a->millard.fiber_damping == 0.1 &&
+              a->millard.afl_min_norm_length == 0.25 && a->millard.afl_shallow_slope == 0.75 &&
+              isnan(a->millard.fse_k_iso) && a->millard.fse_strain_iso == 0.049,
+          "addbrev_r's Millard properties as written, defaults elsewhere");
+    gs_model_free(m);
 }
 
 /* Loads a bad file and checks the message names the file, a line, and `expect`. */
@@ -286,5 +418,7 @@ int main(void)
     RUN(splines_reproduce_exact_functions);
     RUN(scaling_to_the_paper_subject);
     RUN(other_joint_types_follow_opensim);
+    RUN(wrap_cylinders_and_couplers);
+    RUN(rajagopal_loads_with_nothing_ignored);
     return TEST_SUMMARY();
 }
