@@ -6,6 +6,7 @@
  * FunctionBased mobilizer that OpenSim's CustomJoint builds) and p_FM = sum f_k a_k over
  * the translation axes, expressed in F. The child body is then X_GB = X_GF X_FM X_BM^-1. */
 #include "gaitsim/kinematics.h"
+#include "path_internal.h"
 #include "mat3.h"
 
 #include <stdlib.h>
@@ -24,8 +25,17 @@ gs_kin *gs_kin_alloc(const gs_model *m)
     k->moment_arm = calloc(nm * nc + 1, sizeof *k->moment_arm);
     k->point_pos = calloc(3 * (size_t)m->npoint + 1, sizeof *k->point_pos);
     k->point_active = calloc((size_t)m->npoint + 1, 1);
+    /* room for the current path of every muscle with wraps: its points and two per wrap */
+    size_t nodes = 0;
+    k->wrap_node_begin = calloc(nm + 1, sizeof *k->wrap_node_begin);
+    k->wrap_node_count = calloc(nm + 1, sizeof *k->wrap_node_count);
+    for (size_t i = 0; i < nm && k->wrap_node_begin; i++) {
+        k->wrap_node_begin[i] = (int)nodes;
+        if (m->muscles[i].nwrap) nodes += (size_t)m->muscles[i].npoint + 2 * (size_t)m->muscles[i].nwrap;
+    }
+    k->wrap_nodes = calloc(nodes + 1, sizeof *k->wrap_nodes);
     if (!k->q || !k->body || !k->coord_w || !k->coord_v0 || !k->mtu_length || !k->moment_arm || !k->point_pos ||
-        !k->point_active) {
+        !k->point_active || !k->wrap_node_begin || !k->wrap_node_count || !k->wrap_nodes) {
         gs_kin_free(k);
         return NULL;
     }
@@ -37,6 +47,7 @@ void gs_kin_free(gs_kin *k)
     if (!k) return;
     free(k->q); free(k->body); free(k->coord_w); free(k->coord_v0);
     free(k->mtu_length); free(k->moment_arm); free(k->point_pos); free(k->point_active);
+    free(k->wrap_nodes); free(k->wrap_node_begin); free(k->wrap_node_count);
     free(k);
 }
 

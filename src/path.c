@@ -58,19 +58,23 @@ static double muscle_length(const gs_model *m, gs_kin *k, int mus)
     }
     if (mu->nwrap) {
         gs_path_node nodes[PATH_MAX_NODES];
-        gs_path_wrapped_nodes(m, k, mus, nodes, &L);
+        int n = gs_path_wrapped_nodes(m, k, mus, nodes, &L);
+        int room = mu->npoint + 2 * mu->nwrap;
+        k->wrap_node_count[mus] = n < room ? n : room;
+        memcpy(&k->wrap_nodes[k->wrap_node_begin[mus]], nodes, (size_t)k->wrap_node_count[mus] * sizeof *nodes);
     }
     return L;
 }
 
 /* The current path of muscle mus as nodes: its active points, and the wrap points of its
- * wraps (after muscle_length at this pose). Returns the count. */
+ * wraps as muscle_length left them at this pose. Returns the count. */
 static int path_nodes(const gs_model *m, const gs_kin *k, int mus, gs_path_node *nodes)
 {
     const gs_muscle *mu = &m->muscles[mus];
     if (mu->nwrap) {
-        double L;
-        return gs_path_wrapped_nodes(m, k, mus, nodes, &L);
+        int n = k->wrap_node_count[mus];
+        memcpy(nodes, &k->wrap_nodes[k->wrap_node_begin[mus]], (size_t)n * sizeof *nodes);
+        return n;
     }
     int n = 0;
     for (int i = mu->point_begin; i < mu->point_begin + mu->npoint && n < PATH_MAX_NODES; i++) {

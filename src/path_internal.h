@@ -9,7 +9,7 @@
 
 #define PATH_MAX_NODES 256
 
-typedef struct {
+typedef struct gs_path_node {
     double pos[3];         /* in ground (m) */
     double local[3];       /* wrap points: in the body frame (m) */
     int body;

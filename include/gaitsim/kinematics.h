@@ -23,6 +23,10 @@ typedef struct gs_kin {
     double *moment_arm;   /* nmuscle x ncoord: r = -dL/dq (m or dimensionless) */
     double *point_pos;    /* npoint x 3: path point positions in ground (m) */
     unsigned char *point_active; /* npoint: 1 when the point is on the path at this pose */
+    /* Paths with wraps: each such muscle's current path (active points and wrap tangent
+     * points) as the last length evaluation left it, for its moment arms. */
+    struct gs_path_node *wrap_nodes; /* per muscle wrap_node_begin[mus].., count wrap_node_count[mus] */
+    int *wrap_node_begin, *wrap_node_count;
 } gs_kin;
 
 gs_kin *gs_kin_alloc(const gs_model *m);
