@@ -11,7 +11,6 @@
 
 typedef struct gs_path_node {
     double pos[3];         /* in ground (m) */
-    double local[3];       /* wrap points: in the body frame (m) */
     int body;
     int point;             /* model path point index, -1 for a wrap point */
     int wrap;              /* wrap points: model path wrap index; -1 otherwise */

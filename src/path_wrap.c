@@ -254,7 +254,7 @@ static wrap_result wrap_line(const gs_wrap_object *w, vec3 p1, vec3 p2, int adju
     return res;
 }
 
-/* Ground position of body b's local point, and back. */
+/* Ground position of body b's local point, and back (wrap objects are on bodies). */
 static vec3 to_ground(const gs_kin *k, int b, vec3 local)
 {
     vec3 g;
@@ -264,26 +264,23 @@ static vec3 to_ground(const gs_kin *k, int b, vec3 local)
 
 static vec3 to_body(const gs_kin *k, int b, vec3 ground)
 {
-    vec3 l = ground;
-    if (b < 0) return l;
+    vec3 l;
     const gs_pose *P = &k->body[b];
     double d[3] = {ground.v[0] - P->p[0], ground.v[1] - P->p[1], ground.v[2] - P->p[2]};
     gs_m3_tapply(P->R, d, l.v);
     return l;
 }
 
-/* wrapPathSegment: nodes a, b over the wrap object of path wrap pw. */
-static wrap_result wrap_segment(const gs_model *m, const gs_kin *k, const gs_path_node *a, const gs_path_node *b,
+/* wrapPathSegment: the segment from node a to node b over wrap object w, in w's frame. */
+static wrap_result wrap_segment(const gs_kin *k, const gs_path_node *a, const gs_path_node *b,
                                 const gs_wrap_object *w, int adjust)
 {
-    vec3 p[2], pa = v3(a->pos[0], a->pos[1], a->pos[2]), pb = v3(b->pos[0], b->pos[1], b->pos[2]);
-    vec3 ends[2] = {pa, pb};
+    vec3 p[2], ends[2] = {v3(a->pos[0], a->pos[1], a->pos[2]), v3(b->pos[0], b->pos[1], b->pos[2])};
     for (int i = 0; i < 2; i++) {
         vec3 lb = to_body(k, w->body, ends[i]);
         double d[3] = {lb.v[0] - w->p[0], lb.v[1] - w->p[1], lb.v[2] - w->p[2]};
         gs_m3_tapply(w->R, d, p[i].v);
     }
-    (void)m;
     return wrap_line(w, p[0], p[1], adjust);
 }
 
@@ -294,8 +291,7 @@ static gs_path_node wrap_node(const gs_kin *k, const gs_wrap_object *w, int pw, 
     memset(&nd, 0, sizeof nd);
     vec3 lb;
     gs_m3_apply(w->R, r_cyl.v, lb.v);
-    for (int i = 0; i < 3; i++) nd.local[i] = lb.v[i] + w->p[i];
-    vec3 g = to_ground(k, w->body, v3(nd.local[0], nd.local[1], nd.local[2]));
+    vec3 g = to_ground(k, w->body, v3(lb.v[0] + w->p[0], lb.v[1] + w->p[1], lb.v[2] + w->p[2]));
     memcpy(nd.pos, g.v, sizeof nd.pos);
     nd.body = w->body;
     nd.point = -1;
@@ -364,7 +360,7 @@ static int apply_wrap(const gs_model *m, const gs_kin *k, const gs_muscle *mu, i
     for (int a = start; a < end; a++) {
         int oa = node_object(m, &nodes[a]), ob = node_object(m, &nodes[a + 1]);
         if (oa >= 0 && ob >= 0 && oa == ob) continue;
-        wrap_result r = wrap_segment(m, k, &nodes[a], &nodes[a + 1], obj, !single);
+        wrap_result r = wrap_segment(k, &nodes[a], &nodes[a + 1], obj, !single);
         code = r.code;
         if (code == MANDATORY_WRAP) {
             best = r;
