@@ -23,6 +23,7 @@
  * changes. Everything is allocated at creation; a step only calls CVodeReInit,
  * CVodeSetStopTime and CVode. */
 #include "gaitsim/muscle.h"
+#include "gaitsim/millard.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -57,6 +58,8 @@ struct gs_muscles {
     const gs_muscle *muscles; /* n: the model's, for names in messages */
     gs_muscle_options opt;
     gs_thelen *par;         /* n: constants */
+    gs_millard *mil;        /* n: Millard constants (with millard_dynamics), else NULL */
+    unsigned char *is_millard; /* n: 1 where muscle i runs as Millard */
     gs_thelen_batch *batch; /* the same constants as arrays, for the right-hand side */
     double *rhs_in;         /* 3n: a, l_M, L of one right-hand side, de-interleaved */
     double *rhs_out;        /* 2n: da/dt, dl_M/dt of one right-hand side */
@@ -91,6 +94,7 @@ void gs_muscle_options_default(gs_muscle_options *o)
     o->jac_eval_frequency = 0;
     o->lsetup_frequency = 0;
     o->library_vector_ops = 0;
+    o->millard_dynamics = 0;
 }
 
 static double mtu_length_at(const struct gs_muscles *g, int i, double t)
@@ -112,6 +116,10 @@ static int muscles_rhs(struct gs_muscles *g, int first, int count, double t,
         L[k] = mtu_length_at(g, first + k, t);
     }
     gs_thelen_derivative_batch(g->batch, first, count, a, lM, g->u + first, L, adot, lMdot);
+    for (int k = 0; g->mil && k < count; k++)
+        if (g->is_millard[first + k])
+            gs_millard_derivative(&g->mil[first + k], a[k], lM[k], g->u[first + k], L[k], g->V[first + k], &adot[k],
+                                  &lMdot[k], NULL);
     int bad = 0;
     for (int k = 0; k < count; k++) {
         ydot[2 * k] = adot[k];
@@ -137,6 +145,18 @@ static int muscle_jacobian(struct gs_muscles *g, int i, double t, const double x
 {
     const gs_thelen *p = &g->par[i];
     double L = mtu_length_at(g, i, t);
+    if (g->mil && g->is_millard[i]) { /* Millard: forward differences of its derivative */
+        double inc[2] = {1e-8 * fmax(fabs(x[0]), 1.0), 1e-8 * fmax(fabs(x[1]), p->optimal_fiber_length)};
+        if (x[0] + inc[0] > 1.0) inc[0] = -inc[0];
+        for (int c = 0; c < 2; c++) {
+            double xp[2] = {x[0], x[1]}, f[2];
+            xp[c] += inc[c];
+            gs_millard_derivative(&g->mil[i], xp[0], xp[1], g->u[i], L, g->V[i], &f[0], &f[1], NULL);
+            for (int r = 0; r < 2; r++) J[r][c] = (f[r] - f0[r]) / inc[c];
+        }
+        g->stats.rhs_evals += 2;
+        return isfinite(J[0][0] + J[0][1] + J[1][0] + J[1][1]) ? 0 : 1;
+    }
     if (!g->opt.finite_difference_jacobian) {
         double f[2];
         gs_thelen_derivative_jacobian(p, x[0], x[1], g->u[i], L, f, J);
@@ -279,6 +299,8 @@ void gs_muscles_free(gs_muscles *g)
     free(g->sys);
     if (g->ctx) SUNContext_Free(&g->ctx);
     free(g->par);
+    free(g->mil);
+    free(g->is_millard);
     gs_thelen_batch_free(g->batch);
     free(g->rhs_in);
     free(g->rhs_out);
@@ -290,6 +312,24 @@ void gs_muscles_free(gs_muscles *g)
     free(g->u_prev);
     free(g->L_end);
     free(g);
+}
+
+/* With millard_dynamics: the Millard constants of the model's Millard muscles (the others
+ * keep Thelen's). Returns -1 with the reason when one's curve properties are invalid. */
+static int millard_create(gs_muscles *g, const gs_model *m, char *err, size_t errsz)
+{
+    g->mil = calloc((size_t)g->n, sizeof *g->mil);
+    g->is_millard = calloc((size_t)g->n, 1);
+    if (!g->mil || !g->is_millard) {
+        snprintf(err, errsz, "gs_muscles_create: out of memory for %d muscles", g->n);
+        return -1;
+    }
+    for (int i = 0; i < g->n; i++) {
+        if (m->muscles[i].type != GS_MUSCLE_MILLARD2012) continue;
+        if (gs_millard_init(&g->mil[i], &m->muscles[i], err, errsz) < 0) return -1;
+        g->is_millard[i] = 1;
+    }
+    return 0;
 }
 
 gs_muscles *gs_muscles_create(const gs_model *m, const gs_muscle_options *opt, char *err, size_t errsz)
@@ -332,6 +372,10 @@ gs_muscles *gs_muscles_create(const gs_model *m, const gs_muscle_options *opt, c
         return NULL;
     }
     for (int i = 0; i < n; i++) gs_thelen_init(&g->par[i], &m->muscles[i]);
+    if (g->opt.millard_dynamics && millard_create(g, m, err, errsz) < 0) {
+        gs_muscles_free(g);
+        return NULL;
+    }
     g->batch = gs_thelen_batch_create(g->par, n);
     if (!g->batch) {
         snprintf(err, errsz, "gs_muscles_create: out of memory for %d muscles", n);
@@ -395,7 +439,9 @@ int gs_muscles_init_equilibrium(gs_muscles *g, const double *mtu_length, const d
     int at_min = 0;
     for (int i = 0; i < g->n; i++) {
         double a = start_activation(g, i, activation), lM, F;
-        at_min += gs_thelen_equilibrium(&g->par[i], a, mtu_length[i], &lM, &F) == GS_EQ_AT_MIN_FIBER_LENGTH;
+        int st = g->mil && g->is_millard[i] ? gs_millard_equilibrium(&g->mil[i], a, mtu_length[i], &lM, &F)
+                                            : gs_thelen_equilibrium(&g->par[i], a, mtu_length[i], &lM, &F);
+        at_min += st == GS_EQ_AT_MIN_FIBER_LENGTH;
         g->y[2 * i] = a;
         g->y[2 * i + 1] = lM;
         g->L_end[i] = mtu_length[i];
@@ -485,15 +531,51 @@ int gs_muscles_step(gs_muscles *g, const double *mtu_length, const double *mtu_s
     return 0;
 }
 
+/* A Millard muscle at its state and end-of-step MTU length and speed. */
+static void millard_eval(const gs_muscles *g, int i, double excitation, gs_millard_eval *e)
+{
+    double adot, lMdot;
+    gs_millard_derivative(&g->mil[i], g->y[2 * i], g->y[2 * i + 1], excitation, g->L_end[i], g->V[i], &adot, &lMdot,
+                          e);
+}
+
 void gs_muscles_tendon_forces(const gs_muscles *g, double *force)
 {
-    for (int i = 0; i < g->n; i++)
-        force[i] = gs_thelen_tendon_force(&g->par[i], g->y[2 * i + 1], g->L_end[i]);
+    for (int i = 0; i < g->n; i++) {
+        if (g->mil && g->is_millard[i]) {
+            gs_millard_eval e;
+            millard_eval(g, i, g->u[i], &e);
+            force[i] = e.tendon_force;
+        } else {
+            force[i] = gs_thelen_tendon_force(&g->par[i], g->y[2 * i + 1], g->L_end[i]);
+        }
+    }
 }
 
 void gs_muscles_evaluate(const gs_muscles *g, int i, double excitation, gs_thelen_eval *out)
 {
-    gs_thelen_evaluate(&g->par[i], g->y[2 * i], g->y[2 * i + 1], excitation, g->L_end[i], out);
+    if (!(g->mil && g->is_millard[i])) {
+        gs_thelen_evaluate(&g->par[i], g->y[2 * i], g->y[2 * i + 1], excitation, g->L_end[i], out);
+        return;
+    }
+    gs_millard_eval e;
+    millard_eval(g, i, excitation, &e);
+    out->activation = e.activation;
+    out->fiber_length = e.fiber_length;
+    out->cos_pennation = e.cos_pennation;
+    out->fiber_length_along_tendon = e.fiber_length * e.cos_pennation;
+    out->tendon_length = e.tendon_length;
+    out->fal = e.fal;
+    out->fpe = e.fpe;
+    out->fse = e.fse;
+    out->fv = e.fv;
+    out->fiber_velocity = e.fiber_velocity;
+    out->activation_rate = e.activation_rate;
+    out->tendon_force = e.tendon_force;
+    out->fiber_stiffness = e.fiber_stiffness;
+    out->tendon_stiffness = e.tendon_stiffness;
+    out->mtu_stiffness = e.mtu_stiffness;
+    out->clamped = e.clamped;
 }
 
 int gs_muscles_status(const gs_muscles *g, const char **message)

@@ -182,3 +182,100 @@ int gs_millard_equilibrium(const gs_millard *p, double a, double L, double *lM, 
     *force = gs_millard_tendon_force(p, x, L);
     return GS_EQ_CONVERGED;
 }
+
+/* Normalized fiber velocity vN at which F_max (a f_AL f_V(vN) + f_PE + beta vN) cos equals
+ * the tendon force, for afl = a f_AL and target = f_T / cos - f_PE (normalized). With
+ * damping the left side is strictly increasing: Newton inside a bracket grown until it
+ * holds the root. Without damping, f_V^-1(target / afl). */
+static double solve_fiber_velocity(const gs_millard *p, double afl, double target)
+{
+    double beta = p->fiber_damping;
+    if (beta <= 0) {
+        /* f_V is increasing with end slopes >= 0.1 here (gs_millard_init), so it inverts */
+        double want = afl > 0 ? target / afl : 0.0, lo = -1.0, hi = 1.0, d;
+        while (gs_curve_value(&p->fv, lo, NULL) > want) lo *= 2;
+        while (gs_curve_value(&p->fv, hi, NULL) < want) hi *= 2;
+        double v = 0.0;
+        for (int it = 0; it < 100; it++) {
+            double r = gs_curve_value(&p->fv, v, &d) - want;
+            if (r == 0) break;
+            if (r < 0) lo = v; else hi = v;
+            double next = d > 0 ? v - r / d : 0.5 * (lo + hi);
+            if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+            if (fabs(next - v) < 1e-15) { v = next; break; }
+            v = next;
+        }
+        return v;
+    }
+    double lo = -1.0, hi = 1.0, d;
+    while (afl * gs_curve_value(&p->fv, lo, NULL) + beta * lo > target) lo *= 2;
+    while (afl * gs_curve_value(&p->fv, hi, NULL) + beta * hi < target) hi *= 2;
+    double v = 0.0;
+    for (int it = 0; it < 100; it++) {
+        double r = afl * gs_curve_value(&p->fv, v, &d) + beta * v - target, dr = afl * d + beta;
+        if (r == 0) break;
+        if (r < 0) lo = v; else hi = v;
+        double next = v - r / dr;
+        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+        if (fabs(next - v) < 1e-15) { v = next; break; }
+        v = next;
+    }
+    return v;
+}
+
+void gs_millard_derivative(const gs_millard *p, double a, double lM, double u, double L, double Ldot,
+                           double *adot, double *lMdot, gs_millard_eval *out)
+{
+    gs_millard_eval e;
+    double vmax = p->max_fiber_velocity, inv_lopt = 1.0 / p->optimal_fiber_length, Fmax = p->max_isometric_force;
+    e.activation = clamp(a, p->min_activation, 1.0);
+    e.activation_rate = gs_millard_activation_rate(p, a, u);
+    double dfal, dfpe, dfse;
+    if (p->rigid_tendon) {
+        double along = L - p->tendon_slack_length, l = sqrt(along * along + p->height * p->height);
+        e.fiber_length = l > p->min_fiber_length && along > 0 ? l : p->min_fiber_length;
+        e.cos_pennation = gs_millard_cos_pennation(p, e.fiber_length);
+        e.tendon_length = p->tendon_slack_length;
+        /* d l_M / dt = (l_M cos / l_M) dL/dt for the fixed width */
+        e.fiber_velocity = e.fiber_length > p->min_fiber_length ? e.cos_pennation * Ldot : 0.0;
+        e.norm_fiber_velocity = e.fiber_velocity / vmax;
+        e.fal = gs_curve_value(&p->fal, e.fiber_length * inv_lopt, &dfal);
+        e.fpe = gs_curve_value(&p->fpe, e.fiber_length * inv_lopt, &dfpe);
+        e.fv = gs_curve_value(&p->fv, e.norm_fiber_velocity, NULL);
+        double f = e.activation * e.fal * e.fv + e.fpe + p->fiber_damping * e.norm_fiber_velocity;
+        e.tendon_force = Fmax * f * e.cos_pennation;
+        e.fse = f * e.cos_pennation;
+        e.tendon_stiffness = INFINITY;
+        e.clamped = e.fiber_length <= p->min_fiber_length;
+        *lMdot = 0.0;
+    } else {
+        e.fiber_length = lM > p->min_fiber_length ? lM : p->min_fiber_length;
+        e.cos_pennation = gs_millard_cos_pennation(p, e.fiber_length);
+        e.tendon_length = L - e.fiber_length * e.cos_pennation;
+        e.fal = gs_curve_value(&p->fal, e.fiber_length * inv_lopt, &dfal);
+        e.fpe = gs_curve_value(&p->fpe, e.fiber_length * inv_lopt, &dfpe);
+        e.fse = gs_curve_value(&p->fse, e.tendon_length / p->tendon_slack_length, &dfse);
+        e.tendon_force = Fmax * e.fse;
+        e.tendon_stiffness = Fmax * dfse / p->tendon_slack_length;
+        double vN = e.cos_pennation > 0 ? solve_fiber_velocity(p, e.activation * e.fal, e.fse / e.cos_pennation - e.fpe)
+                                        : 0.0;
+        e.clamped = lM <= p->min_fiber_length && vN <= 0.0;
+        e.norm_fiber_velocity = e.clamped ? 0.0 : vN;
+        e.fiber_velocity = e.norm_fiber_velocity * vmax;
+        e.fv = gs_curve_value(&p->fv, e.norm_fiber_velocity, NULL);
+        *lMdot = e.fiber_velocity;
+    }
+    /* Fiber stiffness along the tendon with f_V and the damping force held:
+     * d(F cos)/d(l_M cos) = d(F cos)/dl_M * cos, as d(l_M cos)/dl_M = 1/cos at fixed
+     * width. In series with the tendon; the tendon's alone when the fiber is clamped. */
+    double c = e.cos_pennation, l = e.fiber_length;
+    double dc = p->height > 0 && c > 0 ? p->height * p->height / (l * l * l * c) : 0.0;
+    double fa = e.activation * e.fal * e.fv + e.fpe + p->fiber_damping * e.norm_fiber_velocity;
+    double dF_dl = Fmax * ((e.activation * dfal * e.fv + dfpe) * inv_lopt * c + fa * dc);
+    e.fiber_stiffness = e.clamped ? 0.0 : dF_dl * c;
+    if (p->rigid_tendon) e.mtu_stiffness = e.fiber_stiffness;
+    else if (e.clamped) e.mtu_stiffness = e.tendon_stiffness;
+    else e.mtu_stiffness = 1.0 / (1.0 / e.fiber_stiffness + 1.0 / e.tendon_stiffness);
+    *adot = e.activation_rate;
+    if (out) *out = e;
+}

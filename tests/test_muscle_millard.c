@@ -151,10 +151,108 @@ TEST(curves_have_the_documented_shapes)
     gs_model_free(m);
 }
 
+/* The fiber velocity balances the forces (Millard 2013 eq. 4 with damping), vanishes at the
+ * static equilibrium, and has the sign of the force imbalance. */
+TEST(fiber_velocity_balances_the_forces)
+{
+    gs_model *m = load("models/opensim/gait10dof18musc.osim");
+    CHECK(m != NULL, "model");
+    if (!m) return;
+    double worst_balance = 0, worst_rest = 0;
+    for (int i = 0; i < m->nmuscle; i++) {
+        gs_millard p;
+        char err[256];
+        CHECK(gs_millard_init(&p, &m->muscles[i], err, sizeof err) == 0, "%s", err);
+        double L = p.tendon_slack_length * 1.02 + 0.9 * p.optimal_fiber_length, lM, F, adot, v;
+        gs_millard_equilibrium(&p, 0.4, L, &lM, &F);
+        gs_millard_derivative(&p, 0.4, lM, 0.4, L, 0.0, &adot, &v, NULL);
+        CHECK_NEAR(adot, 0.0, 0.0, "%s: a = u is a rest point of activation", m->muscles[i].name);
+        if (fabs(v) > worst_rest) worst_rest = fabs(v);
+        for (int k = -2; k <= 2; k++) {
+            double l = lM * (1 + 0.05 * k);
+            gs_millard_eval e;
+            gs_millard_derivative(&p, 0.4, l, 0.4, L, 0.0, &adot, &v, &e);
+            double fiber = p.max_isometric_force *
+                           (e.activation * e.fal * e.fv + e.fpe + p.fiber_damping * e.norm_fiber_velocity) *
+                           e.cos_pennation;
+            if (!e.clamped && fabs(fiber - e.tendon_force) > worst_balance) worst_balance = fabs(fiber - e.tendon_force);
+            /* a longer fiber than at equilibrium pulls harder than its slacker tendon: it shortens */
+            if (k != 0 && !e.clamped) CHECK(k > 0 ? v < 0 : v > 0, "%s: velocity sign at %+d", m->muscles[i].name, k);
+        }
+    }
+    printf("  gait10dof18musc: fiber velocity at equilibrium within %.2g m/s of 0; force balance within %.2g N\n",
+           worst_rest, worst_balance);
+    CHECK(worst_rest < 1e-8, "equilibrium is a rest point (%.3g m/s)", worst_rest);
+    CHECK(worst_balance < 1e-6, "forces balance (%.3g N)", worst_balance);
+    gs_model_free(m);
+}
+
+/* CVODE with millard_dynamics: every muscle of each model held at the oracle's pose-0
+ * MTU lengths, excited at that pose's activation, from optimal fiber length; after 2 s
+ * the tendon forces are OpenSim's static equilibrium ones (1 %% or 1 N). */
+static void relaxes_to_opensim(const char *osim, const char *prefix)
+{
+    char path[256], err[512];
+    gs_model *m = load(osim);
+    snprintf(path, sizeof path, "%s_poses.csv", prefix);
+    csv_table *poses = csv_read(path);
+    snprintf(path, sizeof path, "%s_muscles.csv", prefix);
+    csv_table *mus = csv_read(path);
+    CHECK(m && poses && mus, "inputs for %s", osim);
+    if (!m || !poses || !mus) return;
+    gs_muscle_options o;
+    gs_muscle_options_default(&o);
+    o.millard_dynamics = 1;
+    o.hold_mtu = 1;
+    gs_muscles *g = gs_muscles_create(m, &o, err, sizeof err);
+    CHECK(g != NULL, "%s", err);
+    double *L = calloc((size_t)m->nmuscle, sizeof *L), *u = calloc((size_t)m->nmuscle, sizeof *u);
+    double *F = calloc((size_t)m->nmuscle, sizeof *F), *F_os = calloc((size_t)m->nmuscle, sizeof *F_os);
+    double a = csv_num(poses, 0, csv_col(poses, "activation"));
+    int rows = 0;
+    for (int r = 0; r < mus->nrow; r++) {
+        if (atoi(mus->cell[r][0]) != 0) continue;
+        int i = gs_model_muscle(m, mus->cell[r][1]);
+        L[i] = csv_num(mus, r, csv_col(mus, "mtu_length"));
+        F_os[i] = csv_num(mus, r, csv_col(mus, "tendon_force_at_activation"));
+        rows++;
+    }
+    CHECK(rows == m->nmuscle, "%d rows of pose 0 for %d muscles", rows, m->nmuscle);
+    for (int i = 0; i < m->nmuscle; i++) u[i] = a;
+    gs_muscles_init_optimal(g, L, u);
+    int flag = 0;
+    for (int step = 0; step < 2000 && !flag; step++) flag = gs_muscles_step(g, L, NULL, u, 1e-3);
+    const char *msg;
+    CHECK(flag == 0, "integration: %d %s", gs_muscles_status(g, &msg), msg);
+    gs_muscles_tendon_forces(g, F);
+    double worst = 0;
+    int where = 0;
+    for (int i = 0; i < m->nmuscle; i++) {
+        double e = fabs(F[i] - F_os[i]) / fmax(0.01 * fabs(F_os[i]), 1.0);
+        if (e > worst) worst = e, where = i;
+    }
+    gs_muscle_stats st = gs_muscles_get_stats(g);
+    printf("  %s: after 2 s, worst tendon force %.6g N against OpenSim's %.6g N (%s, %.3g of the tolerance); "
+           "%ld CVODE steps, %ld muscle evaluations\n",
+           prefix, F[where], F_os[where], m->muscles[where].name, worst, st.cv_steps, st.rhs_evals);
+    CHECK(worst <= 1.0, "relaxed forces within 1 %% or 1 N of OpenSim's equilibrium");
+    free(L); free(u); free(F); free(F_os);
+    gs_muscles_free(g);
+    gs_model_free(m);
+}
+
+TEST(cvode_relaxes_to_the_opensim_equilibrium)
+{
+    relaxes_to_opensim("models/opensim/gait10dof18musc.osim", "tests/oracle/gait10dof18musc_public");
+    relaxes_to_opensim(RAJAGOPAL_OSIM, "tests/oracle/rajagopal2016_public");
+}
+
 int main(void)
 {
     RUN(curves_have_the_documented_shapes);
     RUN(equilibrium_matches_opensim_gait10dof18musc);
     RUN(equilibrium_matches_opensim_rajagopal2016);
+    RUN(fiber_velocity_balances_the_forces);
+    RUN(cvode_relaxes_to_the_opensim_equilibrium);
     return TEST_SUMMARY();
 }

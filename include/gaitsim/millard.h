@@ -70,4 +70,34 @@ double gs_millard_activation_rate(const gs_millard *p, double a, double u);
  * GS_EQ_AT_MIN_FIBER_LENGTH (gaitsim/muscle.h). */
 int gs_millard_equilibrium(const gs_millard *p, double a, double L, double *lM, double *force);
 
+/* Everything about one Millard muscle at a state (the fields of gaitsim/muscle.h's
+ * gs_thelen_eval that mean the same here are filled the same way). */
+typedef struct {
+    double activation;       /* clamped to [min_activation, 1] */
+    double fiber_length;     /* m: the state (elastic tendon) or the path's (rigid), >= minimum */
+    double cos_pennation;
+    double tendon_length;    /* m */
+    double fal, fpe, fse, fv;
+    double norm_fiber_velocity; /* dl_M/dt / (v_max l_opt) */
+    double fiber_velocity;   /* m/s */
+    double activation_rate;  /* 1/s */
+    double tendon_force;     /* N */
+    double fiber_stiffness;  /* d(fiber force along the tendon)/d(fiber length along it), fv held (N/m) */
+    double tendon_stiffness; /* N/m (rigid tendon: infinite) */
+    double mtu_stiffness;    /* series of the two (N/m) */
+    int clamped;             /* 1: fiber at its minimum length and not lengthening */
+} gs_millard_eval;
+
+/* The state derivative (da/dt, dl_M/dt) at activation a, fiber length lM, excitation u,
+ * MTU length L and its lengthening speed Ldot, with the full evaluation in *out when not
+ * NULL. Elastic tendon: the fiber velocity balances F_T = F_max (a f_AL f_V(v) + f_PE +
+ * beta v) cos(phi) (Millard 2013 eq. 4 with damping beta; OpenSim's
+ * calcFiberVelocityInfo), solved by a bracketed Newton iteration (the left side rises
+ * strictly with v when beta > 0); without damping v = f_V^-1((F_T/cos - F_max f_PE) /
+ * (F_max a f_AL)). A fiber at its minimum length does not shorten further. Rigid tendon:
+ * the fiber follows the path (its length and velocity from L and Ldot), dl_M/dt of the
+ * state is 0. */
+void gs_millard_derivative(const gs_millard *p, double a, double lM, double u, double L, double Ldot,
+                           double *adot, double *lMdot, gs_millard_eval *out);
+
 #endif
