@@ -58,7 +58,7 @@ struct gs_muscles {
     const gs_muscle *muscles; /* n: the model's, for names in messages */
     gs_muscle_options opt;
     gs_thelen *par;         /* n: constants */
-    gs_millard *mil;        /* n: Millard constants (with millard_dynamics), else NULL */
+    gs_millard *mil;        /* n: Millard constants (unless millard_as_thelen), else NULL */
     unsigned char *is_millard; /* n: 1 where muscle i runs as Millard */
     gs_thelen_batch *batch; /* the same constants as arrays, for the right-hand side */
     double *rhs_in;         /* 3n: a, l_M, L of one right-hand side, de-interleaved */
@@ -94,7 +94,7 @@ void gs_muscle_options_default(gs_muscle_options *o)
     o->jac_eval_frequency = 0;
     o->lsetup_frequency = 0;
     o->library_vector_ops = 0;
-    o->millard_dynamics = 0;
+    o->millard_as_thelen = 0;
 }
 
 static double mtu_length_at(const struct gs_muscles *g, int i, double t)
@@ -314,7 +314,7 @@ void gs_muscles_free(gs_muscles *g)
     free(g);
 }
 
-/* With millard_dynamics: the Millard constants of the model's Millard muscles (the others
+/* Unless millard_as_thelen: the Millard constants of the model's Millard muscles (the others
  * keep Thelen's). Returns -1 with the reason when one's curve properties are invalid. */
 static int millard_create(gs_muscles *g, const gs_model *m, char *err, size_t errsz)
 {
@@ -372,7 +372,7 @@ gs_muscles *gs_muscles_create(const gs_model *m, const gs_muscle_options *opt, c
         return NULL;
     }
     for (int i = 0; i < n; i++) gs_thelen_init(&g->par[i], &m->muscles[i]);
-    if (g->opt.millard_dynamics && millard_create(g, m, err, errsz) < 0) {
+    if (!g->opt.millard_as_thelen && millard_create(g, m, err, errsz) < 0) {
         gs_muscles_free(g);
         return NULL;
     }

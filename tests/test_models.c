@@ -9,6 +9,7 @@
  * bad inputs with a message naming the file. */
 #include "gaitsim/kinematics.h"
 #include "gaitsim/model.h"
+#include "gaitsim/muscle.h"
 #include "gs_test.h"
 
 #include <libxml/parser.h>
@@ -478,19 +479,64 @@ TEST(planar18_is_gait10dof18musc_plus_spheres)
     if (!out || !src) return;
     int compared = 0;
     for (xmlNode *c = src->children; c; c = c->next) {
-        if (!is_elem(c, NULL) || is_elem(c, "credits") || is_elem(c, "ContactGeometrySet")) continue;
+        if (!is_elem(c, NULL) || is_elem(c, "credits") || is_elem(c, "ContactGeometrySet") || is_elem(c, "ForceSet"))
+            continue;
         CHECK(same_xml(child(out, (const char *)c->name), c), "planar18 <%s> unchanged", (const char *)c->name);
         compared++;
     }
     CHECK(compared >= 10, "compared %d model elements", compared);
     char got[16][64];
     CHECK(unlocked_coordinates(planar, got, 16) == 10, "planar18 has 10 DOF");
-    CHECK(count_elements(objects(planar, "ForceSet"), "Millard2012EquilibriumMuscle") == 18, "18 Millard muscles");
+    CHECK(count_elements(objects(planar, "ForceSet"), "Thelen2003Muscle") == 18 &&
+              count_elements(objects(planar, "ForceSet"), "Millard2012EquilibriumMuscle") == 0,
+          "the 18 muscles are Thelen2003Muscle");
+    /* each Thelen muscle has its source muscle's name, path and force flags */
+    int paths = 0;
+    for (xmlNode *t = objects(planar, "ForceSet")->children; t; t = t->next) {
+        if (!is_elem(t, "Thelen2003Muscle")) continue;
+        xmlChar *name = xmlGetProp(t, BAD_CAST "name");
+        xmlNode *m = NULL;
+        for (xmlNode *c = objects(gait10, "ForceSet")->children; c && !m; c = c->next) {
+            xmlChar *cn = is_elem(c, "Millard2012EquilibriumMuscle") ? xmlGetProp(c, BAD_CAST "name") : NULL;
+            if (cn && name && !strcmp((const char *)cn, (const char *)name)) m = c;
+            xmlFree(cn);
+        }
+        CHECK(m && same_xml(child(t, "GeometryPath"), child(m, "GeometryPath")) &&
+                  same_xml(child(t, "appliesForce"), child(m, "appliesForce")),
+              "%s: the source's path", name ? (const char *)name : "?");
+        paths += m != NULL;
+        xmlFree(name);
+    }
+    CHECK(paths == 18, "18 paths compared");
     xmlChar *a = xmlNodeGetContent(child(src, "credits")), *b = xmlNodeGetContent(child(out, "credits"));
     CHECK(a && b && !strncmp((const char *)a, (const char *)b, strlen((const char *)a)) && strstr((const char *)b, "gaitsim"),
           "planar18 credits keep the source's and say how it was derived");
     xmlFree(a);
     xmlFree(b);
+}
+
+/* planar18's Thelen muscles are exactly what the loader made of gait10dof18musc's Millard
+ * ones, so planar18 (and the controllers trained on it) simulate bit for bit as before. */
+TEST(planar18_muscles_simulate_as_before)
+{
+    char err[512];
+    gs_model *a = gs_model_load(GAIT10, NULL, err, sizeof err), *b = gs_model_load(PLANAR, NULL, err, sizeof err);
+    CHECK(a && b && a->nmuscle == 18 && b->nmuscle == 18, "both models: %s", err);
+    if (a && b && a->nmuscle == b->nmuscle) {
+        int same = 0;
+        for (int i = 0; i < a->nmuscle; i++) {
+            gs_thelen pa, pb;
+            memset(&pa, 0, sizeof pa);
+            memset(&pb, 0, sizeof pb);
+            gs_thelen_init(&pa, &a->muscles[i]);
+            gs_thelen_init(&pb, &b->muscles[gs_model_muscle(b, a->muscles[i].name)]);
+            same += !memcmp(&pa, &pb, sizeof pa);
+            CHECK(b->muscles[gs_model_muscle(b, a->muscles[i].name)].type == GS_MUSCLE_THELEN2003, "Thelen in planar18");
+        }
+        CHECK(same == 18, "%d of 18 muscles with bit-identical Thelen constants", same);
+    }
+    gs_model_free(a);
+    gs_model_free(b);
 }
 
 /* ---- the tool ---- */
@@ -610,6 +656,7 @@ int main(void)
     RUN(foot_spheres_sit_on_the_sole);
     RUN(models_load_with_gs_model_load);
     RUN(planar18_is_gait10dof18musc_plus_spheres);
+    RUN(planar18_muscles_simulate_as_before);
     RUN(tool_rebuilds_the_committed_models);
     RUN(tool_refuses_bad_inputs);
     xmlFreeDoc(fullbody);

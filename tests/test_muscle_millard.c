@@ -187,7 +187,7 @@ TEST(fiber_velocity_balances_the_forces)
     gs_model_free(m);
 }
 
-/* CVODE with millard_dynamics: every muscle of each model held at the oracle's pose-0
+/* CVODE (Millard dynamics, the default): every muscle of each model held at the oracle's pose-0
  * MTU lengths, excited at that pose's activation, from optimal fiber length; after 2 s
  * the tendon forces are OpenSim's static equilibrium ones (1 %% or 1 N). */
 static void relaxes_to_opensim(const char *osim, const char *prefix)
@@ -202,7 +202,6 @@ static void relaxes_to_opensim(const char *osim, const char *prefix)
     if (!m || !poses || !mus) return;
     gs_muscle_options o;
     gs_muscle_options_default(&o);
-    o.millard_dynamics = 1;
     o.hold_mtu = 1;
     gs_muscles *g = gs_muscles_create(m, &o, err, sizeof err);
     CHECK(g != NULL, "%s", err);

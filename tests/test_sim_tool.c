@@ -73,14 +73,16 @@ TEST(excitation_file_drives_activation_dynamics)
     remove(exc); remove(states); remove(mot);
 }
 
-/* --millard runs the file's Millard muscles as Millard's (a different muscle model: the
- * tendon forces differ from the default Thelen mapping's), to the end and finite. */
+/* gait10dof18musc's Millard muscles run as Millard's by default, and on their Thelen
+ * mapping with --millard-as-thelen (a different muscle model: the tendon forces differ),
+ * to the end and finite. */
 static double last_soleus_force(const char *extra)
 {
     char states[128], cmd[600], err[256];
     snprintf(states, sizeof states, "/tmp/gaitsim_simtool_%d_m.sto", (int)getpid());
     snprintf(cmd, sizeof cmd,
-             TOOL " models/planar18.osim --fix-pelvis --duration 0.2 --excitation 0.3 %s --out-states %s > /dev/null 2>&1",
+             TOOL " models/opensim/gait10dof18musc.osim --fix-pelvis --duration 0.2 --excitation 0.3 %s --out-states %s "
+                  "> /dev/null 2>&1",
              extra, states);
     CHECK(system(cmd) == 0, "%s", cmd);
     gs_table *t = gs_storage_read(states, err, sizeof err);
@@ -93,10 +95,10 @@ static double last_soleus_force(const char *extra)
     return F;
 }
 
-TEST(millard_option_runs_millard_muscles)
+TEST(millard_muscles_run_as_millard)
 {
     if (access(TOOL, X_OK) != 0) { CHECK(0, TOOL " not built"); return; }
-    double thelen = last_soleus_force(""), millard = last_soleus_force("--millard");
+    double millard = last_soleus_force(""), thelen = last_soleus_force("--millard-as-thelen");
     printf("  soleus_r tendon force at 0.2 s: %.2f N on the Thelen mapping, %.2f N as Millard\n", thelen, millard);
     CHECK(isfinite(millard) && millard > 10.0, "the Millard soleus pulls (%.2f N)", millard);
     CHECK(fabs(millard - thelen) > 1.0, "a different muscle model gives a different force (%.2f, %.2f N)", thelen, millard);
@@ -104,7 +106,8 @@ TEST(millard_option_runs_millard_muscles)
 
 TEST(bad_arguments_fail_with_a_message)
 {
-    CHECK(system(TOOL " models/planar18.osim --millard > /dev/null 2>&1") != 0, "--millard needs muscles");
+    CHECK(system(TOOL " models/planar18.osim --millard-as-thelen > /dev/null 2>&1") != 0,
+          "--millard-as-thelen needs muscles");
     CHECK(system(TOOL " models/planar18.osim --excitation 1.5 > /dev/null 2>&1") != 0, "excitation above 1");
     CHECK(system(TOOL " models/planar18.osim --excitation /nonexistent.sto > /dev/null 2>&1") != 0, "missing file");
     CHECK(system(TOOL " models/planar18.osim --out-states /tmp/x.sto > /dev/null 2>&1") != 0, "states need muscles");
@@ -115,7 +118,7 @@ TEST(bad_arguments_fail_with_a_message)
 int main(void)
 {
     RUN(excitation_file_drives_activation_dynamics);
-    RUN(millard_option_runs_millard_muscles);
+    RUN(millard_muscles_run_as_millard);
     RUN(bad_arguments_fail_with_a_message);
     return TEST_SUMMARY();
 }

@@ -7,7 +7,8 @@
  *   and ulna + radius + hand merged into one forearm body with pro_sup and wrist at 0),
  *   the torso mass reduced to Rajagopal's so the total mass is unchanged, 8 arm
  *   CoordinateActuators and 6 foot ContactSpheres. 31 DOF, 92 Thelen2003Muscle.
- * DIR/planar18.osim: gait10dof18musc.osim with the same foot ContactSpheres.
+ * DIR/planar18.osim: gait10dof18musc.osim with the same foot ContactSpheres, its 18
+ *   Millard2012EquilibriumMuscles written as the Thelen2003Muscles gaitsim runs for them.
  *
  * Everything else is copied node for node, so the files still open in OpenSim. Every
  * decision and number is explained in models/README.md. Output files are written
@@ -883,15 +884,78 @@ static xmlDoc *build_fullbody92(const char *gait2392_path, const char *rajagopal
     return g;
 }
 
+/* Each Millard2012EquilibriumMuscle of the model as the Thelen2003Muscle gaitsim has always
+ * simulated for it: the loader's Millard-to-Thelen mapping (models/README.md), read by
+ * gs_model_load itself, written with every Thelen property explicit and round-trip exact,
+ * so that the file, OpenSim and gaitsim agree and planar18 runs bit for bit as before.
+ * Name, appliesForce, GeometryPath and optimal_force are copied. */
+static void muscles_as_thelen(xmlNode *model, const char *path)
+{
+    char err[1024];
+    gs_model *m = gs_model_load(path, NULL, err, sizeof err);
+    if (!m) die("%s", err);
+    xmlNode *objects = set_objects(model, "ForceSet");
+    int converted = 0;
+    for (xmlNode *n = objects->children, *next; n; n = next) {
+        next = n->next;
+        if (!is_elem(n, "Millard2012EquilibriumMuscle")) continue;
+        xmlChar *name = xmlGetProp(n, BAD_CAST "name");
+        int i = name ? gs_model_muscle(m, (const char *)name) : -1;
+        if (i < 0) die_at(n, "muscle \"%s\" not in the loaded model", name ? (const char *)name : "");
+        const gs_muscle *mu = &m->muscles[i];
+        xmlNode *t = xmlNewDocNode(model->doc, NULL, BAD_CAST "Thelen2003Muscle", NULL);
+        xmlNewProp(t, BAD_CAST "name", name);
+        xmlFree(name);
+        xmlAddNextSibling(n, t);
+        append_comment(t, "gaitsim's Thelen parameters for the source's Millard2012EquilibriumMuscle (models/README.md)");
+        static const char *copied[] = {"appliesForce", "GeometryPath", "optimal_force"};
+        for (size_t k = 0; k < sizeof copied / sizeof copied[0]; k++)
+            if (child_elem(n, copied[k])) append_copy(t, child_elem(n, copied[k]));
+        struct { const char *tag; double v; } fields[] = {
+            {"max_isometric_force", mu->max_isometric_force},
+            {"optimal_fiber_length", mu->optimal_fiber_length},
+            {"tendon_slack_length", mu->tendon_slack_length},
+            {"pennation_angle_at_optimal", mu->pennation_angle},
+            {"max_contraction_velocity", mu->max_contraction_velocity},
+            {"activation_time_constant", mu->activation_time_constant},
+            {"deactivation_time_constant", mu->deactivation_time_constant},
+            {"FmaxTendonStrain", mu->FmaxTendonStrain},
+            {"FmaxMuscleStrain", mu->FmaxMuscleStrain},
+            {"KshapeActive", mu->KshapeActive},
+            {"KshapePassive", mu->KshapePassive},
+            {"Af", mu->Af},
+            {"Flen", mu->Flen},
+            {"fv_linear_extrap_threshold", mu->fv_linear_extrap_threshold},
+            {"maximum_pennation_angle", mu->maximum_pennation_angle},
+            {"minimum_activation", mu->minimum_activation},
+            {"default_activation", mu->default_activation},
+        };
+        for (size_t k = 0; k < sizeof fields / sizeof fields[0]; k++) append_numbers(t, fields[k].tag, &fields[k].v, 1);
+        /* the old element and the indentation before it go; the new one takes its place */
+        xmlNode *before = n->prev;
+        xmlUnlinkNode(n);
+        xmlFreeNode(n);
+        if (is_blank_text(before) && is_blank_text(before->prev)) {
+            xmlUnlinkNode(before);
+            xmlFreeNode(before);
+        }
+        converted++;
+    }
+    printf("  %d Millard2012EquilibriumMuscle written as Thelen2003Muscle\n", converted);
+    gs_model_free(m);
+}
+
 static xmlDoc *build_planar18(const char *planar_path)
 {
     xmlDoc *p = read_osim(planar_path);
     xmlNode *pm = model_of(p);
     printf("planar18.osim from %s\n", planar_path);
+    muscles_as_thelen(pm, planar_path);
     add_foot_spheres(pm);
     append_to_text(pm, "credits",
                    "Derived for gaitsim (models/planar18.osim, rebuilt by tools/gaitsim-build-models.c): this "
-                   "model with foot contact spheres added; nothing else changed.");
+                   "model with foot contact spheres added and its Millard2012EquilibriumMuscles written as the "
+                   "Thelen2003Muscles gaitsim simulates for them; nothing else changed.");
     return p;
 }
 

@@ -3,14 +3,15 @@
  *   gaitsim-sim MODEL [--duration S] [--dt DT] [--terrain flat|slippery:MU|uneven:H]
  *               [--seed N] [--init REF.mot[@T]] [--fix-pelvis] [--out traj.mot] [--json]
  *               [--excitation VALUE|FILE.sto] [--pd-target NAME=RAD,...] [--out-states FILE.sto]
- *               [--millard]
+ *               [--millard-as-thelen]
  *
  * Without --excitation the skeleton is passive (no muscle or actuator forces). With it,
  * the muscles (Thelen 2003, CVODE) are driven by a constant excitation or by a file of
  * excitations (columns named by muscle, interpolated in time; muscles without a column get
  * 0), and the coordinate actuators hold their starting angles, or the --pd-target angles,
- * by stable PD (gaitsim/msk.h). --millard runs Millard2012EquilibriumMuscles as OpenSim
- * does (gaitsim/millard.h) instead of on their Thelen mapping. --out-states writes activations, fiber lengths, tendon
+ * by stable PD (gaitsim/msk.h). Millard2012EquilibriumMuscles run as OpenSim's
+ * (gaitsim/millard.h), or with --millard-as-thelen on their Thelen mapping (models/README.md).
+ * --out-states writes activations, fiber lengths, tendon
  * forces and the joint stiffness of hip flexion, knee and ankle every 10 ms.
  *
  * Starts from the model's default pose, or from the frame of REF.mot at time T (default
@@ -44,7 +45,7 @@ static void usage(void)
     fprintf(stderr, "usage: " PROG " MODEL [--duration S] [--dt DT] [--terrain flat|slippery:MU|uneven:H]\n"
                     "       [--seed N] [--init REF.mot[@T]] [--fix-pelvis] [--out traj.mot] [--json]\n"
                     "       [--excitation VALUE|FILE.sto] [--pd-target NAME=RAD,...] [--out-states FILE.sto]\n"
-                    "       [--millard]\n"
+                    "       [--millard-as-thelen]\n"
                     "       [--lcm [URL]] [--lcm-hz RATE] [--lcm-prefix P] [--lcm-required] (docs/lcm.md)\n");
 }
 
@@ -180,7 +181,7 @@ int main(int argc, char **argv)
     const char *model_path = NULL, *terrain_spec = "flat", *init = NULL, *out = NULL;
     const char *excitation = NULL, *pd_spec = NULL, *out_states = NULL;
     double duration = 2.0, seed = 0.0;
-    int json = 0, millard = 0;
+    int json = 0, millard_as_thelen = 0;
     gs_sim_options opt;
     gs_sim_default_options(&opt);
     gs_stream_flags lcm_flags = GS_STREAM_FLAGS_INIT;
@@ -200,7 +201,7 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--pd-target") && v) { pd_spec = v; i++; }
         else if (!strcmp(a, "--out-states") && v) { out_states = v; i++; }
         else if (!strcmp(a, "--fix-pelvis")) opt.fix_pelvis = 1;
-        else if (!strcmp(a, "--millard")) millard = 1;
+        else if (!strcmp(a, "--millard-as-thelen")) millard_as_thelen = 1;
         else if (!strcmp(a, "--json")) json = 1;
         else if (a[0] != '-' && !model_path) model_path = a;
         else {
@@ -210,8 +211,9 @@ int main(int argc, char **argv)
         }
     }
     if (!model_path) { usage(); return 1; }
-    if ((pd_spec || out_states || millard) && !excitation) {
-        fprintf(stderr, PROG ": --pd-target, --out-states and --millard need --excitation (a muscle-driven run)\n");
+    if ((pd_spec || out_states || millard_as_thelen) && !excitation) {
+        fprintf(stderr, PROG ": --pd-target, --out-states and --millard-as-thelen need --excitation (a muscle-driven "
+                        "run)\n");
         return 1;
     }
 
@@ -253,7 +255,7 @@ int main(int argc, char **argv)
         gs_msk_options mo;
         gs_msk_default_options(&mo);
         mo.sim = opt;
-        mo.muscle.millard_dynamics = millard;
+        mo.muscle.millard_as_thelen = millard_as_thelen;
         ms = gs_msk_create(m, &terrain, &mo, err, sizeof err);
         if (!ms) { fprintf(stderr, PROG ": %s\n", err); return 1; }
         s = gs_msk_sim(ms);

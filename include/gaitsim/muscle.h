@@ -192,9 +192,10 @@ typedef struct {
     int max_order;            /* BDF order limit 1..5; 0: CVODE's 5 */
     long jac_eval_frequency;  /* CVodeSetJacEvalFrequency; 0: CVODE's 51 */
     long lsetup_frequency;    /* CVodeSetLSetupFrequency; 0: CVODE's 20 */
-    int millard_dynamics;     /* 1: Millard2012EquilibriumMuscles run as OpenSim's (gaitsim/millard.h;
-                                 Jacobian blocks by forward differences); 0 (default): on their
-                                 Thelen mapping (models/README.md), as planar18 was trained */
+    int millard_as_thelen;    /* 0 (default): Millard2012EquilibriumMuscles run as OpenSim's
+                                 (gaitsim/millard.h; Jacobian blocks by forward differences);
+                                 1: on their Thelen mapping (models/README.md), as gaitsim ran them
+                                 before issue 15 */
 } gs_muscle_options;
 
 void gs_muscle_options_default(gs_muscle_options *o);
