@@ -274,6 +274,7 @@ int gs_model_ndof(const gs_model *m)
 {
     int n = 0;
     for (int i = 0; i < m->ncoord; i++) n += !m->coords[i].locked;
+    for (int k = 0; k < m->ncoupler; k++) n -= !m->coords[m->couplers[k].dependent].locked;
     return n;
 }
 

@@ -165,6 +165,7 @@ TEST(rajagopal_loads_with_nothing_ignored)
     CHECK(!strstr(warnings, "ignored"), "no warning: \"%s\"", warnings);
     CHECK(m->nwrapobj == 40 && m->npathwrap == 46 && m->ncoupler == 2, "%d cylinders, %d path wraps, %d couplers",
           m->nwrapobj, m->npathwrap, m->ncoupler);
+    CHECK(gs_model_ndof(m) == 29, "39 coordinates, 8 locked, 2 coupled: %d degrees of freedom", gs_model_ndof(m));
     const gs_muscle *a = &m->muscles[gs_model_muscle(m, "addbrev_r")];
     CHECK(a->type == GS_MUSCLE_MILLARD2012 && a->millard.ignore_tendon_compliance && a->millard.fiber_damping == 0.1 &&
               a->millard.afl_min_norm_length == 0.25 && a->millard.afl_shallow_slope == 0.75 &&

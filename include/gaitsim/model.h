@@ -248,7 +248,7 @@ void gs_model_free(gs_model *m);
 int gs_model_body(const gs_model *m, const char *name);   /* index or -1 */
 int gs_model_coord(const gs_model *m, const char *name);  /* index or -1 */
 int gs_model_muscle(const gs_model *m, const char *name); /* index or -1 */
-int gs_model_ndof(const gs_model *m);                     /* unlocked coordinates */
+int gs_model_ndof(const gs_model *m);                     /* unlocked coordinates not coupled to another */
 
 /* Coupled coordinates: q[dependent] of every coupler from its independent coordinate. */
 void gs_coupler_apply(const gs_model *m, double *q);
