@@ -7,6 +7,7 @@
 
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 typedef struct {
     const char *model, *prefix;
@@ -17,6 +18,15 @@ static const oracle_case CASES[] = {
     {"models/opensim/gait10dof18musc.osim", "tests/oracle/gait10dof18musc_public"},
     {"../shared/opensim/rajagopal/Rajagopal2016.osim", "tests/oracle/rajagopal2016_public"},
 };
+
+/* The Rajagopal model is read from ../shared/opensim (not shipped: its license is not
+ * stated); without it its cases are skipped with a message, as test_models does. */
+static int absent(const char *path)
+{
+    if (access(path, R_OK) == 0) return 0;
+    printf("  SKIP %s: absent\n", path);
+    return 1;
+}
 
 static gs_model *load(const char *path)
 {
@@ -57,6 +67,7 @@ static int pose_row(const csv_table *poses, const char *pose)
 TEST(body_origins_and_com_match_opensim)
 {
     for (size_t ci = 0; ci < sizeof CASES / sizeof CASES[0]; ci++) {
+        if (absent(CASES[ci].model)) continue;
         gs_model *m = load(CASES[ci].model);
         csv_table *poses = table(CASES[ci].prefix, "poses"), *bodies = table(CASES[ci].prefix, "bodies"),
                   *com = table(CASES[ci].prefix, "com");
@@ -103,6 +114,7 @@ TEST(body_origins_and_com_match_opensim)
 TEST(muscle_lengths_and_moment_arms_match_opensim)
 {
     for (size_t ci = 0; ci < sizeof CASES / sizeof CASES[0]; ci++) {
+        if (absent(CASES[ci].model)) continue;
         gs_model *m = load(CASES[ci].model);
         csv_table *poses = table(CASES[ci].prefix, "poses"), *mus = table(CASES[ci].prefix, "muscles");
         CHECK(m && poses && mus, "inputs for %s", CASES[ci].model);
@@ -213,6 +225,7 @@ TEST(moment_arms_equal_finite_differences_of_length)
  * of its length (docs/models.md). */
 TEST(rajagopal_couplers_and_wrapped_moment_arms)
 {
+    if (absent(CASES[2].model)) return;
     gs_model *m = load(CASES[2].model);
     csv_table *poses = table(CASES[2].prefix, "poses");
     if (!m || !poses) { CHECK(0, "model and poses"); return; }

@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "gaitsim/millard.h"
 #include "gaitsim/muscle.h"
@@ -75,8 +76,17 @@ TEST(equilibrium_matches_opensim_gait10dof18musc)
     compare_equilibrium("models/opensim/gait10dof18musc.osim", "tests/oracle/gait10dof18musc_public", 108);
 }
 
+/* Rajagopal 2016 is read from ../shared/opensim (not shipped); skipped when absent. */
+static int absent(const char *path)
+{
+    if (access(path, R_OK) == 0) return 0;
+    printf("  SKIP %s: absent\n", path);
+    return 1;
+}
+
 TEST(equilibrium_matches_opensim_rajagopal2016)
 {
+    if (absent(RAJAGOPAL_OSIM)) return;
     compare_equilibrium(RAJAGOPAL_OSIM, "tests/oracle/rajagopal2016_public", 960);
 }
 
@@ -243,7 +253,7 @@ static void relaxes_to_opensim(const char *osim, const char *prefix)
 TEST(cvode_relaxes_to_the_opensim_equilibrium)
 {
     relaxes_to_opensim("models/opensim/gait10dof18musc.osim", "tests/oracle/gait10dof18musc_public");
-    relaxes_to_opensim(RAJAGOPAL_OSIM, "tests/oracle/rajagopal2016_public");
+    if (!absent(RAJAGOPAL_OSIM)) relaxes_to_opensim(RAJAGOPAL_OSIM, "tests/oracle/rajagopal2016_public");
 }
 
 int main(void)
