@@ -4,6 +4,8 @@
 #   make run      the main job on the shipped defaults
 #   make bench    benchmarks (figures, not pass/fail)
 #   make deps     install the Debian packages gaitsim needs (apt-get when root)
+#   MPI=0         build without MPI (default: with Open MPI when pkg-config finds ompi-c;
+#                 the tools then also run as ranks under mpirun or srun, docs/cluster.md)
 # Each public target first runs `make deps`, then builds in a sub-make so that
 # pkg-config is asked only once the packages are there.
 
@@ -14,13 +16,17 @@ PKGS    := ode lcm libxml-2.0 glib-2.0
 SUNDIALS_LIBS := -lsundials_cvode -lsundials_nvecserial -lsundials_sunmatrixband \
                  -lsundials_sunlinsolband -lsundials_sunmatrixdense -lsundials_sunlinsoldense
 
+MPI     ?= $(if $(shell pkg-config --exists ompi-c 2>/dev/null && echo yes),1,0)
+MPI_CFLAGS := $(if $(filter 1,$(MPI)),$(shell pkg-config --cflags ompi-c 2>/dev/null))
+MPI_LIBS   := $(if $(filter 1,$(MPI)),$(shell pkg-config --libs ompi-c 2>/dev/null))
+
 WARN    := -Wall -Wextra -Wshadow -Wno-unused-parameter $(if $(WERROR),-Werror)
 CFLAGS  ?= -O2 -g
 CFLAGS  += -std=c11 -D_GNU_SOURCE -march=native -fno-math-errno -pthread -MMD -MP $(WARN) \
-           -Iinclude -I$(BUILD)/gen $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
-LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) $(SUNDIALS_LIBS) -lm -lpthread
+           -Iinclude -I$(BUILD)/gen $(shell pkg-config --cflags $(PKGS) 2>/dev/null) $(MPI_CFLAGS)
+LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) $(SUNDIALS_LIBS) $(MPI_LIBS) -lm -lpthread
 
-LIB_SRC   := $(wildcard src/*.c)
+LIB_SRC   := $(filter-out src/dist_$(if $(filter 1,$(MPI)),serial,mpi).c,$(wildcard src/*.c))
 LIB_OBJ   := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
 TOOL_SRC  := $(wildcard tools/*.c)
 TOOLS     := $(TOOL_SRC:tools/%.c=$(BUILD)/%)

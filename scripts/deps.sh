@@ -2,7 +2,7 @@
 # Installs the Debian 12 packages gaitsim builds against, when any is missing.
 # As root it runs apt-get; otherwise it prints the exact command and fails.
 # Extra package names given as arguments are added (make bench adds libopenblas-dev).
-PKGS="pkg-config libode-dev libsundials-dev liblcm-dev liblcm-bin libglib2.0-dev libxml2-dev $*"
+PKGS="pkg-config libode-dev libsundials-dev liblcm-dev liblcm-bin libglib2.0-dev libxml2-dev libopenmpi-dev openmpi-bin $*"
 missing=""
 for p in $PKGS; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -205,21 +205,50 @@ void gs_mlp_cache_free(gs_mlp_cache *c)
  * product's k block (512 in nn_gemm.c), so every sum is bitwise the one over all rows at once. */
 enum { ROWS_PER_PASS = 512 };
 
-const float *gs_mlp_forward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B)
+/* One pass of `rows` rows of x, its outputs at row `at` of the cache. */
+static void forward_pass(const gs_mlp *m, gs_mlp_cache *c, const float *x, int rows, int at)
 {
     const gs_mlp_arch *a = &m->arch;
-    for (int r0 = 0; r0 < B; r0 += ROWS_PER_PASS) {
-        int rows = B - r0 < ROWS_PER_PASS ? B - r0 : ROWS_PER_PASS;
-        const float *in = x + (size_t)r0 * a->sizes[0];
-        for (int l = 0; l < a->n_layers; l++) {
-            int nout = a->sizes[l + 1];
-            gs_activation f = l < a->n_layers - 1 ? a->hidden : GS_ACT_IDENTITY;
-            float *out = c->out[l] + (size_t)r0 * nout;
-            linear_act_forward(c->pool, out, in, m->w[l], m->b[l], rows, a->sizes[l], nout, f);
-            in = out;
-        }
+    const float *in = x;
+    for (int l = 0; l < a->n_layers; l++) {
+        int nout = a->sizes[l + 1];
+        gs_activation f = l < a->n_layers - 1 ? a->hidden : GS_ACT_IDENTITY;
+        float *out = c->out[l] + (size_t)at * nout;
+        linear_act_forward(c->pool, out, in, m->w[l], m->b[l], rows, a->sizes[l], nout, f);
+        in = out;
     }
-    return c->out[a->n_layers - 1];
+}
+
+const float *gs_mlp_forward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B)
+{
+    for (int r0 = 0; r0 < B; r0 += ROWS_PER_PASS)
+        forward_pass(m, c, x + (size_t)r0 * m->arch.sizes[0], B - r0 < ROWS_PER_PASS ? B - r0 : ROWS_PER_PASS, r0);
+    return c->out[m->arch.n_layers - 1];
+}
+
+/* A single row takes nn_gemm's thin path, several rows the blocked one, and the two sum
+ * in other orders; so the rows are cut where gs_mlp_forward over all B rows cuts them, and
+ * a row that is alone here but not there is computed beside a copy of itself. */
+const float *gs_mlp_forward_rows(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B, int first, int n,
+                                 float *pair)
+{
+    int D = m->arch.sizes[0];
+    for (int r = first; r < first + n;) {
+        int block_end = (r / ROWS_PER_PASS + 1) * ROWS_PER_PASS;
+        if (block_end > B) block_end = B;
+        int end = block_end < first + n ? block_end : first + n;
+        int block_rows = block_end - r / ROWS_PER_PASS * ROWS_PER_PASS;
+        const float *in = x + (size_t)(r - first) * D;
+        if (end - r == 1 && block_rows > 1) {
+            memcpy(pair, in, (size_t)D * sizeof *pair);
+            memcpy(pair + D, in, (size_t)D * sizeof *pair);
+            forward_pass(m, c, pair, 2, r - first);
+        } else {
+            forward_pass(m, c, in, end - r, r - first);
+        }
+        r = end;
+    }
+    return c->out[m->arch.n_layers - 1];
 }
 
 void gs_mlp_backward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B, const float *dy,

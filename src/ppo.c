@@ -110,16 +110,26 @@ static void *alloc_floats(size_t n) { return aligned_alloc(64, (n * sizeof(float
 gs_ppo *gs_ppo_create(const gs_ppo_config *cfg, gs_env **envs, int n_threads, char *err,
                       size_t errsz)
 {
+    return gs_ppo_create_share(cfg, envs, 0, cfg->n_envs, n_threads, err, errsz);
+}
+
+gs_ppo *gs_ppo_create_share(const gs_ppo_config *cfg, gs_env **envs, int first, int count, int n_threads,
+                            char *err, size_t errsz)
+{
     gs_ppo *p = NULL;
     int n = cfg->n_envs;
     if (gs_ppo_config_check(cfg, err, errsz)) goto fail_envs;
-    for (int e = 0; e < n; e++) {
+    if (first < 0 || count < 1 || first + count > n) {
+        snprintf(err, errsz, "environments %d..%d are not a share of %d", first, first + count - 1, n);
+        goto fail_envs;
+    }
+    for (int e = 0; e < count; e++) {
         if (!envs[e]) {
-            snprintf(err, errsz, "environment %d could not be created", e);
+            snprintf(err, errsz, "environment %d could not be created", first + e);
             goto fail_envs;
         }
         if (envs[e]->obs_size != envs[0]->obs_size || envs[e]->action_size != envs[0]->action_size) {
-            snprintf(err, errsz, "environment %d has other sizes than environment 0", e);
+            snprintf(err, errsz, "environment %d has other sizes than environment %d", first + e, first);
             goto fail_envs;
         }
     }
@@ -128,7 +138,9 @@ gs_ppo *gs_ppo_create(const gs_ppo_config *cfg, gs_env **envs, int n_threads, ch
     p->cfg = *cfg;
     p->envs = calloc((size_t)n, sizeof *p->envs);
     if (!p->envs) goto oom_envs;
-    memcpy(p->envs, envs, (size_t)n * sizeof *envs);
+    memcpy(p->envs + first, envs, (size_t)count * sizeof *envs);
+    p->env_first = first;
+    p->env_count = count;
     int D = p->obs_size = envs[0]->obs_size, A = p->action_size = envs[0]->action_size;
     size_t S = (size_t)n * cfg->n_steps;
 
@@ -150,6 +162,8 @@ gs_ppo *gs_ppo_create(const gs_ppo_config *cfg, gs_env **envs, int n_threads, ch
     p->max_batch = cfg->minibatch > n ? cfg->minibatch : n;
     p->obs_raw = alloc_floats((size_t)n * D);
     p->final_obs = alloc_floats((size_t)n * D);
+    p->trunc_obs = alloc_floats(S * D);
+    p->pair_obs = alloc_floats(2 * (size_t)D);
     p->obs = alloc_floats(S * D);
     p->act = alloc_floats(S * A);
     p->logp = alloc_floats(S);
@@ -172,7 +186,7 @@ gs_ppo *gs_ppo_create(const gs_ppo_config *cfg, gs_env **envs, int n_threads, ch
     p->dmean = alloc_floats((size_t)p->max_batch * A);
     p->dvalue = alloc_floats((size_t)p->max_batch);
     p->perm = calloc(S, sizeof *p->perm);
-    if (!p->obs_raw || !p->final_obs || !p->obs || !p->act || !p->logp || !p->value || !p->reward ||
+    if (!p->obs_raw || !p->final_obs || !p->trunc_obs || !p->pair_obs || !p->obs || !p->act || !p->logp || !p->value || !p->reward ||
         !p->status || !p->boot || !p->adv || !p->ret || !p->last_value || !p->ep_return ||
         !p->ep_sum || !p->ep_count || !p->mb_obs || !p->mb_act || !p->mb_logp || !p->mb_adv ||
         !p->mb_ret || !p->mb_val || !p->dmean || !p->dvalue || !p->perm)
@@ -198,7 +212,7 @@ oom_envs:
 fail_envs:
     if (p) free(p->envs);
     free(p);
-    for (int e = 0; e < n; e++)
+    for (int e = 0; e < count; e++)
         if (envs[e]) envs[e]->destroy(envs[e]);
     return NULL;
 }
@@ -218,7 +232,7 @@ void gs_ppo_destroy(gs_ppo *p)
     gs_agent_free(&p->agent);
     gs_mlp_cache_free(&p->pi_cache);
     gs_mlp_cache_free(&p->v_cache);
-    void *bufs[] = {p->obs_raw, p->final_obs, p->obs,    p->act,    p->logp,   p->value,
+    void *bufs[] = {p->obs_raw, p->final_obs, p->trunc_obs, p->pair_obs, p->obs,    p->act,    p->logp,   p->value,
                     p->reward,  p->status,    p->boot,   p->adv,    p->ret,    p->last_value,
                     p->ep_return, p->ep_sum,  p->ep_count, p->mb_obs, p->mb_act, p->mb_logp,
                     p->mb_adv,  p->mb_ret,    p->mb_val, p->dmean,  p->dvalue, p->perm};
@@ -239,11 +253,16 @@ int gs_ppo_update(gs_ppo *p, gs_ppo_stats *st)
     memset(st, 0, sizeof *st);
     double t0 = gs_ppo_clock();
     gs_ppo_rollout(p, st);
+    st->rollout_s = gs_ppo_clock() - t0;
+    return gs_ppo_improve(p, st);
+}
+
+int gs_ppo_improve(gs_ppo *p, gs_ppo_stats *st)
+{
+    double t0 = gs_ppo_clock();
     gs_ppo_gae(p);
-    double t1 = gs_ppo_clock();
     gs_ppo_learn(p, st);
-    st->rollout_s = t1 - t0;
-    st->learn_s = gs_ppo_clock() - t1;
+    st->learn_s = gs_ppo_clock() - t0;
     p->update++;
     p->samples += (long)p->cfg.n_envs * p->cfg.n_steps;
     st->update = p->update;

@@ -1,8 +1,10 @@
 /* ppo_rollout.c: collect n_steps x n_envs samples with the current policy.
  *
- * The calling thread runs the networks on all environments at once and samples actions
- * (environment e from its own stream); the pool then steps the environments, each
- * writing only its own rows. */
+ * The calling thread runs the networks on the process's environments at once and samples
+ * actions (environment e from its own stream); the pool then steps the environments, each
+ * writing only its own rows. A truncated episode's final observation is kept at its
+ * sample's row; finishing the rollout values them in the batches of the whole rollout's
+ * steps, whichever process stepped them. */
 #include "gaitsim/ppo.h"
 
 #include <math.h>
@@ -20,20 +22,21 @@ static void reset_env(gs_ppo *p, int e)
     p->ep_return[e] = 0.0;
 }
 
-static void start_env(void *ctx, int e)
+static void start_env(void *ctx, int k)
 {
     gs_ppo *p = ctx;
+    int e = p->env_first + k;
     gs_normaliser_reset(&p->env_stats[e]);
     p->ep_sum[e] = 0.0;
     p->ep_count[e] = 0;
     reset_env(p, e);
 }
 
-static void step_env(void *ctx, int e)
+static void step_env(void *ctx, int k)
 {
     step_job *j = ctx;
     gs_ppo *p = j->p;
-    int D = p->obs_size, N = p->cfg.n_envs;
+    int D = p->obs_size, N = p->cfg.n_envs, e = p->env_first + k;
     size_t i = (size_t)j->t * N + e;
     float *obs = p->obs_raw + (size_t)e * D;
     if (p->cfg.normalise_obs) gs_normaliser_add(&p->env_stats[e], obs);
@@ -43,7 +46,7 @@ static void step_env(void *ctx, int e)
     if (s == GS_STEP_CONTINUE) return;
     p->ep_sum[e] += p->ep_return[e];
     p->ep_count[e]++;
-    if (s == GS_STEP_TRUNCATED) memcpy(p->final_obs + (size_t)e * D, obs, (size_t)D * sizeof *obs);
+    if (s == GS_STEP_TRUNCATED) memcpy(p->trunc_obs + i * D, obs, (size_t)D * sizeof *obs);
     reset_env(p, e);
 }
 
@@ -55,36 +58,47 @@ static void values_of(gs_ppo *p, const float *raw, int n, float *out)
     memcpy(out, v, (size_t)n * sizeof *out);
 }
 
-void gs_ppo_rollout(gs_ppo *p, gs_ppo_stats *st)
+void gs_ppo_collect(gs_ppo *p)
 {
     int N = p->cfg.n_envs, T = p->cfg.n_steps, D = p->obs_size, A = p->action_size;
+    int first = p->env_first, n = p->env_count;
     gs_agent *ag = &p->agent;
     float std[A];
     for (int k = 0; k < A; k++) std[k] = expf(ag->log_std[k]);
-    gs_pool_run(p->pool, N, start_env, p);
+    gs_pool_run(p->pool, n, start_env, p);
+    for (int t = 0; t < T; t++) {
+        size_t row = (size_t)t * N + first;
+        float *obs = p->obs + row * D;
+        gs_normaliser_apply(&p->norm, p->obs_raw + (size_t)first * D, obs, n);
+        const float *mean = gs_mlp_forward_rows(&ag->pi, &p->pi_cache, obs, N, first, n, p->pair_obs);
+        const float *v = gs_mlp_forward_rows(&ag->v, &p->v_cache, obs, N, first, n, p->pair_obs);
+        memcpy(p->value + row, v, (size_t)n * sizeof *v);
+        for (int k = 0; k < n; k++) {
+            float *a = p->act + (row + k) * A;
+            const float *mu = mean + (size_t)k * A;
+            for (int j = 0; j < A; j++) a[j] = mu[j] + std[j] * (float)gs_rng_normal(&p->env_rng[first + k]);
+            p->logp[row + k] = gs_gaussian_logp(mu, ag->log_std, a, A);
+        }
+        step_job job = {p, t};
+        gs_pool_run(p->pool, n, step_env, &job);
+    }
+    gs_normaliser_apply(&p->norm, p->obs_raw + (size_t)first * D, p->mb_obs, n);
+    const float *v = gs_mlp_forward_rows(&ag->v, &p->v_cache, p->mb_obs, N, first, n, p->pair_obs);
+    memcpy(p->last_value + first, v, (size_t)n * sizeof *v);
+}
+
+void gs_ppo_finish_rollout(gs_ppo *p, gs_ppo_stats *st)
+{
+    int N = p->cfg.n_envs, T = p->cfg.n_steps, D = p->obs_size;
     int trunc_idx[N];
     for (int t = 0; t < T; t++) {
         size_t row = (size_t)t * N;
-        float *obs = p->obs + row * D;
-        gs_normaliser_apply(&p->norm, p->obs_raw, obs, N);
-        const float *mean = gs_mlp_forward(&ag->pi, &p->pi_cache, obs, N);
-        const float *v = gs_mlp_forward(&ag->v, &p->v_cache, obs, N);
-        memcpy(p->value + row, v, (size_t)N * sizeof *v);
-        for (int e = 0; e < N; e++) {
-            float *a = p->act + (row + e) * A;
-            const float *mu = mean + (size_t)e * A;
-            for (int k = 0; k < A; k++) a[k] = mu[k] + std[k] * (float)gs_rng_normal(&p->env_rng[e]);
-            p->logp[row + e] = gs_gaussian_logp(mu, ag->log_std, a, A);
-        }
-        step_job job = {p, t};
-        gs_pool_run(p->pool, N, step_env, &job);
-        /* Bootstrap values of truncated episodes, gathered into contiguous rows. */
+        /* Bootstrap values of the step's truncated episodes, gathered into contiguous rows. */
         int nt = 0;
         for (int e = 0; e < N; e++) {
             p->boot[row + e] = 0.0f;
             if (p->status[row + e] == GS_STEP_TRUNCATED) {
-                if (nt != e)
-                    memcpy(p->final_obs + (size_t)nt * D, p->final_obs + (size_t)e * D, (size_t)D * sizeof(float));
+                memcpy(p->final_obs + (size_t)nt * D, p->trunc_obs + (row + e) * D, (size_t)D * sizeof(float));
                 trunc_idx[nt++] = e;
             }
         }
@@ -94,8 +108,6 @@ void gs_ppo_rollout(gs_ppo *p, gs_ppo_stats *st)
             for (int k = 0; k < nt; k++) p->boot[row + trunc_idx[k]] = vb[k];
         }
     }
-    values_of(p, p->obs_raw, N, p->last_value);
-
     double sum = 0.0;
     int count = 0;
     for (int e = 0; e < N; e++) {
@@ -105,4 +117,10 @@ void gs_ppo_rollout(gs_ppo *p, gs_ppo_stats *st)
     }
     st->episodes = count;
     st->mean_return = count ? sum / count : NAN;
+}
+
+void gs_ppo_rollout(gs_ppo *p, gs_ppo_stats *st)
+{
+    gs_ppo_collect(p);
+    gs_ppo_finish_rollout(p, st);
 }

@@ -435,14 +435,18 @@ void gs_gait_reward_now(gs_env *env, gs_gait_reward *out)
 void gs_gait_take_stats(gs_env *env, gs_gait_stats *into)
 {
     gait *g = env->data;
-    const gs_gait_stats *s = &g->stats;
+    gs_gait_stats_add(into, &g->stats);
+    memset(&g->stats, 0, sizeof g->stats);
+}
+
+void gs_gait_stats_add(gs_gait_stats *into, const gs_gait_stats *s)
+{
     into->sum.r_pos += s->sum.r_pos; into->sum.r_vel += s->sum.r_vel; into->sum.r_end += s->sum.r_end;
     into->sum.r_com += s->sum.r_com; into->sum.r_track += s->sum.r_track; into->sum.r_act += s->sum.r_act;
     into->sum.r_stiff += s->sum.r_stiff; into->sum.r_total += s->sum.r_total;
     into->sum_sq_activation += s->sum_sq_activation;
     into->steps += s->steps; into->episodes += s->episodes; into->falls += s->falls;
     into->episode_steps += s->episode_steps;
-    memset(&g->stats, 0, sizeof g->stats);
 }
 
 gs_msk *gs_gait_msk(gs_env *env) { return ((gait *)env->data)->sim; }

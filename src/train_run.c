@@ -3,6 +3,7 @@
 #include "gaitsim/atomic_file.h"
 #include "gaitsim/checkpoint.h"
 #include "gaitsim/train.h"
+#include "train_internal.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -13,18 +14,6 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
-
-struct gs_train {
-    gs_train_settings s;
-    char ckpt[PATH_MAX], csv[PATH_MAX], config[PATH_MAX];
-    gs_model *model;        /* gait only */
-    gs_reference *ref;      /* gait only */
-    gs_ppo *ppo;
-    int csv_fd;             /* progress.csv, O_APPEND */
-    long ckpt_update;       /* update the checkpoint on disk holds, -1 none */
-    double wall_s;          /* wall time of the updates of this session (s) */
-    long wall_updates;      /* their count */
-};
 
 /* ---- environments ---- */
 
@@ -207,7 +196,63 @@ static int load_task(gs_train *t, char *err, size_t errsz)
     return 0;
 }
 
+/* Rank 0: the networks' configuration of the run (a resumed run's is its checkpoint's, a
+ * fine-tuning's has the starting controller's shape), and the run folder. */
+static int run_config(gs_train *t, const char *run_dir, int resume, gs_ppo_config *cfg, char *err, size_t errsz)
+{
+    const gs_train_settings *s = &t->s;
+    *cfg = s->ppo;
+    if (resume) {
+        if (gs_checkpoint_read_config(t->ckpt, cfg, err, errsz)) return -1;
+        if (strcmp(cfg->env, s->task)) {
+            snprintf(err, errsz, "%s: the checkpoint is for task \"%s\", %s says \"%s\"", t->ckpt, cfg->env,
+                     t->config, s->task);
+            return -1;
+        }
+        cfg->total_updates = s->ppo.total_updates;
+        return 0;
+    }
+    if (gs_make_dirs(run_dir, err, errsz)) return -1;
+    if (access(t->ckpt, F_OK) == 0) {
+        snprintf(err, errsz, "%s already holds a run (%s): continue it with --resume %s, or choose another --out",
+                 run_dir, t->ckpt, run_dir);
+        return -1;
+    }
+    if (*s->init) {
+        gs_ppo_config ic;
+        if (gs_checkpoint_read_config(s->init, &ic, err, errsz)) return -1;
+        cfg->n_hidden = ic.n_hidden;
+        memcpy(cfg->hidden, ic.hidden, sizeof cfg->hidden);
+        cfg->activation = ic.activation;
+        cfg->normalise_obs = ic.normalise_obs;
+        cfg->obs_clip = ic.obs_clip;
+    }
+    return 0;
+}
+
+/* Rank 0: the trainer's starting state (checkpoint or starting controller) and the files. */
+static int run_files(gs_train *t, int resume, char *err, size_t errsz)
+{
+    if (resume) {
+        if (gs_checkpoint_load(t->ppo, t->ckpt, err, errsz)) return -1;
+        t->ckpt_update = t->ppo->update;
+    } else if (*t->s.init && load_init(t->ppo, t->s.init, reference_inputs(t), err, errsz)) {
+        return -1;
+    }
+    if (gs_train_write_config(&t->s, t->config, err, errsz)) return -1;
+    return open_progress(t, resume, err, errsz);
+}
+
+int gs_train_share_first(const gs_train *t, int r) { return gs_dist_first(t->s.ppo.n_envs, r, t->ranks); }
+int gs_train_share_count(const gs_train *t, int r) { return gs_train_share_first(t, r + 1) - gs_train_share_first(t, r); }
+
 gs_train *gs_train_open(const gs_train_settings *s, const char *run_dir, int resume, char *err, size_t errsz)
+{
+    return gs_train_open_job(s, run_dir, resume, NULL, err, errsz);
+}
+
+gs_train *gs_train_open_job(const gs_train_settings *s, const char *run_dir, int resume, gs_dist *d, char *err,
+                            size_t errsz)
 {
     gs_train *t = calloc(1, sizeof *t);
     if (!t) {
@@ -217,50 +262,41 @@ gs_train *gs_train_open(const gs_train_settings *s, const char *run_dir, int res
     t->s = *s;
     t->csv_fd = -1;
     t->ckpt_update = -1;
-    if (set_paths(t, run_dir, err, errsz)) goto fail;
-    gs_ppo_config cfg = s->ppo;
-    if (resume) {
-        if (gs_checkpoint_read_config(t->ckpt, &cfg, err, errsz)) goto fail;
-        if (strcmp(cfg.env, s->task)) {
-            snprintf(err, errsz, "%s: the checkpoint is for task \"%s\", %s says \"%s\"", t->ckpt, cfg.env,
-                     t->config, s->task);
-            goto fail;
-        }
-        cfg.total_updates = s->ppo.total_updates;
-        t->s.ppo = cfg;
-    } else {
-        if (gs_make_dirs(run_dir, err, errsz)) goto fail;
-        if (access(t->ckpt, F_OK) == 0) {
-            snprintf(err, errsz, "%s already holds a run (%s): continue it with --resume %s, or choose another --out",
-                     run_dir, t->ckpt, run_dir);
-            goto fail;
-        }
-        if (*s->init) {
-            /* the networks' shape is the starting controller's */
-            gs_ppo_config ic;
-            if (gs_checkpoint_read_config(s->init, &ic, err, errsz)) goto fail;
-            cfg.n_hidden = ic.n_hidden;
-            memcpy(cfg.hidden, ic.hidden, sizeof cfg.hidden);
-            cfg.activation = ic.activation;
-            cfg.normalise_obs = ic.normalise_obs;
-            cfg.obs_clip = ic.obs_clip;
-            t->s.ppo = cfg;
-        }
-    }
-    if (load_task(t, err, errsz)) goto fail;
-    gs_env **envs = make_envs(t, cfg.n_envs, err, errsz);
-    if (!envs) goto fail;
-    t->ppo = gs_ppo_create(&cfg, envs, s->threads, err, errsz);
-    free(envs);
-    if (!t->ppo) goto fail;
-    if (resume) {
-        if (gs_checkpoint_load(t->ppo, t->ckpt, err, errsz)) goto fail;
-        t->ckpt_update = t->ppo->update;
-    } else if (*s->init && load_init(t->ppo, s->init, reference_inputs(t), err, errsz)) {
+    t->dist = d;
+    t->rank = gs_dist_rank(d);
+    t->ranks = gs_dist_size(d);
+    /* rank 0 settles the configuration and tells the others, or that it failed */
+    struct {
+        int32_t ok;
+        gs_ppo_config cfg;
+    } head = {1, s->ppo};
+    if (t->rank == 0 && (set_paths(t, run_dir, err, errsz) || run_config(t, run_dir, resume, &head.cfg, err, errsz)))
+        head.ok = 0;
+    if (gs_dist_bcast(d, &head, sizeof head, "the run's configuration", err, errsz)) goto fail;
+    if (!head.ok) {
+        if (t->rank) snprintf(err, errsz, "rank 0 could not open the run (its message says why)");
         goto fail;
     }
-    if (gs_train_write_config(&t->s, t->config, err, errsz)) goto fail;
-    if (open_progress(t, resume, err, errsz)) goto fail;
+    t->s.ppo = head.cfg;
+    if (t->ranks > head.cfg.n_envs) {
+        snprintf(err, errsz, "%d ranks for %d environments: give each rank one at least (--envs %d or more)",
+                 t->ranks, head.cfg.n_envs, t->ranks);
+        goto fail;
+    }
+    if (load_task(t, err, errsz)) goto fail;
+    int first = gs_train_share_first(t, t->rank), count = gs_train_share_count(t, t->rank);
+    gs_env **envs = make_envs(t, count, err, errsz);
+    if (!envs) goto fail;
+    t->ppo = gs_ppo_create_share(&head.cfg, envs, first, count, s->threads, err, errsz);
+    free(envs);
+    if (!t->ppo || gs_train_job_alloc(t, err, errsz)) goto fail;
+    int control = GS_TRAIN_GO;
+    if (t->rank == 0 && run_files(t, resume, err, errsz)) control = GS_TRAIN_FAILED;
+    if (t->ranks > 1 && gs_train_job_bcast(t, 1, &control, err, errsz)) goto fail;
+    if (control == GS_TRAIN_FAILED) {
+        if (t->rank) snprintf(err, errsz, "rank 0 could not open the run (its message says why)");
+        goto fail;
+    }
     return t;
 fail:
     gs_train_close(t);
@@ -271,6 +307,7 @@ void gs_train_close(gs_train *t)
 {
     if (!t) return;
     if (t->csv_fd >= 0) close(t->csv_fd);
+    gs_train_job_free(t);
     gs_ppo_destroy(t->ppo);
     gs_reference_free(t->ref);
     gs_model_free(t->model);
@@ -287,13 +324,14 @@ const gs_reference *gs_train_reference(const gs_train *t) { return t->ref; }
 
 int gs_train_checkpoint(gs_train *t, char *err, size_t errsz)
 {
-    if (t->ckpt_update == t->ppo->update) return 0;
+    if (t->rank || t->ckpt_update == t->ppo->update) return 0;
     if (gs_checkpoint_save(t->ppo, t->ckpt, err, errsz)) return -1;
     t->ckpt_update = t->ppo->update;
     return 0;
 }
 
-static void gather(gs_train *t, const gs_ppo_stats *st, gs_train_progress *o)
+/* Rank 0: the figures of the update just made. */
+static void summarise(gs_train *t, const gs_ppo_stats *st, gs_train_progress *o)
 {
     gs_ppo *p = t->ppo;
     int N = p->cfg.n_envs, T = p->cfg.n_steps;
@@ -311,7 +349,7 @@ static void gather(gs_train *t, const gs_ppo_stats *st, gs_train_progress *o)
     } else {
         gs_gait_stats g;
         memset(&g, 0, sizeof g);
-        for (int e = 0; e < N; e++) gs_gait_take_stats(p->envs[e], &g);
+        for (int e = 0; e < N; e++) gs_gait_stats_add(&g, &t->env_gait[e]);
         double n = g.steps ? (double)g.steps : NAN;
         o->mean = (gs_gait_reward){g.sum.r_pos / n, g.sum.r_vel / n, g.sum.r_end / n, g.sum.r_com / n,
                                    g.sum.r_track / n, g.sum.r_act / n, g.sum.r_stiff / n, g.sum.r_total / n};
@@ -343,17 +381,61 @@ static int append_row(gs_train *t, const gs_train_progress *o, char *err, size_t
     return 0;
 }
 
-int gs_train_update(gs_train *t, gs_train_progress *out, char *err, size_t errsz)
+void gs_train_watch_stop(gs_train *t, const volatile sig_atomic_t *flag) { t->stop_flag = flag; }
+int gs_train_stopping(const gs_train *t) { return t->stopping; }
+
+/* Rank 0's part of an update once it holds every share: the rollout's end, the learning,
+ * and the word it sends the others. */
+static int learn(gs_train *t, gs_ppo_stats *st, double t0, int *control, char *err, size_t errsz)
 {
-    gs_ppo_stats st;
-    if (gs_ppo_update(t->ppo, &st)) {
+    gs_ppo_finish_rollout(t->ppo, st);
+    st->rollout_s = gs_ppo_clock() - t0;
+    if (gs_ppo_improve(t->ppo, st)) {
         snprintf(err, errsz, "update %ld produced non-finite parameters (the last checkpoint, update %ld, is kept)",
-                 st.update, t->ckpt_update);
+                 st->update, t->ckpt_update);
+        *control = GS_TRAIN_FAILED;
         return -1;
     }
-    gather(t, &st, out);
+    if (t->stop_flag && *t->stop_flag) t->stopping = 1;
+    *control = t->stopping ? GS_TRAIN_STOP : GS_TRAIN_GO;
+    return 0;
+}
+
+int gs_train_update(gs_train *t, gs_train_progress *out, char *err, size_t errsz)
+{
+    gs_ppo *p = t->ppo;
+    gs_ppo_stats st;
+    memset(&st, 0, sizeof st);
+    memset(out, 0, sizeof *out);
+    double t0 = gs_ppo_clock();
+    gs_ppo_collect(p);
+    if (gs_train_job_gather(t, err, errsz)) return -1;
+    int control = GS_TRAIN_GO, rc = 0;
+    if (t->rank == 0) rc = learn(t, &st, t0, &control, err, errsz);
+    if (t->ranks > 1) {
+        double t1 = gs_ppo_clock();
+        char why[1024];
+        if (gs_train_job_bcast(t, 0, &control, why, sizeof why)) {
+            if (!rc) snprintf(err, errsz, "%s", why);
+            return -1;
+        }
+        st.learn_s += gs_ppo_clock() - t1;
+    }
+    if (rc) return -1;
+    t->stopping = control == GS_TRAIN_STOP;
+    if (control == GS_TRAIN_FAILED) {
+        snprintf(err, errsz, "rank %d: rank 0 failed in update %ld (its message says why)", t->rank, p->update + 1);
+        return -1;
+    }
+    if (t->rank) {
+        out->ppo.update = p->update;
+        out->ppo.samples = p->samples;
+        return 0;
+    }
+    summarise(t, &st, out);
     if (append_row(t, out, err, errsz)) return -1;
-    long since = t->ppo->update - (t->ckpt_update > 0 ? t->ckpt_update : 0);
+    if (t->ranks == 1 && t->stop_flag && *t->stop_flag) t->stopping = 1;
+    long since = p->update - (t->ckpt_update > 0 ? t->ckpt_update : 0);
     if (since >= t->s.checkpoint_every || gs_train_done(t)) return gs_train_checkpoint(t, err, errsz);
     return 0;
 }

@@ -107,6 +107,12 @@ void gs_mlp_cache_free(gs_mlp_cache *c);
 /* Forward pass over B <= max_batch rows of x (B x sizes[0]); returns the output
  * (B x sizes[n_layers]), which lives in the cache. */
 const float *gs_mlp_forward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B);
+/* Rows [first, first + n) of a forward pass over B rows, bitwise as gs_mlp_forward over
+ * all B rows gives them (a process that holds some of the rows, docs/cluster.md): x holds
+ * the n rows; returns their output (n x sizes[n_layers]), in the cache, which must hold
+ * n + 1 rows; pair is scratch of 2 x sizes[0]. */
+const float *gs_mlp_forward_rows(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B, int first, int n,
+                                 float *pair);
 /* Backward pass after gs_mlp_forward on the same x and B: adds the parameter gradients of
  * sum(dy * y) into m's gradient views; dx (B x sizes[0]) += the input gradient unless NULL. */
 void gs_mlp_backward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B, const float *dy,

@@ -10,7 +10,15 @@
  * Determinism: environment e draws its reset seeds and action noise only from its own
  * stream env_rng[e]; the networks run in the calling thread with a fixed summation order;
  * observation statistics gathered per environment are merged in environment order. So the
- * same configuration and seed give bitwise identical parameters for any thread count. */
+ * same configuration and seed give bitwise identical parameters for any thread count.
+ *
+ * Over several processes (gs_train with an MPI job, docs/cluster.md) each process steps a
+ * block of the environments (gs_ppo_create_share) with gs_ppo_collect, and one process,
+ * holding every share (gs_ppo_share_pack/_unpack), finishes the rollout and learns
+ * (gs_ppo_finish_rollout, gs_ppo_improve); its state then reaches the others
+ * (gs_ppo_state_pack/_unpack). The networks give each row of a batch the bits they give
+ * it in the whole batch (gs_mlp_forward_rows), and the bootstrap values are computed with
+ * the batches of one process, so the result is the same for any split. */
 #ifndef GAITSIM_PPO_H
 #define GAITSIM_PPO_H
 
@@ -80,7 +88,8 @@ double gs_ppo_clock(void);
 typedef struct {
     gs_ppo_config cfg;
     int obs_size, action_size;
-    gs_env **envs;           /* (n_envs), owned */
+    gs_env **envs;           /* (n_envs), owned; NULL outside this process's share */
+    int env_first, env_count;/* the share this process steps: environments [first, first + count) */
     gs_pool *pool;
     gs_agent agent;
     gs_normaliser norm;      /* observation statistics used by the networks */
@@ -92,7 +101,9 @@ typedef struct {
 
     /* Rollout, sample i = t * n_envs + e; S = n_steps * n_envs. */
     float *obs_raw;          /* (n_envs x obs) current raw observations */
-    float *final_obs;        /* (n_envs x obs) raw observation that ended a truncated episode */
+    float *final_obs;        /* (n_envs x obs) scratch: the final observations of one step's truncations */
+    float *trunc_obs;        /* (S x obs) raw observation that ended truncated sample i, at row i */
+    float *pair_obs;         /* (2 x obs) scratch of gs_mlp_forward_rows */
     float *obs;              /* (S x obs) normalised observations given to the networks */
     float *act;              /* (S x action) sampled actions */
     float *logp;             /* (S) their log-probability when sampled */
@@ -119,13 +130,36 @@ typedef struct {
  * Returns NULL with a message when the configuration does not fit the environments. */
 gs_ppo *gs_ppo_create(const gs_ppo_config *cfg, gs_env **envs, int n_threads, char *err,
                       size_t errsz);
+/* The same for a process that steps only environments [first, first + count) of
+ * cfg->n_envs, given as envs[0..count). */
+gs_ppo *gs_ppo_create_share(const gs_ppo_config *cfg, gs_env **envs, int first, int count, int n_threads,
+                            char *err, size_t errsz);
 void gs_ppo_destroy(gs_ppo *p);
 /* One rollout and one learning phase. Returns 0, or -1 on NaN parameters. */
 int gs_ppo_update(gs_ppo *p, gs_ppo_stats *st);
 /* Step size at update u under the configured schedule. */
 double gs_ppo_lr(const gs_ppo_config *c, long u);
 
-/* Internals, exposed for gs_ppo_update's stages and the tests. */
+/* The stages of gs_ppo_update: rollout = collect + finish_rollout; improve = GAE, the
+ * learning phase and the counters (-1 on NaN parameters). */
+void gs_ppo_collect(gs_ppo *p);
+void gs_ppo_finish_rollout(gs_ppo *p, gs_ppo_stats *st);
+int gs_ppo_improve(gs_ppo *p, gs_ppo_stats *st);
+
+/* A share's samples after gs_ppo_collect, as bytes: at most gs_ppo_share_cap bytes; unpack
+ * (into the process that learns) returns 0, or -1 when n is not what the share's
+ * truncations make it. */
+size_t gs_ppo_share_cap(const gs_ppo *p, int first, int count);
+size_t gs_ppo_share_pack(const gs_ppo *p, unsigned char *buf);
+int gs_ppo_share_unpack(gs_ppo *p, int first, int count, const unsigned char *buf, size_t n);
+/* The learner's state as bytes: the parameters, the observation statistics and the
+ * counters, and with full also the Adam moments and every random stream (what a
+ * checkpoint holds). */
+size_t gs_ppo_state_size(const gs_ppo *p, int full);
+void gs_ppo_state_pack(const gs_ppo *p, int full, unsigned char *buf);
+void gs_ppo_state_unpack(gs_ppo *p, int full, const unsigned char *buf);
+
+/* Internals, exposed for the tests. */
 void gs_ppo_rollout(gs_ppo *p, gs_ppo_stats *st);
 void gs_ppo_gae(gs_ppo *p);
 void gs_ppo_learn(gs_ppo *p, gs_ppo_stats *st);

@@ -137,6 +137,8 @@ const char *gs_gait_action_name(const gs_model *m, int i, char *buf, size_t n);
 
 /* Adds this env's stats since the last call into *into and clears its own. */
 void gs_gait_take_stats(gs_env *env, gs_gait_stats *into);
+/* into += s, field by field. */
+void gs_gait_stats_add(gs_gait_stats *into, const gs_gait_stats *s);
 
 /* Streams this env's state over LCM (gaitsim/stream.h) as environment `id`, once per
  * control step when due, with episode start and fall/end events; NULL stops it. The

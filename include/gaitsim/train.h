@@ -13,8 +13,10 @@
 #ifndef GAITSIM_TRAIN_H
 #define GAITSIM_TRAIN_H
 
+#include <signal.h>
 #include <stddef.h>
 
+#include "gaitsim/dist.h"
 #include "gaitsim/ppo.h"
 #include "gaitsim/task_gait.h"
 
@@ -51,7 +53,7 @@ typedef struct {
     char init[GS_TRAIN_VALUE];         /* checkpoint to fine-tune from, "" for none */
     gs_gait_config gait;               /* objective, episode, substeps, fall height, terrain */
     gs_ppo_config ppo;                 /* networks and PPO (a resumed run takes the checkpoint's) */
-    int threads;                       /* threads stepping environments (results do not depend on it) */
+    int threads;                       /* threads stepping environments, per rank (results do not depend on it) */
     int checkpoint_every;              /* updates between checkpoints */
 } gs_train_settings;
 
@@ -87,12 +89,24 @@ typedef struct gs_train gs_train;
  * observation normaliser of that checkpoint are loaded (see docs/training.md). NULL with a
  * message on failure. */
 gs_train *gs_train_open(const gs_train_settings *s, const char *run_dir, int resume, char *err, size_t errsz);
-/* One update; appends its progress row and writes a checkpoint when due (every K updates
- * and at the last). Returns 0, or -1 with a message (non-finite parameters, I/O). */
+/* The same run as one rank of the job d (docs/cluster.md; gs_train_open is d = NULL):
+ * every rank steps its block of the environments, rank 0 alone reads and writes run_dir,
+ * learns, and sends the new parameters to the others. s must be the same on every rank.
+ * The result does not depend on the number of ranks. */
+gs_train *gs_train_open_job(const gs_train_settings *s, const char *run_dir, int resume, gs_dist *d, char *err,
+                            size_t errsz);
+/* One update; rank 0 appends its progress row and writes a checkpoint when due (every K
+ * updates and at the last); the others' progress holds only the counters. Returns 0, or
+ * -1 with a message (non-finite parameters, I/O, a rank that does not answer). */
 int gs_train_update(gs_train *t, gs_train_progress *out, char *err, size_t errsz);
+/* A flag that a signal handler sets to ask for a stop. Each update reads it (rank 0 last
+ * of all, as it sends the parameters); a request on any rank stops every rank after the
+ * same update, which gs_train_stopping then tells. */
+void gs_train_watch_stop(gs_train *t, const volatile sig_atomic_t *flag);
+int gs_train_stopping(const gs_train *t);
 /* 1 when the run has done its total updates. */
 int gs_train_done(const gs_train *t);
-/* Writes the checkpoint now (no-op when it is already up to date). */
+/* Writes the checkpoint now (no-op when it is already up to date, and on ranks but 0). */
 int gs_train_checkpoint(gs_train *t, char *err, size_t errsz);
 gs_ppo *gs_train_ppo(gs_train *t);
 const gs_train_settings *gs_train_settings_of(const gs_train *t);
