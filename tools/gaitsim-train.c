@@ -10,7 +10,9 @@
  *
  * Settings: defaults, then the config file, then the flags. The run itself (RUN_DIR files,
  * resume, fine-tuning) is gaitsim/train.h; this file parses flags and shows progress.
- * SIGINT/SIGTERM: the running update finishes, a checkpoint is written, exit 0. */
+ * SIGINT/SIGTERM: the running update finishes, a checkpoint is written, exit 0.
+ * Under mpirun or srun each rank steps a block of the environments and rank 0 alone reads
+ * the settings, writes RUN_DIR and prints (docs/cluster.md); a rank that fails ends the job. */
 #include "gaitsim/train.h"
 
 #include <limits.h>
@@ -18,6 +20,7 @@
 #include "gaitsim/stream_sim.h"
 
 #include <signal.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -45,6 +48,7 @@ static void usage(FILE *f)
             "  --seed S                 random seed (default 1)\n"
             "  --checkpoint-every K     checkpoint every K updates (default 10) and at the end\n"
             "  --config FILE            `key = value` lines; flags override them\n"
+            "  --rank-timeout S         under mpirun: seconds to wait for a rank before ending the job (default 600)\n"
             "  --KEY VALUE              any other config key (docs/training.md), dashes for underscores\n"
             "live streaming (docs/lcm.md):\n%s", gs_stream_flags_usage);
 }
@@ -63,6 +67,7 @@ static void flag_key(const char *flag, char *key, size_t n)
 
 typedef struct {
     const char *out, *resume, *config;
+    double rank_timeout; /* s, under mpirun */
     gs_train_conf flags; /* settings given as flags */
     gs_stream_flags lcm; /* --lcm ...: stream progress and one environment's state */
 } options;
@@ -90,6 +95,14 @@ static int parse_args(int argc, char **argv, options *o, char *err, size_t errsz
         if (!strcmp(a, "--out")) o->out = v;
         else if (!strcmp(a, "--resume")) o->resume = v;
         else if (!strcmp(a, "--config")) o->config = v;
+        else if (!strcmp(a, "--rank-timeout")) {
+            char *end;
+            o->rank_timeout = strtod(v, &end);
+            if (*end || !(o->rank_timeout >= 1 && o->rank_timeout <= 1e6)) {
+                snprintf(err, errsz, "--rank-timeout expects seconds from 1 to 10^6, got \"%s\"", v);
+                return -1;
+            }
+        }
         else {
             char key[64];
             flag_key(a, key, sizeof key);
@@ -147,43 +160,75 @@ static void show(const gs_train_progress *g, int total, int gait, int tty)
     fprintf(stderr, "kl %.4f  ETA %s%s", g->ppo.approx_kl, eta, tty ? "" : "\n");
 }
 
+/* The settings: rank 0 reads the config file (or RUN_DIR/config.txt) and sends the entries
+ * to the other ranks, so that only rank 0 needs the run folder. 0, 1 (a file) or 2 (a flag). */
+static int settings(gs_dist *d, const options *o, gs_train_conf *conf, char *err, size_t errsz)
+{
+    int32_t rc = 0;
+    if (gs_dist_rank(d) == 0) {
+        char config_txt[PATH_MAX], why[1900];
+        if (o->resume) {
+            snprintf(config_txt, sizeof config_txt, "%.*s/config.txt", PATH_MAX - 16, o->resume);
+            if (gs_train_conf_read(conf, config_txt, why, sizeof why)) {
+                snprintf(err, errsz, "cannot resume: %s", why);
+                rc = 1;
+            }
+        } else if (o->config && gs_train_conf_read(conf, o->config, err, errsz)) {
+            rc = 2;
+        }
+    }
+    if (gs_dist_bcast(d, &rc, sizeof rc, "the settings", err, errsz)) return 1;
+    if (rc) {
+        if (gs_dist_rank(d)) snprintf(err, errsz, "rank 0 could not read the settings");
+        return rc;
+    }
+    if (gs_dist_bcast(d, conf, sizeof *conf, "the settings", err, errsz)) return 1;
+    for (int i = 0; i < o->flags.n; i++) {
+        const gs_train_entry *e = &o->flags.e[i];
+        if (gs_train_conf_set(conf, e->key, e->value, e->origin, err, errsz)) return 2;
+    }
+    return 0;
+}
+
+/* A failure on one rank ends the job, since the others wait for it. */
+static int fail(gs_dist *d, int rc, const char *err)
+{
+    if (gs_dist_size(d) > 1) {
+        fprintf(stderr, "gaitsim-train: rank %d (%s): %s\n", gs_dist_rank(d), gs_dist_host(d, gs_dist_rank(d)), err);
+        gs_dist_abort(d, rc);
+    }
+    if (gs_dist_rank(d) == 0) fprintf(stderr, "gaitsim-train: %s\n", err);
+    gs_dist_close(d);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
-    static options o = {.lcm = GS_STREAM_FLAGS_INIT};
+    static options o = {.lcm = GS_STREAM_FLAGS_INIT, .rank_timeout = 600};
     static gs_train_conf conf;
     char err[2048];
-    if (parse_args(argc, argv, &o, err, sizeof err)) {
-        fprintf(stderr, "gaitsim-train: %s\ngaitsim-train: see gaitsim-train --help\n", err);
-        return 2;
-    }
-    char config_txt[PATH_MAX];
-    if (o.resume) {
-        snprintf(config_txt, sizeof config_txt, "%.*s/config.txt", PATH_MAX - 16, o.resume);
-        if (gs_train_conf_read(&conf, config_txt, err, sizeof err)) {
-            fprintf(stderr, "gaitsim-train: cannot resume: %s\n", err);
-            return 1;
-        }
-    } else if (o.config && gs_train_conf_read(&conf, o.config, err, sizeof err)) {
-        fprintf(stderr, "gaitsim-train: %s\n", err);
-        return 2;
-    }
-    for (int i = 0; i < o.flags.n; i++) {
-        const gs_train_entry *e = &o.flags.e[i];
-        if (gs_train_conf_set(&conf, e->key, e->value, e->origin, err, sizeof err)) {
-            fprintf(stderr, "gaitsim-train: %s\n", err);
-            return 2;
-        }
-    }
-    static gs_train_settings s;
-    if (gs_train_resolve(&conf, &s, err, sizeof err)) {
-        fprintf(stderr, "gaitsim-train: %s\n", err);
-        return 2;
-    }
-    gs_train *t = gs_train_open(&s, o.out, o.resume != NULL, err, sizeof err);
-    if (!t) {
+    gs_dist *d = gs_dist_open(&argc, &argv, err, sizeof err);
+    if (!d) {
         fprintf(stderr, "gaitsim-train: %s\n", err);
         return 1;
     }
+    int rank = gs_dist_rank(d);
+    if (parse_args(argc, argv, &o, err, sizeof err)) {
+        if (rank == 0) fprintf(stderr, "gaitsim-train: %s\ngaitsim-train: see gaitsim-train --help\n", err);
+        gs_dist_close(d);
+        return 2;
+    }
+    gs_dist_set_timeout(d, o.rank_timeout);
+    int src = settings(d, &o, &conf, err, sizeof err);
+    static gs_train_settings s;
+    if (!src && gs_train_resolve(&conf, &s, err, sizeof err)) src = 2;
+    if (src) {
+        if (rank == 0) fprintf(stderr, "gaitsim-train: %s\n", err);
+        gs_dist_close(d);
+        return src;
+    }
+    gs_train *t = gs_train_open_job(&s, o.out, o.resume != NULL, d, err, sizeof err);
+    if (!t) return fail(d, 1, err);
     const gs_ppo *p = gs_train_ppo(t);
     const gs_train_settings *rs = gs_train_settings_of(t);
     int gait = gs_train_model(t) != NULL;
@@ -194,31 +239,42 @@ int main(int argc, char **argv)
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
+    gs_train_watch_stop(t, &stop_requested);
 
-    gs_stream *lcm = gs_stream_open_flags(&o.lcm, err, sizeof err);
-    if (o.lcm.enabled && !lcm) {
+    /* rank 0 streams the progress; the rank that steps the environment --lcm-env names, its state */
+    int streams_env = o.lcm.env >= 0 && o.lcm.env < p->cfg.n_envs && p->envs[o.lcm.env];
+    gs_stream *lcm = rank == 0 || streams_env ? gs_stream_open_flags(&o.lcm, err, sizeof err) : NULL;
+    if (o.lcm.enabled && !lcm && (rank == 0 || streams_env)) {
         fprintf(stderr, "gaitsim-train: %s\n", err);
-        if (o.lcm.required) { gs_train_close(t); return 1; }
+        if (o.lcm.required) {
+            gs_train_close(t);
+            return fail(d, 1, "cannot stream over LCM");
+        }
     }
     static const char *const reward_names[] = {"r_track", "r_pos", "r_vel", "r_end", "r_com", "r_act", "r_stiff", "r_total"};
     enum { NREWARD = sizeof reward_names / sizeof reward_names[0] };
     if (lcm && gait) {
         gs_stream_describe_sim(lcm, gs_train_model(t), NREWARD, reward_names);
-        if (o.lcm.env >= 0 && o.lcm.env < p->cfg.n_envs) gs_gait_set_stream(p->envs[o.lcm.env], lcm, o.lcm.env);
+        if (streams_env) gs_gait_set_stream(p->envs[o.lcm.env], lcm, o.lcm.env);
     }
     int tty = isatty(fileno(stderr));
-    fprintf(stderr, "gaitsim-train: %s%s%s%s%s, %d envs x %d steps, %d threads, updates %ld..%d -> %s\n",
-            rs->task, gait ? " " : "", gait ? rs->model : "", gait ? " objective " : "",
-            gait ? rs->gait.objective.name : "", p->cfg.n_envs, p->cfg.n_steps, rs->threads, p->update + 1,
-            p->cfg.total_updates, o.out);
+    if (rank == 0 && gs_dist_launched(d))
+        fprintf(stderr, "gaitsim-train: %d ranks x %d threads, %d envs\n", gs_dist_size(d), rs->threads,
+                p->cfg.n_envs);
+    if (rank == 0)
+        fprintf(stderr, "gaitsim-train: %s%s%s%s%s, %d envs x %d steps, %d threads, updates %ld..%d -> %s\n",
+                rs->task, gait ? " " : "", gait ? rs->model : "", gait ? " objective " : "",
+                gait ? rs->gait.objective.name : "", p->cfg.n_envs, p->cfg.n_steps, rs->threads, p->update + 1,
+                p->cfg.total_updates, o.out);
     int rc = 0;
-    while (!gs_train_done(t) && !stop_requested) {
+    while (!gs_train_done(t) && !gs_train_stopping(t)) {
         gs_train_progress g;
         if (gs_train_update(t, &g, err, sizeof err)) {
-            fprintf(stderr, "%sgaitsim-train: %s\n", tty ? "\n" : "", err);
+            if (tty && rank == 0) fputc('\n', stderr);
             rc = 1;
             break;
         }
+        if (rank) continue;
         show(&g, p->cfg.total_updates, gait, tty);
         const gs_gait_reward *r = &g.mean;
         double rewards[NREWARD] = {r->r_track, r->r_pos, r->r_vel, r->r_end, r->r_com, r->r_act, r->r_stiff, r->r_total};
@@ -230,17 +286,27 @@ int main(int argc, char **argv)
             .entropy = g.ppo.entropy, .mean_episode_length = g.mean_episode_length});
         gs_stream_poll(lcm);
     }
-    if (tty) fputc('\n', stderr);
-    if (rc == 0 && gs_train_checkpoint(t, err, sizeof err)) {
-        fprintf(stderr, "gaitsim-train: %s\n", err);
-        rc = 1;
+    if (rc) {
+        gs_stream_close(lcm);
+        gs_train_close(t);
+        return fail(d, 1, err);
     }
-    if (stop_requested)
+    if (tty && rank == 0) fputc('\n', stderr);
+    if (gs_train_checkpoint(t, err, sizeof err)) {
+        gs_stream_close(lcm);
+        gs_train_close(t);
+        return fail(d, 1, err);
+    }
+    if (rank == 0 && gs_train_stopping(t) && stop_requested)
         fprintf(stderr, "gaitsim-train: stopped by signal %d after update %ld; continue with --resume %s\n",
                 (int)stop_requested, p->update, o.out);
-    else if (rc == 0)
+    else if (rank == 0 && gs_train_stopping(t))
+        fprintf(stderr, "gaitsim-train: stopped after update %ld (another rank was signalled); continue with "
+                "--resume %s\n", p->update, o.out);
+    else if (rank == 0)
         fprintf(stderr, "gaitsim-train: done, %ld updates, checkpoint %s/checkpoint.bin\n", p->update, o.out);
     gs_train_close(t);
     gs_stream_close(lcm);
-    return rc;
+    gs_dist_close(d);
+    return 0;
 }
