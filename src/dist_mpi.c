@@ -8,7 +8,7 @@
 #include <string.h>
 #include <time.h>
 
-enum { HOST_LEN = 64, GATHER_TAG = 13 };
+enum { HOST_LEN = 64, GATHER_TAG = 13, BCAST_TAG = 14 };
 
 struct gs_dist {
     int launched;       /* 1: MPI is initialised */
@@ -60,7 +60,7 @@ gs_dist *gs_dist_open(int *argc, char ***argv, char *err, size_t errsz)
     snprintf(mine, sizeof mine, "%s", me);
     int rc = d->host ? MPI_Allgather(mine, HOST_LEN, MPI_CHAR, d->host, HOST_LEN, MPI_CHAR, MPI_COMM_WORLD) : -1;
     if (rc != MPI_SUCCESS) {
-        snprintf(err, errsz, "rank %d: cannot learn the other ranks' host names", d->rank);
+        snprintf(err, errsz, "cannot learn the other ranks' host names");
         gs_dist_abort(d, 1);
     }
     return d;
@@ -129,6 +129,11 @@ static int wait_all(gs_dist *d, MPI_Request *req, int n, MPI_Status *st, char *e
     }
 }
 
+/* A binomial tree of point-to-point messages (as MPICH's broadcast for short messages):
+ * rank r takes buf from the rank that is r with its lowest set bit cleared, then passes it
+ * to r + 2^k for each 2^k below that bit. Each rank waits for its own parent and children
+ * only, so the rank that stalls is named by its neighbour in the tree: a child waits twice
+ * the timeout, so that the rank nearest rank 0 reports first. */
 int gs_dist_bcast(gs_dist *d, void *buf, size_t n, const char *what, char *err, size_t errsz)
 {
     if (!d || !d->launched || d->size == 1) return 0;
@@ -136,26 +141,39 @@ int gs_dist_bcast(gs_dist *d, void *buf, size_t n, const char *what, char *err, 
         snprintf(err, errsz, "%s: %zu bytes is more than one MPI message can carry", what, n);
         return -1;
     }
-    MPI_Request req;
-    char why[MPI_MAX_ERROR_STRING + 64];
-    int rc = MPI_Ibcast(buf, (int)n, MPI_BYTE, 0, MPI_COMM_WORLD, &req);
-    if (rc != MPI_SUCCESS) {
-        mpi_message(rc, why, sizeof why);
-        snprintf(err, errsz, "rank %d (%s): %s: %s", d->rank, d->host[d->rank], what, why);
-        return -1;
+    char why[MPI_MAX_ERROR_STRING];
+    int mask = 1, rc = MPI_SUCCESS, pending = -1;
+    while (mask < d->size && !(d->rank & mask)) mask <<= 1;
+    if (d->rank) {
+        int parent = d->rank - mask;
+        MPI_Request req;
+        rc = MPI_Irecv(buf, (int)n, MPI_BYTE, parent, BCAST_TAG, MPI_COMM_WORLD, &req);
+        double timeout = d->timeout_s;
+        d->timeout_s *= 2;
+        if (rc == MPI_SUCCESS) pending = wait_all(d, &req, 1, MPI_STATUSES_IGNORE, why, sizeof why);
+        d->timeout_s = timeout;
+        if (pending >= 0) {
+            snprintf(err, errsz, "%s: nothing from rank %d (%s) for %.0f s: it is stuck, dead or "
+                     "unreachable", what, parent, d->host[parent], 2 * timeout);
+            return -1;
+        }
     }
-    /* the other ranks wait twice as long as rank 0 does for them, so that a stuck rank is
-     * named by rank 0 first */
-    double timeout = d->timeout_s;
-    if (d->rank) d->timeout_s *= 2;
-    int pending = wait_all(d, &req, 1, MPI_STATUSES_IGNORE, why, sizeof why);
-    d->timeout_s = timeout;
-    if (pending == -2) snprintf(err, errsz, "rank %d (%s): %s: %s", d->rank, d->host[d->rank], what, why);
-    else if (pending >= 0)
-        snprintf(err, errsz, "rank %d (%s): %s: nothing from rank 0 (%s) for %.0f s: rank 0, or a rank the "
-                 "broadcast passes through, is stuck or unreachable", d->rank, d->host[d->rank], what, d->host[0],
-                 2 * d->timeout_s);
-    return pending == -1 ? 0 : -1;
+    MPI_Request req[32];
+    int child[32], nchild = 0;
+    for (mask >>= 1; mask > 0 && rc == MPI_SUCCESS && pending == -1; mask >>= 1) {
+        if (d->rank + mask >= d->size) continue;
+        child[nchild] = d->rank + mask;
+        rc = MPI_Isend(buf, (int)n, MPI_BYTE, child[nchild], BCAST_TAG, MPI_COMM_WORLD, &req[nchild]);
+        nchild += rc == MPI_SUCCESS;
+    }
+    if (rc == MPI_SUCCESS && pending == -1 && nchild) pending = wait_all(d, req, nchild, MPI_STATUSES_IGNORE, why, sizeof why);
+    if (rc != MPI_SUCCESS) mpi_message(rc, why, sizeof why);
+    if (pending >= 0)
+        snprintf(err, errsz, "%s: rank %d (%s) took nothing for %.0f s: it is stuck, dead or "
+                 "unreachable", what, child[pending], d->host[child[pending]], d->timeout_s);
+    else if (rc != MPI_SUCCESS || pending == -2)
+        snprintf(err, errsz, "%s: %s", what, why);
+    return rc == MPI_SUCCESS && pending == -1 ? 0 : -1;
 }
 
 int gs_dist_gather(gs_dist *d, const void *send, size_t n, void *const *recv, const size_t *cap, size_t *got,
@@ -182,15 +200,15 @@ int gs_dist_gather(gs_dist *d, const void *send, size_t n, void *const *recv, co
         if (rc == MPI_SUCCESS) {
             int pending = wait_all(d, &req, 1, MPI_STATUSES_IGNORE, why, sizeof why);
             if (pending >= 0) {
-                snprintf(err, errsz, "rank %d (%s): %s: rank 0 (%s) took nothing for %.0f s", d->rank,
-                         d->host[d->rank], what, d->host[0], d->timeout_s);
+                snprintf(err, errsz, "%s: rank 0 (%s) took nothing for %.0f s: it is stuck, dead or unreachable",
+                         what, d->host[0], d->timeout_s);
                 return -1;
             }
             if (pending == -2) rc = MPI_ERR_OTHER;
         } else {
             mpi_message(rc, why, sizeof why);
         }
-        if (rc != MPI_SUCCESS) snprintf(err, errsz, "rank %d (%s): %s: %s", d->rank, d->host[d->rank], what, why);
+        if (rc != MPI_SUCCESS) snprintf(err, errsz, "%s: %s", what, why);
         return rc == MPI_SUCCESS ? 0 : -1;
     }
     int others = d->size - 1;
