@@ -9,10 +9,15 @@
  *                        measures go to DIR/summary.json, DIR/trials.csv and the figures.
  * docs/evaluation.md describes both.
  *
+ * Under mpirun or srun the trials are dealt out over the ranks (trial i to rank i mod R,
+ * the recorded one to rank 0), which send their measures to rank 0; rank 0 alone prints
+ * and writes, and the files are those of one process (docs/cluster.md).
+ *
  * Exit status: 0 done, 1 bad input file (model, reference, checkpoint, counts) or an
  * output that could not be written, 2 bad command line. */
 #include "gaitsim/atomic_file.h"
 #include "gaitsim/checkpoint.h"
+#include "gaitsim/dist.h"
 #include "gaitsim/eval.h"
 #include "gaitsim/stats.h"
 #include "gaitsim/stream.h"
@@ -24,6 +29,7 @@
 #include <math.h>
 #include <pthread.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -49,7 +55,7 @@ static const char usage_text[] =
     "               --scenario flat|slippery|uneven [--friction LIST] [--height-scale LIST]\n"
     "               [--trials N] [--duration S] [--seed S] [--threads T] --out DIR\n"
     "               [--record NAME:CONDITION:TRIAL] [--reference MOT] [--emg STO]\n"
-    "               [--stiffness-every K] [--alpha A] [--clipped-mean]\n"
+    "               [--stiffness-every K] [--alpha A] [--clipped-mean] [--rank-timeout S]\n"
     "      Runs one of the paper's experiments on a set of controllers (checkpoints of the\n"
     "      gait task on model M; each acts deterministically: its excitations are the mean\n"
     "      of what its Gaussian policy delivers once clipped to [0, 1], or with\n"
@@ -66,7 +72,9 @@ static const char usage_text[] =
     "      writes that trial's coordinates (record_NAME_CONDITION_TRIAL.mot, degrees) and\n"
     "      muscle states (..._states.sto) for OpenSim. --reference defaults to\n"
     "      data/walk_<model file name>.mot, --emg to data/electromyography.sto (\"\": none);\n"
-    "      joint stiffness is sampled every K control steps (default 1).\n";
+    "      joint stiffness is sampled every K control steps (default 1). Under mpirun the\n"
+    "      trials are dealt out over the ranks (--threads each), with the same files;\n"
+    "      --rank-timeout S: seconds to wait for a rank before ending the job (default 600).\n";
 
 /* ---- the survival table ---- */
 
@@ -498,6 +506,8 @@ typedef struct {
     gs_policy_checkpoint pol;
 } controller;
 
+static gs_dist *job; /* the MPI job, or this process alone */
+
 typedef struct {
     const char *model_path, *ref_path, *out_dir, *record, *emg_path;
     gs_scenario scenario;
@@ -507,7 +517,7 @@ typedef struct {
     double cond[64];
     int ncond;
     int trials, threads, stiffness_every, clipped_mean;
-    double duration, alpha;
+    double duration, alpha, rank_timeout;
     uint64_t seed;
     int rec_ctrl, rec_cond, rec_trial; /* the trial --record names, -1: none */
     gs_stream_flags lcm;               /* --lcm: stream trial events and the survival table */
@@ -523,6 +533,7 @@ typedef struct {
     pthread_mutex_t lock;
     int done, falls, total, failures;
     int first_ok;          /* a trial that ran: the joint list comes from it */
+    int *mine, nmine;      /* the trials this rank runs (all of them when alone) */
     double simulated;      /* seconds simulated so far (falls end a trial early) */
     struct timespec t0;
     gs_stream *lcm;        /* NULL without --lcm */
@@ -565,14 +576,15 @@ static double seconds_since(const struct timespec *t0)
 
 static void progress(run_state *S)
 {
-    double el = seconds_since(&S->t0), eta = S->done ? el * (S->total - S->done) / S->done : 0;
-    int width = 30, fill = S->total ? width * S->done / S->total : width;
+    double el = seconds_since(&S->t0), eta = S->done ? el * (S->nmine - S->done) / S->done : 0;
+    if (gs_dist_rank(job)) return;
+    int width = 30, fill = S->nmine ? width * S->done / S->nmine : width;
     char bar[64];
     for (int i = 0; i < width; i++) bar[i] = i < fill ? '#' : '.';
     bar[width] = 0;
-    fprintf(stderr, "\r[%s] %d/%d trials, %d falls, %.0f s elapsed, ETA %.0f s   ", bar, S->done, S->total,
-            S->falls, el, eta);
-    if (S->done == S->total) fputc('\n', stderr);
+    fprintf(stderr, "\r[%s] %d/%d trials%s, %d falls, %.0f s elapsed, ETA %.0f s   ", bar, S->done, S->nmine,
+            gs_dist_size(job) > 1 ? " of rank 0" : "", S->falls, el, eta);
+    if (S->done == S->nmine) fputc('\n', stderr);
     fflush(stderr);
 }
 
@@ -597,6 +609,124 @@ static void trial_job(void *ctx, int i)
     stream_trial(S, i, rc == 0);
     progress(S);
     pthread_mutex_unlock(&S->lock);
+}
+
+static void my_trial_job(void *ctx, int k)
+{
+    run_state *S = ctx;
+    trial_job(S, S->mine[k]);
+}
+
+static int recorded_trial(const run_options *o)
+{
+    return o->rec_ctrl < 0 ? -1 : (o->rec_ctrl * o->ncond + o->rec_cond) * o->trials + o->rec_trial;
+}
+
+/* Rank r's trials: i mod R = r, but the recorded trial is rank 0's (its tables stay there). */
+static int trial_rank(const run_options *o, int i)
+{
+    return i == recorded_trial(o) ? 0 : i % gs_dist_size(job);
+}
+
+/* A rank's trials as bytes: per trial its index, whether it failed, its message and, when
+ * it ran, its measures (gs_trial_result_pack). */
+static size_t trials_bytes(const run_state *S)
+{
+    size_t n = 0;
+    for (int k = 0; k < S->nmine; k++) {
+        int i = S->mine[k];
+        n += 2 * sizeof(int32_t) + sizeof S->errs[i] + (S->failed[i] ? 0 : gs_trial_result_packed_size(&S->res[i]));
+    }
+    return n;
+}
+
+static void trials_pack(const run_state *S, unsigned char *b)
+{
+    for (int k = 0; k < S->nmine; k++) {
+        int32_t i = S->mine[k], failed = S->failed[i];
+        memcpy(b, &i, sizeof i);
+        memcpy(b + sizeof i, &failed, sizeof failed);
+        memcpy(b + 2 * sizeof i, S->errs[i], sizeof S->errs[i]);
+        b += 2 * sizeof i + sizeof S->errs[i];
+        if (failed) continue;
+        gs_trial_result_pack(&S->res[i], b);
+        b += gs_trial_result_packed_size(&S->res[i]);
+    }
+}
+
+/* Rank r's trials into S; -1 when the bytes are not trials of rank r. */
+static int trials_unpack(run_state *S, int r, const unsigned char *b, size_t n)
+{
+    const run_options *o = S->o;
+    size_t head = 2 * sizeof(int32_t) + sizeof S->errs[0];
+    while (n) {
+        int32_t i, failed;
+        if (n < head) return -1;
+        memcpy(&i, b, sizeof i);
+        memcpy(&failed, b + sizeof i, sizeof failed);
+        if (i < 0 || i >= S->total || trial_rank(o, i) != r) return -1;
+        memcpy(S->errs[i], b + 2 * sizeof i, sizeof S->errs[i]);
+        S->errs[i][sizeof S->errs[i] - 1] = 0;
+        b += head;
+        n -= head;
+        size_t used = failed ? 0 : gs_trial_result_unpack(&S->res[i], b, n);
+        if (!failed && !used) return -1;
+        b += used;
+        n -= used;
+        S->failed[i] = failed != 0;
+        S->failures += failed != 0;
+        S->falls += !failed && !S->res[i].survived;
+        if (!failed) S->simulated += S->res[i].survived ? o->duration : S->res[i].fall_time;
+    }
+    return 0;
+}
+
+/* Every rank's trials to rank 0: their sizes, then the trials. 0, or -1 with a message. */
+static int gather_trials(run_state *S, char *err, size_t errsz)
+{
+    int R = gs_dist_size(job), me = gs_dist_rank(job);
+    uint64_t mine = me ? trials_bytes(S) : 0, *sizes = calloc((size_t)R, sizeof *sizes);
+    size_t *cap = calloc((size_t)R, sizeof *cap), *got = calloc((size_t)R, sizeof *got);
+    void **recv = calloc((size_t)R, sizeof *recv);
+    unsigned char *send = malloc(mine + 1);
+    int rc = -1;
+    if (!sizes || !cap || !got || !recv || !send) {
+        snprintf(err, errsz, "out of memory for the trials of %d ranks", R);
+        goto out;
+    }
+    for (int r = 0; r < R; r++) {
+        recv[r] = &sizes[r];
+        cap[r] = sizeof sizes[r];
+    }
+    if (gs_dist_gather(job, &mine, sizeof mine, recv, cap, got, "the sizes of the trials' results", err, errsz))
+        goto out;
+    for (int r = 1; me == 0 && r < R; r++) {
+        cap[r] = sizes[r];
+        recv[r] = malloc(sizes[r] + 1);
+        if (!recv[r]) {
+            snprintf(err, errsz, "out of memory for the trials of rank %d", r);
+            goto out;
+        }
+    }
+    recv[0] = NULL;
+    cap[0] = 0;
+    if (me) trials_pack(S, send);
+    if (gs_dist_gather(job, send, mine, recv, cap, got, "the trials' results", err, errsz)) goto out;
+    rc = 0;
+    for (int r = 1; me == 0 && r < R && !rc; r++)
+        if (trials_unpack(S, r, recv[r], got[r])) {
+            snprintf(err, errsz, "rank %d (%s) sent %zu bytes that are not its trials", r, gs_dist_host(job, r), got[r]);
+            rc = -1;
+        }
+out:
+    for (int r = 1; me == 0 && recv && r < R; r++)
+        if (recv[r] != &sizes[r]) free(recv[r]);
+    free(sizes);
+    free(cap);
+    free(got);
+    free(recv);
+    free(send);
+    return rc;
 }
 
 static const char *cause_names[4] = {"none", "pelvis_low", "body_contact", "unstable"};
@@ -981,20 +1111,36 @@ out:
     return rc;
 }
 
+/* Rank 0, every trial in hand: the timing line, the failures, the report. */
+static int finish_run(run_state *S)
+{
+    double wall = seconds_since(&S->t0);
+    fprintf(stderr, "gaitsim-eval: %d trials, %.2f s simulated in %.2f s wall (%.3f wall s per simulated s)\n",
+            S->total, S->simulated, wall, S->simulated > 0 ? wall / S->simulated : 0);
+    for (int i = 0; i < S->total; i++)
+        if (S->failed[i]) fprintf(stderr, "gaitsim-eval: trial %d: %s\n", i, S->errs[i]);
+    while (S->first_ok < S->total - 1 && S->failed[S->first_ok]) S->first_ok++;
+    if (S->failures == S->total) {
+        fprintf(stderr, "gaitsim-eval: no trial could run\n");
+        return 1;
+    }
+    return report_run(S);
+}
+
 static int scenario_mode(run_options *o)
 {
     char err[1024];
+    int rc = 1, gathered = 0;
+    gs_reference *ref = NULL;
     gs_model *m = gs_model_load(o->model_path, NULL, err, sizeof err);
     if (!m) {
         fprintf(stderr, "gaitsim-eval: %s\n", err);
-        return 1;
+        goto out;
     }
-    int rc = 1;
-    gs_reference *ref = gs_reference_load(o->ref_path, m, err, sizeof err);
+    ref = gs_reference_load(o->ref_path, m, err, sizeof err);
     if (!ref) {
         fprintf(stderr, "gaitsim-eval: %s\n", err);
-        gs_model_free(m);
-        return 1;
+        goto out;
     }
     for (int c = 0; c < o->nctrl; c++) {
         gs_policy_checkpoint *pol = &o->ctrl[c].pol;
@@ -1010,7 +1156,7 @@ static int scenario_mode(run_options *o)
             goto out;
         }
     }
-    if (gs_make_dirs(o->out_dir, err, sizeof err)) {
+    if (gs_dist_rank(job) == 0 && gs_make_dirs(o->out_dir, err, sizeof err)) {
         fprintf(stderr, "gaitsim-eval: --out %s\n", err);
         goto out;
     }
@@ -1023,10 +1169,13 @@ static int scenario_mode(run_options *o)
     S.res = calloc((size_t)S.total, sizeof *S.res);
     S.errs = calloc((size_t)S.total, sizeof *S.errs);
     S.failed = calloc((size_t)S.total, sizeof *S.failed);
+    S.mine = calloc((size_t)S.total, sizeof *S.mine);
+    for (int i = 0; S.mine && i < S.total; i++)
+        if (trial_rank(o, i) == gs_dist_rank(job)) S.mine[S.nmine++] = i;
     gs_pool *pool = gs_pool_create(o->threads);
-    if (!S.res || !S.errs || !S.failed || !pool) {
+    if (!S.res || !S.errs || !S.failed || !S.mine || !pool) {
         fprintf(stderr, "gaitsim-eval: out of memory (or threads) for %d trials\n", S.total);
-        free(S.res); free(S.errs); free(S.failed);
+        free(S.res); free(S.errs); free(S.failed); free(S.mine);
         gs_pool_destroy(pool);
         goto out;
     }
@@ -1038,30 +1187,27 @@ static int scenario_mode(run_options *o)
         cond_name(o, j, S.cond_text[j], sizeof S.cond_text[j]);
         S.cond_names[j] = S.cond_text[j];
     }
-    S.lcm = gs_stream_open_flags(&o->lcm, lcm_err, sizeof lcm_err);
-    if (o->lcm.enabled && !S.lcm) {
+    S.lcm = gs_dist_rank(job) ? NULL : gs_stream_open_flags(&o->lcm, lcm_err, sizeof lcm_err);
+    if (o->lcm.enabled && !S.lcm && gs_dist_rank(job) == 0) {
         fprintf(stderr, "gaitsim-eval: %s\n", lcm_err);
         if (o->lcm.required) goto out;
     }
     gs_stream_describe(S.lcm, m, 0, NULL, 0, NULL);
     pthread_mutex_init(&S.lock, NULL);
     clock_gettime(CLOCK_MONOTONIC, &S.t0);
-    fprintf(stderr, "gaitsim-eval: %s, %d controller(s) x %d condition(s) x %d trial(s) of %g s on %d thread(s)\n",
-            gs_scenario_name(o->scenario), o->nctrl, o->ncond, o->trials, o->duration, o->threads);
-    gs_pool_run(pool, S.total, trial_job, &S);
+    if (gs_dist_rank(job) == 0 && gs_dist_launched(job))
+        fprintf(stderr, "gaitsim-eval: %d ranks x %d threads, %d trials\n", gs_dist_size(job), o->threads, S.total);
+    if (gs_dist_rank(job) == 0)
+        fprintf(stderr, "gaitsim-eval: %s, %d controller(s) x %d condition(s) x %d trial(s) of %g s on %d thread(s)\n",
+                gs_scenario_name(o->scenario), o->nctrl, o->ncond, o->trials, o->duration, o->threads);
+    gs_pool_run(pool, S.nmine, my_trial_job, &S);
     gs_pool_destroy(pool);
-    double wall = seconds_since(&S.t0);
-    fprintf(stderr, "gaitsim-eval: %d trials, %.2f s simulated in %.2f s wall (%.3f wall s per simulated s)\n",
-            S.total, S.simulated, wall, S.simulated > 0 ? wall / S.simulated : 0);
-    for (int i = 0; i < S.total; i++)
-        if (S.failed[i]) fprintf(stderr, "gaitsim-eval: trial %d: %s\n", i, S.errs[i]);
-    while (S.first_ok < S.total - 1 && S.failed[S.first_ok]) S.first_ok++;
-    if (S.failures == S.total) {
-        fprintf(stderr, "gaitsim-eval: no trial could run\n");
-    } else {
-        rc = report_run(&S);
-    }
+    gathered = gs_dist_size(job) == 1 || gather_trials(&S, err, sizeof err) == 0;
+    if (!gathered) fprintf(stderr, "gaitsim-eval: rank %d (%s): %s\n", gs_dist_rank(job), gs_dist_host(job, gs_dist_rank(job)), err);
+    if (!gathered) rc = 1;
+    else rc = gs_dist_rank(job) ? 0 : finish_run(&S);
     for (int i = 0; i < S.total; i++) gs_trial_result_free(&S.res[i]);
+    free(S.mine);
     free(S.res);
     free(S.errs);
     free(S.failed);
@@ -1073,6 +1219,7 @@ out:
     for (int c = 0; c < o->nctrl; c++) gs_policy_checkpoint_free(&o->ctrl[c].pol);
     gs_reference_free(ref);
     gs_model_free(m);
+    if (rc && !gathered && gs_dist_size(job) > 1) gs_dist_abort(job, rc); /* the other ranks wait for this one */
     return rc;
 }
 
@@ -1080,6 +1227,7 @@ out:
 
 static int usage_error(const char *fmt, const char *arg)
 {
+    if (gs_dist_rank(job)) return 2;
     fprintf(stderr, "gaitsim-eval: ");
     fprintf(stderr, fmt, arg);
     fprintf(stderr, "\n\n%s", usage_text);
@@ -1146,7 +1294,7 @@ static int parse_record(run_options *o, const char *spec)
     return 0;
 }
 
-int main(int argc, char **argv)
+static int run(int argc, char **argv)
 {
     const char *stats_path = NULL, *friction = NULL, *heights = NULL, *record = NULL;
     int json = 0, scenario_flags = 0;
@@ -1158,6 +1306,7 @@ int main(int argc, char **argv)
     o.seed = 1;
     o.threads = 1;
     o.stiffness_every = 1;
+    o.rank_timeout = 600;
     o.rec_ctrl = o.rec_cond = o.rec_trial = -1;
     o.emg_path = "data/electromyography.sto";
     o.lcm = (gs_stream_flags)GS_STREAM_FLAGS_INIT;
@@ -1185,7 +1334,7 @@ int main(int argc, char **argv)
         static const char *const with_value[] = {"--stats", "--alpha", "--model", "--reference", "--policy",
                                                  "--scenario", "--friction", "--height-scale", "--trials",
                                                  "--duration", "--seed", "--threads", "--out", "--record",
-                                                 "--emg", "--stiffness-every"};
+                                                 "--emg", "--stiffness-every", "--rank-timeout"};
         int known = 0;
         for (size_t k = 0; k < sizeof with_value / sizeof with_value[0]; k++) known |= strcmp(a, with_value[k]) == 0;
         if (!known) return usage_error("unknown option '%s'", a);
@@ -1246,6 +1395,11 @@ int main(int argc, char **argv)
         } else if (strcmp(a, "--threads") == 0) {
             if (parse_int(v, 1, 256, &n)) return usage_error("--threads: expected an integer in 1..256, got '%s'", v);
             o.threads = (int)n;
+        } else if (strcmp(a, "--rank-timeout") == 0) {
+            char *end;
+            o.rank_timeout = strtod(v, &end);
+            if (end == v || *end || !(o.rank_timeout >= 1 && o.rank_timeout <= 1e6))
+                return usage_error("--rank-timeout: expected seconds in [1, 10^6], got '%s'", v);
         } else if (strcmp(a, "--stiffness-every") == 0) {
             if (parse_int(v, 1, 1000000, &n)) return usage_error("--stiffness-every: expected an integer >= 1, got '%s'", v);
             o.stiffness_every = (int)n;
@@ -1256,7 +1410,7 @@ int main(int argc, char **argv)
         }
     }
     if (stats_path && scenario_flags) return usage_error("%s", "--stats re-analyses a file: give it without the scenario flags");
-    if (stats_path) return stats_mode(stats_path, json, o.alpha);
+    if (stats_path) return gs_dist_rank(job) ? 0 : stats_mode(stats_path, json, o.alpha);
     if (!scenario_flags) return usage_error("%s", "nothing to do: give --stats COUNTS.csv or a scenario run");
     if (!o.model_path) return usage_error("%s", "a scenario run needs --model M");
     if (!o.nctrl) return usage_error("%s", "a scenario run needs at least one --policy NAME=CHECKPOINT");
@@ -1287,5 +1441,19 @@ int main(int argc, char **argv)
         o.ref_path = ref_default;
     }
     if (record && parse_record(&o, record)) return 2;
+    gs_dist_set_timeout(job, o.rank_timeout);
     return scenario_mode(&o);
+}
+
+int main(int argc, char **argv)
+{
+    char err[512];
+    job = gs_dist_open(&argc, &argv, err, sizeof err);
+    if (!job) {
+        fprintf(stderr, "gaitsim-eval: %s\n", err);
+        return 1;
+    }
+    int rc = run(argc, argv);
+    gs_dist_close(job);
+    return rc;
 }

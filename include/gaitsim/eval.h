@@ -86,6 +86,13 @@ typedef struct {
  * gs_trial_result_free even after a failure. */
 int gs_eval_trial(const gs_trial_spec *s, gs_trial_result *r, char *err, size_t errsz);
 void gs_trial_result_free(gs_trial_result *r);
+/* A trial's measures as bytes, for the rank that reports them (the recording tables stay
+ * behind): pack writes gs_trial_result_packed_size bytes; unpack fills r (free it with
+ * gs_trial_result_free) from n bytes and returns the bytes it read, or 0 when they are not
+ * a packed result or memory runs out. */
+size_t gs_trial_result_packed_size(const gs_trial_result *r);
+void gs_trial_result_pack(const gs_trial_result *r, unsigned char *buf);
+size_t gs_trial_result_unpack(gs_trial_result *r, const unsigned char *buf, size_t n);
 
 /* Seed of trial `trial` of condition `condition` from the run's seed; the same for every
  * controller, so controllers meet the same starts and terrains. */
