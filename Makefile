@@ -2,7 +2,7 @@
 #   make          library build/libgaitsim.a and the tools in build/
 #   make test     every test program, then one line "N passed, N failed"
 #   make run      the main job on the shipped defaults
-#   make bench    benchmarks (figures, not pass/fail)
+#   make bench    benchmarks (figures, not pass/fail); with MPI, 2 ranks against 2 threads
 #   make deps     install the Debian packages gaitsim needs (apt-get when root)
 #   MPI=0         build without MPI (default: with Open MPI when pkg-config finds ompi-c;
 #                 the tools then also run as ranks under mpirun or srun, docs/cluster.md)
@@ -65,6 +65,7 @@ bench: deps
 	@sh scripts/deps.sh libopenblas-dev
 	@$(MAKE) --no-print-directory build-all build-bench
 	@for b in $(BENCHES); do echo "== $$b"; $$b || exit 1; done
+	@$(if $(filter 1,$(MPI)),echo "== scripts/bench_mpi.sh"; sh scripts/bench_mpi.sh,echo "(built without MPI: no 2-rank figures)")
 
 build-all: $(LIB) $(TOOLS)
 build-tests: $(TESTS)

@@ -2,6 +2,7 @@
 #include "gaitsim/dist.h"
 
 #include <mpi.h>
+#include <sched.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -98,14 +99,16 @@ static double now_s(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-/* Tests the n requests until all are done or the timeout passes, sleeping between tests
- * (50 us at first, growing to 1 ms): a waiting rank leaves the core to the ranks that work.
+/* Tests the n requests until all are done or the timeout passes. For the first 20 ms the
+ * tests follow each other with only a sched_yield between them (a message moves only while
+ * MPI is called: shared memory copies it a fragment per test); after that the rank sleeps
+ * between tests, 50 us at first, growing to 1 ms, so that a rank that waits for rank 0's
+ * learning leaves the core to the ranks that work.
  * On success st (n, or MPI_STATUSES_IGNORE) holds the statuses. Returns the index of a
- * request still pending at the timeout, -1 when all are done, or
- * -2 with the MPI error in err. */
+ * request still pending at the timeout, -1 when all are done, or -2 with the MPI error in err. */
 static int wait_all(gs_dist *d, MPI_Request *req, int n, MPI_Status *st, char *err, size_t errsz)
 {
-    double deadline = now_s() + d->timeout_s;
+    double start = now_s(), deadline = start + d->timeout_s;
     long nap_ns = 50000;
     for (;;) {
         int all = 0;
@@ -122,6 +125,10 @@ static int wait_all(gs_dist *d, MPI_Request *req, int n, MPI_Status *st, char *e
                 if (!done) return i;
             }
             return -1;
+        }
+        if (now_s() - start < 0.02) {
+            sched_yield();
+            continue;
         }
         struct timespec nap = {0, nap_ns};
         nanosleep(&nap, NULL);
