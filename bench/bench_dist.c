@@ -2,7 +2,8 @@
  * paper's scale, fullbody92 and planar18 with 200 envs x 200 steps and 512-256 networks:
  * the bytes of every rank's share of the samples and of the state rank 0 sends back
  * (gs_ppo_share_cap and gs_ppo_state_size of real trainers), and the wall time of
- * gs_dist_gather and gs_dist_bcast of those bytes (median of 9). Run under mpirun
+ * gs_dist_gather and gs_dist_bcast of those bytes (median of 9), and, for the design not
+ * chosen (every rank learning on the whole batch), of the batch sent to every rank. Run under mpirun
  * (scripts/bench_mpi.sh does, over shared memory and TCP); alone it prints the sizes. */
 #include "gaitsim/dist.h"
 #include "gaitsim/model.h"
@@ -77,14 +78,21 @@ static int bench(gs_dist *d, const char *model_path)
         cap[r] = 2 * share + 4096; /* the shares differ by one environment at most */
         recv[r] = me == 0 ? malloc(cap[r]) : NULL;
     }
-    double tg[REPEATS], tb[REPEATS];
+    /* the alternative design, every rank learning on the whole batch, would also send each
+     * rank every other rank's samples: timed as the batch broadcast from rank 0 */
+    size_t batch = (size_t)R * share;
+    unsigned char *whole = calloc(batch, 1);
+    double tg[REPEATS], tb[REPEATS], ta[REPEATS];
     int rc = 0;
-    for (int k = 0; k < REPEATS && !rc && send && params; k++) {
+    for (int k = 0; k < REPEATS && !rc && send && params && whole; k++) {
         double t0 = gs_ppo_clock();
         rc = gs_dist_gather(d, send, me ? share : 0, recv, cap, got, "bench", err, sizeof err);
         double t1 = gs_ppo_clock();
         rc = rc || gs_dist_bcast(d, params, state, "bench", err, sizeof err);
-        tb[k] = gs_ppo_clock() - t1;
+        double t2 = gs_ppo_clock();
+        rc = rc || gs_dist_bcast(d, whole, batch, "bench", err, sizeof err);
+        ta[k] = gs_ppo_clock() - t2;
+        tb[k] = t2 - t1;
         tg[k] = t1 - t0;
     }
     for (int r = 1; me == 0 && !rc && r < R; r++) all += got[r];
@@ -92,10 +100,11 @@ static int bench(gs_dist *d, const char *model_path)
     if (me == 0 && !rc) {
         qsort(tg, REPEATS, sizeof *tg, cmp_double);
         qsort(tb, REPEATS, sizeof *tb, cmp_double);
-        printf("%-11s obs %3d act %3d params %7zu | share %6.2f MB (%.0f B/sample), to rank 0 %6.2f MB in %7.2f ms"
-               " | state %5.2f MB to each rank in %6.2f ms\n",
+        qsort(ta, REPEATS, sizeof *ta, cmp_double);
+        printf("%-11s obs %3d act %3d params %6zu | share %5.2f MB (%.0f B/sample), to rank 0 %5.2f MB in %6.2f ms"
+               " | state %4.2f MB to each rank in %5.2f ms | (batch %5.2f MB to each rank in %6.2f ms)\n",
                m->name, obs, act, p->agent.n_params, share / 1e6, (double)share / ((double)p->env_count * STEPS),
-               all / 1e6, 1e3 * tg[REPEATS / 2], state / 1e6, 1e3 * tb[REPEATS / 2]);
+               all / 1e6, 1e3 * tg[REPEATS / 2], state / 1e6, 1e3 * tb[REPEATS / 2], batch / 1e6, 1e3 * ta[REPEATS / 2]);
     }
     for (int r = 0; recv && r < R; r++) free(recv[r]);
     free(recv);
@@ -103,6 +112,7 @@ static int bench(gs_dist *d, const char *model_path)
     free(got);
     free(send);
     free(params);
+    free(whole);
     gs_ppo_destroy(p);
     gs_model_free(m);
     return rc;

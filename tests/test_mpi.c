@@ -167,6 +167,14 @@ TEST(pendulum_same_bits_for_any_layout)
     snprintf(c, sizeof c, "%s/p3x1", tmp);
     CHECK(same_run(a, b), "1 process x 2 threads against 2 ranks x 1 thread");
     CHECK(same_run(a, c), "1 process x 2 threads against 3 ranks x 1 thread");
+    /* fine-tuning: rank 0 reads the starting controller, the others get it from rank 0 */
+    CHECK(sh(PENDULUM " --envs 5 --updates 2 --init %s/checkpoint.bin --out %s/f1 2> %s/f1.log", a, tmp, tmp) == 0,
+          "fine-tuning alone");
+    CHECK(sh(MPIRUN "-np 2 " PENDULUM " --envs 5 --updates 2 --init %s/checkpoint.bin --out %s/f2 2> %s/f2.log", a, tmp,
+             tmp) == 0, "fine-tuning on 2 ranks");
+    snprintf(a, sizeof a, "%s/f1", tmp);
+    snprintf(b, sizeof b, "%s/f2", tmp);
+    CHECK(same_run(a, b), "a fine-tuning alone against 2 ranks");
 }
 
 TEST(gait_same_bits_for_any_layout)
@@ -253,6 +261,7 @@ TEST(a_dead_rank_ends_the_job_and_the_checkpoint_resumes)
     int rc = wait_job(dir, 60, &took);
     char log[320];
     snprintf(log, sizeof log, "%s.log", dir);
+    printf("  the job ended %.1f s after rank 1 was killed\n", took);
     CHECK(rc > 0 && took < 45, "the job failed (status %d) within %.1f s", rc, took);
     CHECK(count_lines(log, "rank 1") >= 1, "the error names rank 1");
     CHECK(sh("build/gaitsim-train --resume %s --updates %d 2> %s.resume.log", dir, progress_rows(dir) + 1, dir) == 0,
@@ -274,6 +283,7 @@ TEST(a_stalled_rank_is_named_within_the_timeout)
     if (r1 > 0) kill((pid_t)r1, SIGKILL);
     char log[320];
     snprintf(log, sizeof log, "%s.log", dir);
+    printf("  the job ended %.1f s after rank 1 was stopped (--rank-timeout 2)\n", took);
     CHECK(rc > 0 && took < 45, "the job failed (status %d) after %.1f s", rc, took);
     CHECK(count_lines(log, "rank 1 (") >= 1 && count_lines(log, "stuck, dead or unreachable") >= 1,
           "the error names rank 1");
