@@ -4,8 +4,8 @@
 #   make run      the main job on the shipped defaults
 #   make bench    benchmarks (figures, not pass/fail); with MPI, 2 ranks against 2 threads
 #   make deps     install the Debian packages gaitsim needs (apt-get when root)
-#   MPI=0         build without MPI (default: with Open MPI when pkg-config finds ompi-c;
-#                 the tools then also run as ranks under mpirun or srun, docs/cluster.md)
+#   MPI=0         build without MPI, best in its own BUILD=dir (default: with Open MPI when
+#                 pkg-config finds ompi-c; the tools then also run under mpirun, docs/cluster.md)
 # Each public target first runs `make deps`, then builds in a sub-make so that
 # pkg-config is asked only once the packages are there.
 
@@ -16,7 +16,9 @@ PKGS    := ode lcm libxml-2.0 glib-2.0
 SUNDIALS_LIBS := -lsundials_cvode -lsundials_nvecserial -lsundials_sunmatrixband \
                  -lsundials_sunlinsolband -lsundials_sunmatrixdense -lsundials_sunlinsoldense
 
-MPI     ?= $(if $(shell pkg-config --exists ompi-c 2>/dev/null && echo yes),1,0)
+ifeq ($(origin MPI),undefined)
+MPI     := $(if $(shell pkg-config --exists ompi-c 2>/dev/null && echo yes),1,0)
+endif
 MPI_CFLAGS := $(if $(filter 1,$(MPI)),$(shell pkg-config --cflags ompi-c 2>/dev/null))
 MPI_LIBS   := $(if $(filter 1,$(MPI)),$(shell pkg-config --libs ompi-c 2>/dev/null))
 

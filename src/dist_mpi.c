@@ -50,6 +50,12 @@ gs_dist *gs_dist_open(int *argc, char ***argv, char *err, size_t errsz)
         return NULL;
     }
     d->launched = 1;
+    if (provided < MPI_THREAD_FUNNELED) {
+        snprintf(err, errsz, "this MPI cannot share a process with threads (thread level %d)", provided);
+        MPI_Finalize();
+        free(d);
+        return NULL;
+    }
     MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);
     MPI_Comm_rank(MPI_COMM_WORLD, &d->rank);
     MPI_Comm_size(MPI_COMM_WORLD, &d->size);
@@ -61,7 +67,7 @@ gs_dist *gs_dist_open(int *argc, char ***argv, char *err, size_t errsz)
     snprintf(mine, sizeof mine, "%s", me);
     int rc = d->host ? MPI_Allgather(mine, HOST_LEN, MPI_CHAR, d->host, HOST_LEN, MPI_CHAR, MPI_COMM_WORLD) : -1;
     if (rc != MPI_SUCCESS) {
-        snprintf(err, errsz, "cannot learn the other ranks' host names");
+        fprintf(stderr, "rank %d: cannot learn the other ranks' host names\n", d->rank);
         gs_dist_abort(d, 1);
     }
     return d;

@@ -7,9 +7,10 @@
  * runs alone, and refuses to start as one of several ranks.
  *
  * Only the calling (main) thread talks to the other ranks. Every exchange waits at most
- * the job's timeout, polling between short sleeps so that a rank that waits does not
- * spin a core its neighbours need; when the timeout passes, the error names the rank and
- * host that did not answer and what was being exchanged. */
+ * the job's timeout, testing its messages (for 20 ms back to back, then between sleeps
+ * of up to 1 ms, so that a rank that waits long leaves its core to the others); when the
+ * timeout passes, the error names the rank and host that did not answer and what was
+ * being exchanged. */
 #ifndef GAITSIM_DIST_H
 #define GAITSIM_DIST_H
 
