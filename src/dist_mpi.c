@@ -108,7 +108,7 @@ static double now_s(void)
 /* Tests the n requests until all are done or the timeout passes. For the first 20 ms the
  * tests follow each other with only a sched_yield between them (a message moves only while
  * MPI is called: shared memory copies it a fragment per test); after that the rank sleeps
- * between tests, 50 us at first, growing to 1 ms, so that a rank that waits for rank 0's
+ * between tests, 50 us at first, then 100 and 200 us, so that a rank that waits for rank 0's
  * learning leaves the core to the ranks that work.
  * On success st (n, or MPI_STATUSES_IGNORE) holds the statuses. Returns the index of a
  * request still pending at the timeout, -1 when all are done, or -2 with the MPI error in err. */
@@ -138,7 +138,7 @@ static int wait_all(gs_dist *d, MPI_Request *req, int n, MPI_Status *st, char *e
         }
         struct timespec nap = {0, nap_ns};
         nanosleep(&nap, NULL);
-        if (nap_ns < 1000000) nap_ns *= 2;
+        if (nap_ns < 200000) nap_ns *= 2;
     }
 }
 

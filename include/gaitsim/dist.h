@@ -8,7 +8,7 @@
  *
  * Only the calling (main) thread talks to the other ranks. Every exchange waits at most
  * the job's timeout, testing its messages (for 20 ms back to back, then between sleeps
- * of up to 1 ms, so that a rank that waits long leaves its core to the others); when the
+ * of up to 200 us, so that a rank that waits long leaves its core to the others); when the
  * timeout passes, the error names the rank and host that did not answer and what was
  * being exchanged. */
 #ifndef GAITSIM_DIST_H
