@@ -197,7 +197,8 @@ static int load_task(gs_train *t, char *err, size_t errsz)
 }
 
 /* Rank 0: the networks' configuration of the run (a resumed run's is its checkpoint's, a
- * fine-tuning's has the starting controller's shape), and the run folder. */
+ * fine-tuning's has the starting controller's shape), checked against the number of
+ * ranks, and the run folder. */
 static int run_config(gs_train *t, const char *run_dir, int resume, gs_ppo_config *cfg, char *err, size_t errsz)
 {
     const gs_train_settings *s = &t->s;
@@ -210,8 +211,13 @@ static int run_config(gs_train *t, const char *run_dir, int resume, gs_ppo_confi
             return -1;
         }
         cfg->total_updates = s->ppo.total_updates;
-        return 0;
     }
+    if (t->ranks > cfg->n_envs) {
+        snprintf(err, errsz, "%d ranks for %d environments: give each rank one at least (--envs %d or more)",
+                 t->ranks, cfg->n_envs, t->ranks);
+        return -1;
+    }
+    if (resume) return 0;
     if (gs_make_dirs(run_dir, err, errsz)) return -1;
     if (access(t->ckpt, F_OK) == 0) {
         snprintf(err, errsz, "%s already holds a run (%s): continue it with --resume %s, or choose another --out",
@@ -274,15 +280,10 @@ gs_train *gs_train_open_job(const gs_train_settings *s, const char *run_dir, int
         head.ok = 0;
     if (gs_dist_bcast(d, &head, sizeof head, "the run's configuration", err, errsz)) goto fail;
     if (!head.ok) {
-        if (t->rank) snprintf(err, errsz, "rank 0 could not open the run (its message says why)");
+        if (t->rank) *err = 0; /* rank 0 says why */
         goto fail;
     }
     t->s.ppo = head.cfg;
-    if (t->ranks > head.cfg.n_envs) {
-        snprintf(err, errsz, "%d ranks for %d environments: give each rank one at least (--envs %d or more)",
-                 t->ranks, head.cfg.n_envs, t->ranks);
-        goto fail;
-    }
     if (load_task(t, err, errsz)) goto fail;
     int first = gs_train_share_first(t, t->rank), count = gs_train_share_count(t, t->rank);
     gs_env **envs = make_envs(t, count, err, errsz);
@@ -294,7 +295,7 @@ gs_train *gs_train_open_job(const gs_train_settings *s, const char *run_dir, int
     if (t->rank == 0 && run_files(t, resume, err, errsz)) control = GS_TRAIN_FAILED;
     if (t->ranks > 1 && gs_train_job_bcast(t, 1, &control, err, errsz)) goto fail;
     if (control == GS_TRAIN_FAILED) {
-        if (t->rank) snprintf(err, errsz, "rank 0 could not open the run (its message says why)");
+        if (t->rank) *err = 0;
         goto fail;
     }
     return t;
@@ -424,7 +425,7 @@ int gs_train_update(gs_train *t, gs_train_progress *out, char *err, size_t errsz
     if (rc) return -1;
     t->stopping = control == GS_TRAIN_STOP;
     if (control == GS_TRAIN_FAILED) {
-        snprintf(err, errsz, "rank %d: rank 0 failed in update %ld (its message says why)", t->rank, p->update + 1);
+        *err = 0; /* rank 0 says why */
         return -1;
     }
     if (t->rank) {

@@ -190,14 +190,17 @@ static int settings(gs_dist *d, const options *o, gs_train_conf *conf, char *err
     return 0;
 }
 
-/* A failure on one rank ends the job, since the others wait for it. */
+/* A failure on one rank ends the job, since the others may wait for it. A rank whose
+ * message is empty failed because rank 0 did, which says why. */
 static int fail(gs_dist *d, int rc, const char *err)
 {
     if (gs_dist_size(d) > 1) {
-        fprintf(stderr, "gaitsim-train: rank %d (%s): %s\n", gs_dist_rank(d), gs_dist_host(d, gs_dist_rank(d)), err);
+        if (*err)
+            fprintf(stderr, "gaitsim-train: rank %d (%s): %s\n", gs_dist_rank(d), gs_dist_host(d, gs_dist_rank(d)),
+                    err);
         gs_dist_abort(d, rc);
     }
-    if (gs_dist_rank(d) == 0) fprintf(stderr, "gaitsim-train: %s\n", err);
+    fprintf(stderr, "gaitsim-train: %s\n", err);
     gs_dist_close(d);
     return rc;
 }

@@ -92,7 +92,8 @@ gs_train *gs_train_open(const gs_train_settings *s, const char *run_dir, int res
 /* The same run as one rank of the job d (docs/cluster.md; gs_train_open is d = NULL):
  * every rank steps its block of the environments, rank 0 alone reads and writes run_dir,
  * learns, and sends the new parameters to the others. s must be the same on every rank.
- * The result does not depend on the number of ranks. */
+ * The result does not depend on the number of ranks. When rank 0 fails (here or in
+ * gs_train_update), the others fail with it and an empty message: rank 0's says why. */
 gs_train *gs_train_open_job(const gs_train_settings *s, const char *run_dir, int resume, gs_dist *d, char *err,
                             size_t errsz);
 /* One update; rank 0 appends its progress row and writes a checkpoint when due (every K
