@@ -427,6 +427,15 @@ gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_optio
         return NULL;
     }
 
+    if (m->ncoupler > 0) {
+        /* gs_kin_forward imposes couplers on the geometry, but the ODE layout has no joint
+         * that moves one coordinate with another: the dependent one would be free. */
+        snprintf(err, errsz, "%s: CoordinateCouplerConstraint \"%s\" (%s follows %s) is not supported in the "
+                 "dynamics", m->path, m->couplers[0].name, m->coords[m->couplers[0].dependent].name,
+                 m->coords[m->couplers[0].independent].name);
+        free(s);
+        return NULL;
+    }
     int nb = m->nbody, nc = m->ncoord;
     unsigned char *has_sphere = calloc((size_t)nb + 1, 1);
     s->groups = calloc((size_t)nb, sizeof *s->groups);

@@ -1,6 +1,7 @@
 /* test_osim_load.c: the .osim loader on good and bad input, the spline functions against
  * exact answers, and subject scaling. */
 #include "gaitsim/kinematics.h"
+#include "gaitsim/sim.h"
 #include "gs_test.h"
 
 #include <math.h>
@@ -126,6 +127,11 @@ TEST(wrap_cylinders_and_couplers)
                    "dependent = scale_factor * f(independent)");
         free(q);
         gs_kin_free(k);
+        char serr[512] = "";
+        gs_sim *sim = gs_sim_create(m, NULL, NULL, serr, sizeof serr);
+        CHECK(!sim && strstr(serr, "CoordinateCouplerConstraint \"k\"") && strstr(serr, "dynamics"),
+              "the dynamics refuse the coupler: \"%s\"", serr);
+        gs_sim_free(sim);
     }
     gs_model_free(m);
     remove(path);
