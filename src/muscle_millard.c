@@ -183,31 +183,14 @@ int gs_millard_equilibrium(const gs_millard *p, double a, double L, double *lM, 
     return GS_EQ_CONVERGED;
 }
 
-/* Normalized fiber velocity vN at which F_max (a f_AL f_V(vN) + f_PE + beta vN) cos equals
- * the tendon force, for afl = a f_AL and target = f_T / cos - f_PE (normalized). With
- * damping the left side is strictly increasing: Newton inside a bracket grown until it
- * holds the root. Without damping, f_V^-1(target / afl). */
+/* Normalized fiber velocity vN at which a f_AL f_V(vN) + f_PE + beta vN equals f_T / cos,
+ * for afl = a f_AL and target = f_T / cos - f_PE (normalized). The left side rises strictly
+ * with vN: by the damping, or without it by f_V itself (its end slopes are then >= 0.1 and
+ * afl >= 0.001, gs_millard_init), so Newton's method inside a bracket, grown until it
+ * holds the root, finds the one solution (without damping: f_V^-1(target / afl)). */
 static double solve_fiber_velocity(const gs_millard *p, double afl, double target)
 {
-    double beta = p->fiber_damping;
-    if (beta <= 0) {
-        /* f_V is increasing with end slopes >= 0.1 here (gs_millard_init), so it inverts */
-        double want = afl > 0 ? target / afl : 0.0, lo = -1.0, hi = 1.0, d;
-        while (gs_curve_value(&p->fv, lo, NULL) > want) lo *= 2;
-        while (gs_curve_value(&p->fv, hi, NULL) < want) hi *= 2;
-        double v = 0.0;
-        for (int it = 0; it < 100; it++) {
-            double r = gs_curve_value(&p->fv, v, &d) - want;
-            if (r == 0) break;
-            if (r < 0) lo = v; else hi = v;
-            double next = d > 0 ? v - r / d : 0.5 * (lo + hi);
-            if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-            if (fabs(next - v) < 1e-15) { v = next; break; }
-            v = next;
-        }
-        return v;
-    }
-    double lo = -1.0, hi = 1.0, d;
+    double beta = p->fiber_damping, lo = -1.0, hi = 1.0, d;
     while (afl * gs_curve_value(&p->fv, lo, NULL) + beta * lo > target) lo *= 2;
     while (afl * gs_curve_value(&p->fv, hi, NULL) + beta * hi < target) hi *= 2;
     double v = 0.0;
@@ -215,7 +198,7 @@ static double solve_fiber_velocity(const gs_millard *p, double afl, double targe
         double r = afl * gs_curve_value(&p->fv, v, &d) + beta * v - target, dr = afl * d + beta;
         if (r == 0) break;
         if (r < 0) lo = v; else hi = v;
-        double next = v - r / dr;
+        double next = dr > 0 ? v - r / dr : 0.5 * (lo + hi);
         if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
         if (fabs(next - v) < 1e-15) { v = next; break; }
         v = next;

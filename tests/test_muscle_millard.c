@@ -161,18 +161,22 @@ TEST(curves_have_the_documented_shapes)
     gs_model_free(m);
 }
 
-/* The fiber velocity balances the forces (Millard 2013 eq. 4 with damping), vanishes at the
- * static equilibrium, and has the sign of the force imbalance. */
+/* The fiber velocity balances the forces (Millard 2013 eq. 4, with and without damping),
+ * vanishes at the static equilibrium, and has the sign of the force imbalance. */
 TEST(fiber_velocity_balances_the_forces)
 {
     gs_model *m = load("models/opensim/gait10dof18musc.osim");
     CHECK(m != NULL, "model");
     if (!m) return;
     double worst_balance = 0, worst_rest = 0;
-    for (int i = 0; i < m->nmuscle; i++) {
+    for (int run = 0; run < 2 * m->nmuscle; run++) {
+        int i = run % m->nmuscle; /* first as in the file (damping 0.1), then undamped */
+        gs_muscle mu = m->muscles[i];
+        if (run >= m->nmuscle) mu.millard.fiber_damping = 0.0;
         gs_millard p;
         char err[256];
-        CHECK(gs_millard_init(&p, &m->muscles[i], err, sizeof err) == 0, "%s", err);
+        CHECK(gs_millard_init(&p, &mu, err, sizeof err) == 0, "%s", err);
+        CHECK(run < m->nmuscle ? p.fiber_damping == 0.1 : p.fiber_damping == 0.0, "damping as set");
         double L = p.tendon_slack_length * 1.02 + 0.9 * p.optimal_fiber_length, lM, F, adot, v;
         gs_millard_equilibrium(&p, 0.4, L, &lM, &F);
         gs_millard_derivative(&p, 0.4, lM, 0.4, L, 0.0, &adot, &v, NULL);
@@ -190,7 +194,8 @@ TEST(fiber_velocity_balances_the_forces)
             if (k != 0 && !e.clamped) CHECK(k > 0 ? v < 0 : v > 0, "%s: velocity sign at %+d", m->muscles[i].name, k);
         }
     }
-    printf("  gait10dof18musc: fiber velocity at equilibrium within %.2g m/s of 0; force balance within %.2g N\n",
+    printf("  gait10dof18musc, damped and undamped: fiber velocity at equilibrium within %.2g m/s of 0; force "
+           "balance within %.2g N\n",
            worst_rest, worst_balance);
     CHECK(worst_rest < 1e-8, "equilibrium is a rest point (%.3g m/s)", worst_rest);
     CHECK(worst_balance < 1e-6, "forces balance (%.3g N)", worst_balance);
