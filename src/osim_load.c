@@ -19,6 +19,19 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* Plausibility limits, far beyond any human model, that keep every product the dynamics
+ * forms from the model finite (a finite 1e300 is as fatal to ODE as a NaN). */
+#define LIMIT_LENGTH 100.0    /* m: frame offsets, mass centres, path points, sphere radii */
+#define LIMIT_MASS 1e5        /* kg per body */
+#define LIMIT_INERTIA 1e5     /* kg m^2 */
+#define LIMIT_GRAVITY 1e3     /* m/s^2 per component */
+#define LIMIT_FORCE 1e7       /* N: max_isometric_force, optimal_force */
+#define LIMIT_ANGLE 1e3       /* rad, or m for translational coordinates: defaults, orientations */
+#define LIMIT_SPEED 1e3       /* rad/s or m/s: default speeds */
+#define LIMIT_FUNCTION 1e6    /* function coefficients, values and factors */
+#define SCALE_MIN 0.1         /* --scale: the subject's height and mass against the model's */
+#define SCALE_MAX 10.0
+
 typedef struct {
     const char *file;
     char *err;
@@ -89,8 +102,10 @@ static void text_of(const xmlNode *n, const char *name, char *out, size_t sz)
 }
 
 /* Parses exactly `count` numbers from the text of n (count < 0: as many as there are, up
- * to max). Returns how many were read, or -1 after reporting a malformed number. */
-static int parse_numbers(loader *L, const xmlNode *n, double *out, int count, int max, const char *what)
+ * to max). NaN is always refused; infinities only when allow_inf (range bounds). Returns
+ * how many were read, or -1 after reporting a malformed or non-finite number. */
+static int parse_numbers(loader *L, const xmlNode *n, double *out, int count, int max, int allow_inf,
+                         const char *what)
 {
     xmlChar *v = xmlNodeGetContent(n);
     const char *s = v ? (const char *)v : "";
@@ -106,6 +121,11 @@ static int parse_numbers(loader *L, const xmlNode *n, double *out, int count, in
             xmlFree(v);
             return -1;
         }
+        if (isnan(x) || (isinf(x) && !allow_inf)) {
+            fail(L, n, "%s: \"%.*s\" is not a finite number", what, (int)(end - s > 40 ? 40 : end - s), s);
+            xmlFree(v);
+            return -1;
+        }
         out[k++] = x;
         s = end;
     }
@@ -117,8 +137,8 @@ static int parse_numbers(loader *L, const xmlNode *n, double *out, int count, in
     return k;
 }
 
-/* Numbers of child `name`: required (fails when absent) or optional (keeps out). */
-static int get_vec(loader *L, const xmlNode *n, const char *name, double *out, int count, int required)
+static int read_child_numbers(loader *L, const xmlNode *n, const char *name, double *out, int count, int required,
+                              int allow_inf)
 {
     xmlNode *c = child(n, name);
     if (!c) {
@@ -127,7 +147,44 @@ static int get_vec(loader *L, const xmlNode *n, const char *name, double *out, i
     }
     char what[96];
     snprintf(what, sizeof what, "<%s>", name);
-    return parse_numbers(L, c, out, count, count, what) < 0 ? -1 : 1;
+    return parse_numbers(L, c, out, count, count, allow_inf, what) < 0 ? -1 : 1;
+}
+
+/* Finite numbers of child `name`: required (fails when absent) or optional (keeps out). */
+static int get_vec(loader *L, const xmlNode *n, const char *name, double *out, int count, int required)
+{
+    return read_child_numbers(L, n, name, out, count, required, 0);
+}
+
+/* A bound pair or a control limit, where OpenSim writes -Inf / Inf for "none". */
+static int get_bounds(loader *L, const xmlNode *n, const char *name, double *out, int count)
+{
+    return read_child_numbers(L, n, name, out, count, 0, 1);
+}
+
+/* Fails unless lo <= v <= hi (the element's line, what, the value and the bounds). */
+static int check_in(loader *L, const xmlNode *at, double v, double lo, double hi, const char *owner, const char *what)
+{
+    if (v >= lo && v <= hi) return 0;
+    fail(L, at, "%s: %s must be in [%g, %g] (found %g)", owner, what, lo, hi, v);
+    return -1;
+}
+
+/* Fails unless 0 < v <= hi. */
+static int check_positive(loader *L, const xmlNode *at, double v, double hi, const char *owner, const char *what)
+{
+    if (v > 0.0 && v <= hi) return 0;
+    fail(L, at, "%s: %s must be > 0 and <= %g (found %g)", owner, what, hi, v);
+    return -1;
+}
+
+/* Fails unless every component of v[0..n) lies within +-limit. */
+static int check_abs(loader *L, const xmlNode *at, const double *v, int n, double limit, const char *owner,
+                     const char *what)
+{
+    for (int k = 0; k < n; k++)
+        if (check_in(L, at, v[k], -limit, limit, owner, what) < 0) return -1;
+    return 0;
 }
 
 static double get_num(loader *L, const xmlNode *n, const char *name, double dflt)
@@ -191,17 +248,22 @@ static int read_function(loader *L, const xmlNode *fn, gs_function *f)
 {
     const char *type = (const char *)fn->name;
     if (!strcmp(type, "Constant")) {
-        gs_function_constant(f, get_num(L, fn, "value", 0.0));
+        double value = get_num(L, fn, "value", 0.0);
+        if (L->failed || check_abs(L, child(fn, "value"), &value, 1, LIMIT_FUNCTION, "<Constant>", "<value>") < 0)
+            return -1;
+        gs_function_constant(f, value);
     } else if (!strcmp(type, "LinearFunction")) {
         double co[2] = {1.0, 0.0};
         if (get_vec(L, fn, "coefficients", co, 2, 1) < 0) return -1;
+        if (check_abs(L, child(fn, "coefficients"), co, 2, LIMIT_FUNCTION, "<LinearFunction>", "<coefficients>") < 0)
+            return -1;
         gs_function_linear(f, co[0], co[1]);
     } else if (!strcmp(type, "SimmSpline") || !strcmp(type, "NaturalCubicSpline")) {
         double x[256], y[256];
         xmlNode *xn = child(fn, "x"), *yn = child(fn, "y");
         if (!xn || !yn) { fail(L, fn, "<%s> needs <x> and <y>", type); return -1; }
-        int nx = parse_numbers(L, xn, x, -1, 256, "<x>");
-        int ny = parse_numbers(L, yn, y, -1, 256, "<y>");
+        int nx = parse_numbers(L, xn, x, -1, 256, 0, "<x>");
+        int ny = parse_numbers(L, yn, y, -1, 256, 0, "<y>");
         if (nx < 0 || ny < 0) return -1;
         if (nx != ny || nx < 2) {
             fail(L, fn, "<%s>: expected as many <x> as <y> values, at least 2 (found %d and %d)", type, nx, ny);
@@ -209,13 +271,18 @@ static int read_function(loader *L, const xmlNode *fn, gs_function *f)
         }
         for (int i = 1; i < nx; i++)
             if (!(x[i] > x[i - 1])) { fail(L, xn, "<x> of <%s> must increase strictly", type); return -1; }
+        if (check_abs(L, xn, x, nx, LIMIT_FUNCTION, type, "<x>") < 0 || check_abs(L, yn, y, ny, LIMIT_FUNCTION, type, "<y>") < 0)
+            return -1;
         if (gs_function_spline_init(f, !strcmp(type, "SimmSpline") ? GS_FN_SIMM_SPLINE : GS_FN_NATURAL_SPLINE,
                                     nx, x, y) < 0) { fail(L, fn, "out of memory"); return -1; }
     } else if (!strcmp(type, "MultiplierFunction")) {
         xmlNode *inner = find_function(fn);
         if (!inner) { fail(L, fn, "<MultiplierFunction> needs a function"); return -1; }
         if (read_function(L, inner, f) < 0) return -1;
-        f->scale *= get_num(L, fn, "scale", 1.0);
+        double scale = get_num(L, fn, "scale", 1.0);
+        if (L->failed || check_abs(L, child(fn, "scale"), &scale, 1, LIMIT_FUNCTION, "<MultiplierFunction>", "<scale>") < 0)
+            return -1;
+        f->scale *= scale;
     } else {
         fail(L, fn, "function <%s> is not supported (Constant, LinearFunction, SimmSpline, "
                     "NaturalCubicSpline, MultiplierFunction are)", type);
@@ -303,15 +370,17 @@ static void read_bodies(build *B, const xmlNode *model)
         if (!b->name[0]) { fail(&B->L, n, "<Body> without a name"); return; }
         if (body_index(m, b->name) >= 0) { fail(&B->L, n, "body \"%s\" defined twice", b->name); return; }
         if (get_vec(&B->L, n, "mass", &b->mass, 1, 1) < 0) return;
-        if (!(b->mass >= 0.0) || !isfinite(b->mass)) {
-            fail(&B->L, child(n, "mass"), "body \"%s\": mass must be a finite number >= 0 (found %g)", b->name, b->mass);
-            return;
-        }
+        char owner[GS_NAME_MAX + 8];
+        snprintf(owner, sizeof owner, "body \"%s\"", b->name);
+        if (check_in(&B->L, child(n, "mass"), b->mass, 0.0, LIMIT_MASS, owner, "<mass> (kg)") < 0) return;
         if (get_vec(&B->L, n, "mass_center", b->com, 3, 0) < 0) return;
+        if (check_abs(&B->L, child(n, "mass_center"), b->com, 3, LIMIT_LENGTH, owner, "<mass_center> (m)") < 0) return;
         if (get_vec(&B->L, n, "inertia", b->inertia, 6, 0) < 0) return;
+        if (check_abs(&B->L, child(n, "inertia"), b->inertia, 6, LIMIT_INERTIA, owner, "<inertia> (kg m^2)") < 0) return;
         for (int k = 0; k < 3; k++)
-            if (!isfinite(b->com[k]) || !isfinite(b->inertia[k]) || !isfinite(b->inertia[k + 3]) || b->inertia[k] < 0) {
-                fail(&B->L, n, "body \"%s\": mass centre and inertia must be finite, moments >= 0", b->name);
+            if (b->inertia[k] < 0) {
+                fail(&B->L, child(n, "inertia"), "%s: principal moments of <inertia> must be >= 0 (found %g)", owner,
+                     b->inertia[k]);
                 return;
             }
         m->nbody++;
@@ -333,8 +402,12 @@ static void read_frames(build *B, const xmlNode *joint, frame_def *frames, int *
         if (!parent[0]) { fail(&B->L, n, "<PhysicalOffsetFrame> \"%s\": <socket_parent> expected", f->name); return; }
         snprintf(f->parent, GS_NAME_MAX, "%.63s", path_leaf(parent));
         memset(f->pos, 0, sizeof f->pos);
+        char owner[GS_NAME_MAX + 24];
+        snprintf(owner, sizeof owner, "frame \"%s\"", f->name);
         if (get_vec(&B->L, n, "translation", f->pos, 3, 0) < 0) return;
+        if (check_abs(&B->L, child(n, "translation"), f->pos, 3, LIMIT_LENGTH, owner, "<translation> (m)") < 0) return;
         if (get_vec(&B->L, n, "orientation", ang, 3, 0) < 0) return;
+        if (check_abs(&B->L, child(n, "orientation"), ang, 3, LIMIT_ANGLE, owner, "<orientation> (rad)") < 0) return;
         gs_m3_from_xyz_body(ang, f->rot);
     }
 }
@@ -369,10 +442,17 @@ static int add_coordinate(build *B, const xmlNode *n, int joint)
     if (gs_model_coord(m, c->name) >= 0) { fail(&B->L, n, "coordinate \"%s\" defined twice", c->name); return -1; }
     c->joint = joint;
     c->motion = GS_COORD_TRANSLATIONAL; /* set rotational when it drives a rotation axis */
+    char owner[GS_NAME_MAX + 16];
+    snprintf(owner, sizeof owner, "coordinate \"%s\"", c->name);
     c->default_value = get_num(&B->L, n, "default_value", 0.0);
     c->default_speed = get_num(&B->L, n, "default_speed_value", 0.0);
+    if (B->L.failed) return -1;
+    if (check_abs(&B->L, child(n, "default_value"), &c->default_value, 1, LIMIT_ANGLE, owner, "<default_value>") < 0 ||
+        check_abs(&B->L, child(n, "default_speed_value"), &c->default_speed, 1, LIMIT_SPEED, owner,
+                  "<default_speed_value>") < 0)
+        return -1;
     c->range[0] = -INFINITY; c->range[1] = INFINITY;
-    if (get_vec(&B->L, n, "range", c->range, 2, 0) < 0) return -1;
+    if (get_bounds(&B->L, n, "range", c->range, 2) < 0) return -1;
     if (!(c->range[0] <= c->range[1])) {
         fail(&B->L, child(n, "range"), "coordinate \"%s\": range must be min max with min <= max", c->name);
         return -1;
@@ -631,7 +711,11 @@ static void read_path(build *B, xmlNode *mn, gs_muscle *mu)
         p->body = resolve_body(B, n, frame);
         if (p->body == -2) return;
         if (p->body < 0) { fail(&B->L, n, "muscle \"%s\": path points on ground are not supported", mu->name); return; }
-        if (p->type != GS_POINT_MOVING && get_vec(&B->L, n, "location", p->location, 3, 1) < 0) return;
+        char owner[GS_NAME_MAX + 16];
+        snprintf(owner, sizeof owner, "muscle \"%s\"", mu->name);
+        if (p->type != GS_POINT_MOVING && (get_vec(&B->L, n, "location", p->location, 3, 1) < 0 ||
+            check_abs(&B->L, child(n, "location"), p->location, 3, LIMIT_LENGTH, owner, "path point <location> (m)") < 0))
+            return;
         if (p->type == GS_POINT_CONDITIONAL) {
             char cname[256];
             text_of(n, "socket_coordinate", cname, sizeof cname);
@@ -639,6 +723,10 @@ static void read_path(build *B, xmlNode *mn, gs_muscle *mu)
             p->coord = coordinate_ref(B, n, cname);
             if (p->coord < 0) return;
             if (get_vec(&B->L, n, "range", p->range, 2, 1) < 0) return;
+            if (!(p->range[0] <= p->range[1])) {
+                fail(&B->L, child(n, "range"), "%s: ConditionalPathPoint <range> must be min max with min <= max", owner);
+                return;
+            }
         } else if (p->type == GS_POINT_MOVING) {
             static const char *locs[3] = {"x_location", "y_location", "z_location"};
             static const char *socks[3] = {"socket_x_coordinate", "socket_y_coordinate", "socket_z_coordinate"};
@@ -657,6 +745,8 @@ static void read_path(build *B, xmlNode *mn, gs_muscle *mu)
                     return;
                 }
                 p->location[k] = gs_function_value(&p->loc_fn[k], 0.0);
+                if (check_abs(&B->L, ln, &p->location[k], 1, LIMIT_LENGTH, owner, "MovingPathPoint location (m)") < 0)
+                    return;
             }
         }
         m->npoint++;
@@ -674,6 +764,43 @@ static void read_path(build *B, xmlNode *mn, gs_muscle *mu)
             if (!B->nwrapped++) { B->first_wrap = w; snprintf(B->first_wrapped, GS_NAME_MAX, "%s", mu->name); }
             break;
         }
+}
+
+/* The domains OpenSim's Thelen2003Muscle checks when it finalises its properties (lengths
+ * and forces > 0, Flen > 1, pennation below 90 deg, time constants > 0), each bounded
+ * above by a plausibility limit. The element named is the one that holds the value. */
+static int check_muscle_domain(loader *L, const xmlNode *n, const gs_muscle *mu)
+{
+    char owner[GS_NAME_MAX + 16];
+    snprintf(owner, sizeof owner, "muscle \"%s\"", mu->name);
+    struct { const char *tag; double v, lo, hi; int strict; } d[] = {
+        {"max_isometric_force", mu->max_isometric_force, 0, LIMIT_FORCE, 1},
+        {"optimal_fiber_length", mu->optimal_fiber_length, 0, LIMIT_LENGTH, 1},
+        {"tendon_slack_length", mu->tendon_slack_length, 0, LIMIT_LENGTH, 1},
+        {"pennation_angle_at_optimal", mu->pennation_angle, 0, 1.5, 0},
+        {"max_contraction_velocity", mu->max_contraction_velocity, 0, 1e3, 1},
+        {"activation_time_constant", mu->activation_time_constant, 0, 10, 1},
+        {"deactivation_time_constant", mu->deactivation_time_constant, 0, 10, 1},
+        {"FmaxTendonStrain", mu->FmaxTendonStrain, 0, 10, 1},
+        {"FmaxMuscleStrain", mu->FmaxMuscleStrain, 0, 10, 1},
+        {"KshapeActive", mu->KshapeActive, 0, 100, 1},
+        {"KshapePassive", mu->KshapePassive, 0, 100, 1},
+        {"Af", mu->Af, 0, 100, 1},
+        {"Flen", mu->Flen, 1, 100, 1},
+        {"fv_linear_extrap_threshold", mu->fv_linear_extrap_threshold, 0, 1, 1},
+        {"maximum_pennation_angle", mu->maximum_pennation_angle, 0, M_PI / 2, 0},
+        {"minimum_activation", mu->minimum_activation, 0, 0.99, 0},
+        {"default_activation", mu->default_activation, 0, 1, 0},
+    };
+    for (size_t i = 0; i < sizeof d / sizeof d[0]; i++) {
+        int ok = (d[i].strict ? d[i].v > d[i].lo : d[i].v >= d[i].lo) && d[i].v <= d[i].hi;
+        if (ok) continue;
+        const xmlNode *at = child(n, d[i].tag);
+        fail(L, at ? at : n, "%s: <%s> must be %s %g and <= %g (found %g)", owner, d[i].tag, d[i].strict ? ">" : ">=",
+             d[i].lo, d[i].hi, d[i].v);
+        return -1;
+    }
+    return 0;
 }
 
 static void read_muscle(build *B, xmlNode *n, gs_muscle_type type)
@@ -704,11 +831,8 @@ static void read_muscle(build *B, xmlNode *n, gs_muscle_type type)
         {"minimum_activation", &mu->minimum_activation, 0},
         {"default_activation", &mu->default_activation, 0},
     };
-    for (size_t i = 0; i < sizeof fields / sizeof fields[0] && !L->failed; i++) {
+    for (size_t i = 0; i < sizeof fields / sizeof fields[0] && !L->failed; i++)
         get_vec(L, n, fields[i].tag, fields[i].dst, 1, fields[i].required);
-        if (!L->failed && !isfinite(*fields[i].dst))
-            fail(L, child(n, fields[i].tag), "muscle \"%s\": <%s> must be finite", mu->name, fields[i].tag);
-    }
     if (L->failed) return;
     if (type == GS_MUSCLE_MILLARD2012) {
         /* Millard's curve strains map onto Thelen's (docs/models.md). */
@@ -716,10 +840,7 @@ static void read_muscle(build *B, xmlNode *n, gs_muscle_type type)
         get_vec(L, child(n, "FiberForceLengthCurve"), "strain_at_one_norm_force", &mu->FmaxMuscleStrain, 1, 0);
         get_vec(L, child(n, "ForceVelocityCurve"), "max_eccentric_velocity_force_multiplier", &mu->Flen, 1, 0);
     }
-    if (!(mu->max_isometric_force > 0) || !(mu->optimal_fiber_length > 0) || !(mu->tendon_slack_length > 0)) {
-        fail(L, n, "muscle \"%s\": max_isometric_force, optimal_fiber_length and tendon_slack_length must be > 0", mu->name);
-        return;
-    }
+    if (L->failed || check_muscle_domain(L, n, mu) < 0) return;
     read_path(B, n, mu);
     if (!L->failed) m->nmuscle++;
 }
@@ -736,9 +857,20 @@ static void read_actuator(build *B, xmlNode *n)
     a->coord = coordinate_ref(B, n, cname);
     if (a->coord < 0) return;
     a->optimal_force = get_num(&B->L, n, "optimal_force", 1.0);
-    a->min_control = get_num(&B->L, n, "min_control", -INFINITY);
-    a->max_control = get_num(&B->L, n, "max_control", INFINITY);
-    if (!B->L.failed) m->nactuator++;
+    a->min_control = -INFINITY;
+    a->max_control = INFINITY;
+    get_bounds(&B->L, n, "min_control", &a->min_control, 1);
+    get_bounds(&B->L, n, "max_control", &a->max_control, 1);
+    if (B->L.failed) return;
+    char owner[GS_NAME_MAX + 24];
+    snprintf(owner, sizeof owner, "CoordinateActuator \"%s\"", a->name);
+    if (check_positive(&B->L, child(n, "optimal_force"), a->optimal_force, LIMIT_FORCE, owner, "<optimal_force> (N)") < 0)
+        return;
+    if (!(a->min_control <= a->max_control)) {
+        fail(&B->L, n, "%s: <min_control> must be <= <max_control> (found %g and %g)", owner, a->min_control, a->max_control);
+        return;
+    }
+    m->nactuator++;
 }
 
 static void read_forces(build *B, const xmlNode *model)
@@ -774,9 +906,12 @@ static void read_contacts(build *B, const xmlNode *model)
         s->body = resolve_body(B, n, frame);
         if (s->body == -2) return;
         if (s->body < 0) { fail(&B->L, n, "ContactSphere \"%s\" must be on a body", s->name); return; }
+        char owner[GS_NAME_MAX + 24];
+        snprintf(owner, sizeof owner, "ContactSphere \"%s\"", s->name);
         if (get_vec(&B->L, n, "location", s->location, 3, 0) < 0) return;
+        if (check_abs(&B->L, child(n, "location"), s->location, 3, LIMIT_LENGTH, owner, "<location> (m)") < 0) return;
         if (get_vec(&B->L, n, "radius", &s->radius, 1, 1) < 0) return;
-        if (!(s->radius > 0)) { fail(&B->L, child(n, "radius"), "ContactSphere \"%s\": radius must be > 0", s->name); return; }
+        if (check_positive(&B->L, child(n, "radius"), s->radius, LIMIT_LENGTH, owner, "<radius> (m)") < 0) return;
         m->nsphere++;
     }
 }
@@ -813,7 +948,9 @@ static void read_end_effectors(build *B, const xmlNode *model)
             if (b == -2) return;
             if (b < 0) continue;
             m->end_effectors[e].body = b;
-            get_vec(&B->L, n, "location", m->end_effectors[e].location, 3, 1);
+            if (get_vec(&B->L, n, "location", m->end_effectors[e].location, 3, 1) < 0) return;
+            check_abs(&B->L, child(n, "location"), m->end_effectors[e].location, 3, LIMIT_LENGTH, name,
+                      "marker <location> (m)");
         }
     }
 }
@@ -910,7 +1047,8 @@ gs_model *gs_model_load(const char *path, const gs_load_options *opt, char *err,
                  (const char *)ver);
         xmlFree(ver);
         attr_name(model, m->name);
-        get_vec(&B.L, model, "gravity", m->gravity, 3, 0);
+        if (get_vec(&B.L, model, "gravity", m->gravity, 3, 0) > 0)
+            check_abs(&B.L, child(model, "gravity"), m->gravity, 3, LIMIT_GRAVITY, "the model", "<gravity> (m/s^2)");
         if (!B.L.failed) read_bodies(&B, model);
         if (!B.L.failed) read_joints(&B, model);
         if (!B.L.failed) sort_tree(&B, model);
@@ -929,12 +1067,16 @@ gs_model *gs_model_load(const char *path, const gs_load_options *opt, char *err,
     finish_model(m);
     if (opt && opt->scale) {
         double h0 = opt->model_height > 0 ? opt->model_height : 1.80;
-        if (!(opt->height > 0) || !(opt->mass > 0)) {
-            snprintf(err, errsz, "%s: scaling needs a subject height and mass > 0", path);
+        double length_scale = opt->height / h0, mass_scale = opt->mass / m->total_mass;
+        if (!(length_scale >= SCALE_MIN && length_scale <= SCALE_MAX) ||
+            !(mass_scale >= SCALE_MIN && mass_scale <= SCALE_MAX)) {
+            snprintf(err, errsz, "%s: scaling to height %g m and mass %g kg: the factors (%g for lengths, %g for "
+                     "masses, from %g m and %g kg) must be in [%g, %g]", path, opt->height, opt->mass, length_scale,
+                     mass_scale, h0, m->total_mass, SCALE_MIN, SCALE_MAX);
             gs_model_free(m);
             return NULL;
         }
-        gs_model_scale(m, opt->height / h0, opt->mass / m->total_mass);
+        gs_model_scale(m, length_scale, mass_scale);
     }
     return m;
 }

@@ -81,6 +81,24 @@ TEST(malformed_files_give_clear_errors)
                  "<PointActuator name=\"p\"/><Millard2012EquilibriumMuscle name=\"hamstrings_r\">", "not supported");
     expect_error("bad_axis", "<axis>0 0 1</axis>", "<axis>0 0</axis>", "<axis>");
 
+    expect_error("nan_gravity", "<gravity>0 -9.8066499999999994 0</gravity>", "<gravity>0 nan 0</gravity>",
+                 "<gravity>: \"nan\" is not a finite number");
+    expect_error("huge_gravity", "<gravity>0 -9.8066499999999994 0</gravity>", "<gravity>0 -1e300 0</gravity>",
+                 "<gravity> (m/s^2) must be in");
+    expect_error("inf_default_value", "<default_value>0.94999999999999996</default_value>",
+                 "<default_value>inf</default_value>", "<default_value>: \"inf\" is not a finite number");
+    expect_error("nan_translation", "<translation>-0.070699999999999999 -0.066100000000000006",
+                 "<translation>-0.070699999999999999 NaN", "<translation>: \"NaN\" is not a finite number");
+    expect_error("huge_translation", "<translation>-0.070699999999999999 -0.066100000000000006",
+                 "<translation>-0.070699999999999999 1e200", "<translation> (m) must be in");
+    expect_error("nan_coefficient", "<coefficients> 1 0</coefficients>", "<coefficients> 1 nan</coefficients>",
+                 "<coefficients>: \"nan\"");
+    expect_error("inf_spline_y", "<y> -0.0032 0.00179", "<y> -0.0032 -inf", "<y>: \"-inf\" is not a finite number");
+    expect_error("nan_path_point", "<location>", "<location>nan ", "<location>: \"nan\"");
+    expect_error("zero_activation_time", "<Millard2012EquilibriumMuscle name=\"hamstrings_r\">",
+                 "<Millard2012EquilibriumMuscle name=\"hamstrings_r\"><activation_time_constant>0"
+                 "</activation_time_constant>", "<activation_time_constant> must be > 0");
+
     char err[512] = "";
     gs_model *m = gs_model_load("/nonexistent/model.osim", NULL, err, sizeof err);
     CHECK(!m && strstr(err, "/nonexistent/model.osim"), "missing file: \"%s\"", err);
@@ -162,6 +180,10 @@ TEST(scaling_to_the_paper_subject)
     CHECK(a && b, "%s", err);
     if (!a || !b) return;
     CHECK_NEAR(b->total_mass, 65.4, 1e-9, "scaled mass");
+    gs_load_options absurd = {.scale = 1, .height = 1e308, .mass = 1e308};
+    gs_model *c = gs_model_load(SMALL_MODEL, &absurd, err, sizeof err);
+    CHECK(!c && strstr(err, SMALL_MODEL) && strstr(err, "must be in"), "absurd scale factors refused: \"%s\"", err);
+    gs_model_free(c);
     double s = 1.712 / 1.80;
     gs_kin *ka = gs_kin_alloc(a), *kb = gs_kin_alloc(b);
     double qa[64], qb[64];
