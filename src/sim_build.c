@@ -59,10 +59,63 @@ int sim_rand_interposed(void)
     return rand_interposed;
 }
 
+/* ---- ODE's fatal errors ----
+ * ODE reports a failed internal check (dIASSERT, dAASSERT: a NaN quaternion in
+ * dNormalize4, say) through its debug or error handler and aborts the process when the
+ * handler returns. While a step is guarded (sim_guard_begin) the handlers jump back to
+ * gs_sim_step instead, which ends the run as GS_SIM_NONFINITE; the first few messages
+ * are printed. Outside a guard (never in gaitsim's own calls) ODE's abort stands. */
+static _Thread_local jmp_buf *ode_guard;
+
+void sim_guard_begin(jmp_buf *guard) { ode_guard = guard; }
+void sim_guard_end(void) { ode_guard = NULL; }
+
+static void ode_fatal(int num, const char *msg, va_list ap)
+{
+    int printed = __atomic_fetch_add(&ode_messages, 1, __ATOMIC_RELAXED) < 10;
+    if (printed) {
+        fprintf(stderr, "gaitsim: ODE %s %d: ", ode_guard ? "check failed (the run ends as non-finite)" : "error", num);
+        vfprintf(stderr, msg, ap);
+        fputc('\n', stderr);
+    }
+    if (ode_guard) longjmp(*ode_guard, 1);
+    abort();
+}
+
+/* A threading implementation interrupted by the longjmp still lists the job it was
+ * running, and freeing it fails ODE's check that the list is empty (an abort). It is
+ * detached from its world and kept here, reachable, until the process exits: a few
+ * hundred bytes per failed check, which only hostile input produces. */
+static pthread_mutex_t retired_lock = PTHREAD_MUTEX_INITIALIZER;
+static dThreadingImplementationID *retired;
+static size_t nretired, cap_retired;
+
+static void attach_threading(gs_sim *s)
+{
+    s->threading = dThreadingAllocateSelfThreadedImplementation();
+    dWorldSetStepThreadingImplementation(s->world, dThreadingImplementationGetFunctions(s->threading), s->threading);
+}
+
+void sim_replace_threading(gs_sim *s)
+{
+    dWorldSetStepThreadingImplementation(s->world, NULL, NULL);
+    pthread_mutex_lock(&retired_lock);
+    if (nretired == cap_retired) {
+        size_t cap = cap_retired ? 2 * cap_retired : 8;
+        dThreadingImplementationID *grown = realloc(retired, cap * sizeof *grown);
+        if (grown) { retired = grown; cap_retired = cap; }
+    }
+    if (nretired < cap_retired) retired[nretired++] = s->threading;
+    pthread_mutex_unlock(&retired_lock);
+    attach_threading(s);
+}
+
 static void ode_init(void)
 {
     dInitODE2(0);
     dSetMessageHandler(ode_message);
+    dSetErrorHandler(ode_fatal);
+    dSetDebugHandler(ode_fatal);
     rand_interposed = dlsym(RTLD_DEFAULT, "dRandInt") == (void *)dRandInt;
     if (!rand_interposed)
         fprintf(stderr, "gaitsim: libode's own dRandInt is in use: dWorldQuickStep runs are not "
@@ -476,8 +529,7 @@ gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_optio
     }
 
     s->world = dWorldCreate();
-    s->threading = dThreadingAllocateSelfThreadedImplementation();
-    dWorldSetStepThreadingImplementation(s->world, dThreadingImplementationGetFunctions(s->threading), s->threading);
+    attach_threading(s);
     dWorldSetGravity(s->world, m->gravity[0], m->gravity[1], m->gravity[2]);
     dWorldSetERP(s->world, s->opt.joint_erp);
     dWorldSetCFM(s->world, s->opt.joint_cfm);

@@ -6,6 +6,7 @@
 #include "gaitsim/sim.h"
 
 #include <ode/ode.h>
+#include <setjmp.h>
 #include <stdint.h>
 
 #define SIM_RAND_SEED 0x9e3779b9u /* the quickstep shuffle's generator after a reset */
@@ -109,6 +110,9 @@ void sim_thread_ready(void);
 void sim_rand_begin(gs_sim *s); /* dRandInt draws from s's generator in this thread... */
 void sim_rand_end(void);        /* ...until this */
 int sim_rand_interposed(void);  /* 1: ODE's quickstep uses our dRandInt */
+void sim_guard_begin(jmp_buf *guard); /* ODE's fatal checks longjmp to guard in this thread... */
+void sim_guard_end(void);             /* ...until this */
+void sim_replace_threading(gs_sim *s);  /* after a failed check: a new one; the old is kept */
 
 /* sim_readout.c */
 void sim_readout(gs_sim *s);                    /* q, qdot and joint axes from the bodies */

@@ -138,9 +138,9 @@ static void warm_start_update(gs_sim *s)
     }
 }
 
-static gs_sim_status check_state(const gs_sim *s)
+/* 1 when every body's position, orientation and velocities are finite. */
+static int state_finite(const gs_sim *s)
 {
-    gs_sim_status st = GS_SIM_OK;
     for (int g = 0; g < s->ngroup; g++) {
         dBodyID b = s->groups[g].body;
         const dReal *p = dBodyGetPosition(b), *q = dBodyGetQuaternion(b);
@@ -148,7 +148,18 @@ static gs_sim_status check_state(const gs_sim *s)
         double pv[3] = { p[0], p[1], p[2] }, vv[3] = { v[0], v[1], v[2] }, wv[3] = { w[0], w[1], w[2] };
         if (!finite3(pv) || !finite3(vv) || !finite3(wv) || !isfinite(q[0]) || !isfinite(q[1]) ||
             !isfinite(q[2]) || !isfinite(q[3]))
-            return GS_SIM_NONFINITE;
+            return 0;
+    }
+    return 1;
+}
+
+static gs_sim_status check_state(const gs_sim *s)
+{
+    if (!state_finite(s)) return GS_SIM_NONFINITE;
+    gs_sim_status st = GS_SIM_OK;
+    for (int g = 0; g < s->ngroup; g++) {
+        const dReal *v = dBodyGetLinearVel(s->groups[g].body), *w = dBodyGetAngularVel(s->groups[g].body);
+        double vv[3] = { v[0], v[1], v[2] }, wv[3] = { w[0], w[1], w[2] };
         if (sqrt(gs_v3_dot(vv, vv)) > s->opt.max_speed || sqrt(gs_v3_dot(wv, wv)) > s->opt.max_angular_speed)
             st = GS_SIM_EXPLODED;
     }
@@ -157,10 +168,30 @@ static gs_sim_status check_state(const gs_sim *s)
     return st;
 }
 
+/* A failed ODE check inside the step (sim_build.c's handlers) lands here. The step was
+ * left midway: ODE's working memory is released and the world gets a fresh threading
+ * implementation (sim_replace_threading), so that the next step after a reset starts
+ * from a clean context. */
+static gs_sim_status ode_check_failed(gs_sim *s)
+{
+    sim_guard_end();
+    sim_rand_end();
+    dWorldCleanupWorkingMemory(s->world);
+    sim_replace_threading(s);
+    dJointGroupEmpty(s->contact_group);
+    s->readout_valid = 0;
+    s->status = GS_SIM_NONFINITE;
+    return s->status;
+}
+
 gs_sim_status gs_sim_step(gs_sim *s)
 {
     if (s->status != GS_SIM_OK) return s->status;
     sim_thread_ready();
+    if (!state_finite(s)) return s->status = GS_SIM_NONFINITE;
+    jmp_buf guard;
+    if (setjmp(guard)) return ode_check_failed(s);
+    sim_guard_begin(&guard);
     sim_readout(s);
     sim_collide(s);
     sim_apply_coord_forces(s);
@@ -178,6 +209,7 @@ gs_sim_status gs_sim_step(gs_sim *s)
     s->readout_valid = 0;
     s->time += s->opt.dt;
     sim_contact_forces(s);
+    sim_guard_end();
     s->status = check_state(s);
     return s->status;
 }

@@ -262,6 +262,34 @@ TEST(non_finite_and_explosion)
     gs_model_free(m);
 }
 
+/* Speeds that are finite but overflow within one step (1e300 rad/s) make ODE fail its
+ * own checks (a NaN quaternion in dNormalize4): the run ends as non-finite instead of an
+ * abort, and after a reset the same world steps normally again. */
+TEST(overflowing_state_ends_the_run_without_an_abort)
+{
+    gs_model *m = load("models/planar18.osim");
+    if (!m) { CHECK(0, "load"); return; }
+    char err[512];
+    gs_sim *s = gs_sim_create(m, NULL, NULL, err, sizeof err);
+    CHECK(s != NULL, "%s", err);
+    if (!s) { gs_model_free(m); return; }
+    double *q = calloc((size_t)m->ncoord, sizeof *q), *qd = calloc((size_t)m->ncoord, sizeof *qd);
+    gs_model_default_q(m, q);
+    for (int c = 0; c < m->ncoord; c++) qd[c] = 1e300;
+    CHECK(gs_sim_reset(s, q, qd) == GS_SIM_OK, "finite speeds are accepted by reset");
+    gs_sim_status st = GS_SIM_OK;
+    for (int i = 0; i < 5 && st == GS_SIM_OK; i++) st = gs_sim_step(s);
+    CHECK(st == GS_SIM_NONFINITE, "the run ends as non-finite (status %d)", (int)st);
+    CHECK(gs_sim_step(s) == GS_SIM_NONFINITE, "and stays stopped");
+    CHECK(gs_sim_reset(s, NULL, NULL) == GS_SIM_OK, "reset recovers");
+    st = GS_SIM_OK;
+    for (int i = 0; i < 200 && st == GS_SIM_OK; i++) st = gs_sim_step(s);
+    CHECK(st == GS_SIM_OK, "the same world steps again after the reset (status %d)", (int)st);
+    free(q); free(qd);
+    gs_sim_free(s);
+    gs_model_free(m);
+}
+
 /* Options left unset (zero over-relaxation) or out of range are refused with a reason. */
 TEST(bad_solver_options_refused)
 {
@@ -363,6 +391,7 @@ int main(void)
     RUN(joint_stops_hold);
     RUN(planar_model_stays_in_plane);
     RUN(non_finite_and_explosion);
+    RUN(overflowing_state_ends_the_run_without_an_abort);
     RUN(threads_side_by_side);
     RUN(iterative_solver_reproducible);
     RUN(bad_solver_options_refused);
