@@ -15,7 +15,12 @@ SUNDIALS_LIBS := -lsundials_cvode -lsundials_nvecserial -lsundials_sunmatrixband
                  -lsundials_sunlinsolband -lsundials_sunmatrixdense -lsundials_sunlinsoldense
 
 WARN    := -Wall -Wextra -Wshadow -Wno-unused-parameter $(if $(WERROR),-Werror)
-CFLAGS  ?= -O2 -g
+# OPT: any of -O0 to -O3 (results are the same bits at each, docs/reliability.md);
+# SANITIZE: e.g. address,undefined (make check-sanitize builds with it in build-sanitize/).
+OPT      ?= -O2
+SANITIZE ?=
+CFLAGS  ?= -g
+CFLAGS  += $(OPT) $(if $(SANITIZE),-fsanitize=$(SANITIZE) -fno-omit-frame-pointer -fno-sanitize-recover=all)
 CFLAGS  += -std=c11 -D_GNU_SOURCE -march=native -fno-math-errno -pthread -MMD -MP $(WARN) \
            -Iinclude -I$(BUILD)/gen $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) $(SUNDIALS_LIBS) -lm -lpthread
@@ -26,6 +31,10 @@ TOOL_SRC  := $(wildcard tools/*.c)
 TOOLS     := $(TOOL_SRC:tools/%.c=$(BUILD)/%)
 TEST_SRC  := $(wildcard tests/test_*.c)
 TESTS     := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+# test_nn_gemm again with the product and activation code built at -O0 and -O3 (the rest of
+# the library as built): its thread-count checks must hold at every level, not only -O2.
+NN_LEVEL_TESTS := $(BUILD)/tests/test_nn_gemm_O0 $(BUILD)/tests/test_nn_gemm_O3
+TESTS     += $(NN_LEVEL_TESTS)
 BENCH_SRC := $(wildcard bench/bench_*.c)
 BENCHES   := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIB       := $(BUILD)/libgaitsim.a
@@ -87,6 +96,11 @@ $(BUILD)/%: tools/%.c $(LIB)
 $(BUILD)/tests/%: tests/%.c tests/gs_test.h $(LIB)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $< -o $@ $(LIB) $(LDLIBS)
+
+$(NN_LEVEL_TESTS): $(BUILD)/tests/test_nn_gemm_%: tests/test_nn_gemm.c src/nn_gemm.c src/nn_mlp.c src/nn_simd.h \
+                   tests/gs_test.h $(LIB)
+	@mkdir -p $(@D)
+	$(CC) $(filter-out $(OPT) -MMD -MP,$(CFLAGS)) -$* $(filter %.c,$^) -o $@ $(LIB) $(LDLIBS)
 
 $(BUILD)/bench/%: bench/%.c $(LIB)
 	@mkdir -p $(@D)

@@ -16,7 +16,7 @@
 #include <string.h>
 #include <immintrin.h>
 
-#pragma GCC optimize("O3", "fp-contract=fast")
+#pragma GCC optimize("O3", "fp-contract=off") /* every FMA is written out (nn_simd.h) */
 
 /* KC = 512: a B micro-panel (KC x NR floats, 32 KB) is the size of Zen 1's L1, and a
  * weight gradient over a 512-row block is one k block (C read and written once); the
@@ -130,8 +130,8 @@ static void micro_kernel(int kc, const float *restrict a, const float *restrict 
         for (int i = 0; i < MR; i++) {
             float x = a[k * MR + i];
             v8f ai = {x, x, x, x, x, x, x, x};
-            acc[i][0] += ai * b0;
-            acc[i][1] += ai * b1;
+            acc[i][0] = gs_fma8(ai, b0, acc[i][0]);
+            acc[i][1] = gs_fma8(ai, b1, acc[i][1]);
         }
     }
     const long rs = o->rs, cs = o->cs;
@@ -342,7 +342,7 @@ static void thin_start(const gemm_out *o, long i, long j0, int nj, float *row)
 static void thin_finish(const gemm_out *o, long i, long j0, int nj, float *row)
 {
     if (o->act != GS_ACT_IDENTITY && o->y) {
-        float y[THIN_COLS];
+        float y[THIN_COLS] = {0}; /* initialised whole: -O0 cannot see that only nj are read */
         for (int j = 0; j < nj; j++) y[j] = o->y[i * o->rs + (j0 + j) * o->cs];
         gs_activation_backward(o->act, row, row, y, (size_t)nj);
     } else if (o->act != GS_ACT_IDENTITY) {
@@ -356,10 +356,10 @@ static float dot_lanes(int k, const float *restrict a, const float *restrict b)
 {
     v8f acc = {0};
     int p = 0;
-    for (; p + 8 <= k; p += 8) acc += *(const v8f *)(a + p) * *(const v8f *)(b + p);
+    for (; p + 8 <= k; p += 8) acc = gs_fma8(*(const v8f *)(a + p), *(const v8f *)(b + p), acc);
     float lane[8];
     memcpy(lane, &acc, sizeof lane);
-    for (int l = 0; p < k; p++, l++) lane[l] += a[p] * b[p];
+    for (int l = 0; p < k; p++, l++) lane[l] = gs_fmaf(a[p], b[p], lane[l]);
     return ((lane[0] + lane[1]) + (lane[2] + lane[3])) + ((lane[4] + lane[5]) + (lane[6] + lane[7]));
 }
 
@@ -375,9 +375,9 @@ static void thin_block(int kc, const float *a, long a_cs, const float *b, long b
         float x = a[p * a_cs];
         const float *bp = b + (long)p * b_rs;
         if (b_cs == 1)
-            for (int j = 0; j < nj; j++) acc[j] += x * bp[j];
+            for (int j = 0; j < nj; j++) acc[j] = gs_fmaf(x, bp[j], acc[j]);
         else
-            for (int j = 0; j < nj; j++) acc[j] += x * bp[(long)j * b_cs];
+            for (int j = 0; j < nj; j++) acc[j] = gs_fmaf(x, bp[(long)j * b_cs], acc[j]);
     }
     for (int j = 0; j < nj; j++) row[j] += acc[j];
 }

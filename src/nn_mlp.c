@@ -1,5 +1,5 @@
 /* nn_mlp.c: activations, linear layers and the multilayer perceptron (forward/backward). */
-#pragma GCC optimize("O3", "no-trapping-math", "fp-contract=fast")
+#pragma GCC optimize("O3", "no-trapping-math", "fp-contract=off") /* FMAs written out (nn_simd.h) */
 #include "gaitsim/nn.h"
 #include "nn_simd.h"
 
@@ -64,7 +64,7 @@ void gs_activation_backward(gs_activation a, float *dx, const float *dy, const f
 {
     switch (a) {
     case GS_ACT_TANH: /* d tanh = 1 - tanh^2 */
-        for (size_t i = 0; i < n; i++) dx[i] = dy[i] * (1.0f - y[i] * y[i]);
+        for (size_t i = 0; i < n; i++) dx[i] = dy[i] * gs_fmaf(-y[i], y[i], 1.0f);
         break;
     case GS_ACT_RELU:
         for (size_t i = 0; i < n; i++) dx[i] = y[i] > 0.0f ? dy[i] : 0.0f;

@@ -1,7 +1,10 @@
 /* nn_simd.h (private): the ELU on 8 float lanes, shared by the activation functions
- * (nn_mlp.c) and the product epilogue (nn_gemm.c), so both compute the same bits. Both
- * files are compiled with -O3 and fp-contract=fast (their #pragma lines); the build uses
- * -march=native, and the minimum and maximum are AVX's (one instruction each). */
+ * (nn_mlp.c) and the product epilogue (nn_gemm.c), so both compute the same bits, and the
+ * fused multiply-adds they use. Both files are compiled with -O3 and fp-contract=off
+ * (their #pragma lines): every rounding is written out in the source, each a*b+c that is
+ * meant to round once is gs_fma8 / gs_fmaf, so that no result depends on where the
+ * compiler would have contracted (which changes with -O0..-O3, inlining and the
+ * sanitizers). The build uses -march=native; the minimum and maximum are AVX's. */
 #ifndef GAITSIM_NN_SIMD_H
 #define GAITSIM_NN_SIMD_H
 
@@ -10,6 +13,26 @@
 
 typedef float gs_v8f __attribute__((vector_size(32), aligned(4)));
 typedef int32_t gs_v8i __attribute__((vector_size(32), aligned(4)));
+
+/* a * b + c rounded once where the CPU has FMA (every x86-64 since 2013), else twice: the
+ * same on every path of one build whatever the optimisation level. */
+static inline gs_v8f gs_fma8(gs_v8f a, gs_v8f b, gs_v8f c)
+{
+#ifdef __FMA__
+    return (gs_v8f)_mm256_fmadd_ps((__m256)a, (__m256)b, (__m256)c);
+#else
+    return a * b + c;
+#endif
+}
+
+static inline float gs_fmaf(float a, float b, float c)
+{
+#ifdef __FMA__
+    return __builtin_fmaf(a, b, c);
+#else
+    return a * b + c;
+#endif
+}
 
 /* ELU with alpha = 1 (Clevert, Unterthiner & Hochreiter, ICLR 2016):
  * f(x) = x for x > 0, exp(x) - 1 otherwise, computed as max(x, 0) + (exp(min(x, 0)) - 1)
@@ -24,23 +47,24 @@ enum { GS_ELU_MAX_VECTORS = 12 };
  * the next: n independent chains the core can overlap (a register tile at once). */
 static inline void gs_elu8_n(gs_v8f *v, int n)
 {
-    const gs_v8f zero = {0}, lo = zero - 87.0f, shift = zero + (12582912.0f + 127.0f);
+    const gs_v8f zero = {0}, one = zero + 1.0f, lo = zero - 87.0f, shift = zero + (12582912.0f + 127.0f);
+    const gs_v8f log2e = zero + 1.44269504f, ln2_hi = zero - 0.693145752f, ln2_lo = zero - 1.42860677e-6f;
     gs_v8f x[GS_ELU_MAX_VECTORS], t[GS_ELU_MAX_VECTORS], p[GS_ELU_MAX_VECTORS];
     for (int i = 0; i < n; i++) /* in [-87, 0] */
         x[i] = (gs_v8f)_mm256_max_ps((__m256)lo, _mm256_min_ps((__m256)v[i], (__m256)zero));
-    for (int i = 0; i < n; i++) t[i] = x[i] * 1.44269504f + shift; /* nearest integer to x / ln2, in the low bits */
+    for (int i = 0; i < n; i++) t[i] = gs_fma8(x[i], log2e, shift); /* nearest integer to x / ln2, in the low bits */
     for (int i = 0; i < n; i++) {
         gs_v8f k = t[i] - shift;
-        x[i] = x[i] - k * 0.693145752f - k * 1.42860677e-6f; /* r = x - k ln2, ln2 split in two parts */
+        x[i] = gs_fma8(k, ln2_lo, gs_fma8(k, ln2_hi, x[i])); /* r = x - k ln2, ln2 split in two parts */
     }
-    for (int i = 0; i < n; i++) p[i] = 1.0f / 120 + x[i] * (1.0f / 720);
-    for (int i = 0; i < n; i++) p[i] = 1.0f / 24 + x[i] * p[i];
-    for (int i = 0; i < n; i++) p[i] = 1.0f / 6 + x[i] * p[i];
-    for (int i = 0; i < n; i++) p[i] = 0.5f + x[i] * p[i];
-    for (int i = 0; i < n; i++) p[i] = 1.0f + x[i] * p[i];
-    for (int i = 0; i < n; i++) p[i] = 1.0f + x[i] * p[i];
+    for (int i = 0; i < n; i++) p[i] = gs_fma8(x[i], zero + 1.0f / 720, zero + 1.0f / 120);
+    for (int i = 0; i < n; i++) p[i] = gs_fma8(x[i], p[i], zero + 1.0f / 24);
+    for (int i = 0; i < n; i++) p[i] = gs_fma8(x[i], p[i], zero + 1.0f / 6);
+    for (int i = 0; i < n; i++) p[i] = gs_fma8(x[i], p[i], zero + 0.5f);
+    for (int i = 0; i < n; i++) p[i] = gs_fma8(x[i], p[i], one);
+    for (int i = 0; i < n; i++) p[i] = gs_fma8(x[i], p[i], one);
     for (int i = 0; i < n; i++) /* max(0, v) keeps a NaN */
-        v[i] = (gs_v8f)_mm256_max_ps((__m256)zero, (__m256)v[i]) + (p[i] * (gs_v8f)((gs_v8i)t[i] << 23) - 1.0f);
+        v[i] = (gs_v8f)_mm256_max_ps((__m256)zero, (__m256)v[i]) + gs_fma8(p[i], (gs_v8f)((gs_v8i)t[i] << 23), -one);
 }
 
 static inline gs_v8f gs_elu8(gs_v8f v)
