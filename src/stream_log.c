@@ -90,6 +90,125 @@ int gs_log_close(gs_log *l, char *err, size_t errsz)
     return rc;
 }
 
+/* ---- reading a log without trusting it ----
+ * liblcm's reader (lcm_eventlog_read_next_event) allocates what an event's header says and
+ * reads into it unchecked: a data length of 2^31 - 1 overflows its allocation and writes
+ * through NULL. Logs are read here instead, in the format lcm-logger writes (lcm/eventlog.c):
+ * per event, the sync word 0xEDA1DA01, the event number and timestamp (int64), the channel
+ * and data lengths (int32), then the channel name and the data, all big-endian. An event
+ * is accepted when its sync word is there and its lengths fit in the file (channel 1 to
+ * GS_STREAM_CHANNEL_MAX - 1 bytes); anything else is skipped up to the next sync word and
+ * counted as one corrupt stretch; a last event cut short is counted as truncated. */
+#define LOG_SYNC 0xEDA1DA01u
+#define LOG_HEADER 28
+
+typedef struct {
+    FILE *f;
+    long long size, offset; /* bytes */
+    char channel[GS_STREAM_CHANNEL_MAX];
+    unsigned char *data;
+    size_t cap;
+    int32_t datalen;
+    long corrupt, truncated; /* stretches skipped, events cut short by the end of the file */
+} log_reader;
+
+static uint32_t be32(const unsigned char *b) { return (uint32_t)b[0] << 24 | (uint32_t)b[1] << 16 | (uint32_t)b[2] << 8 | b[3]; }
+
+static int reader_open(log_reader *r, const char *path)
+{
+    memset(r, 0, sizeof *r);
+    r->f = fopen(path, "rb");
+    if (!r->f || fseeko(r->f, 0, SEEK_END) != 0 || (r->size = ftello(r->f)) < 0 || fseeko(r->f, 0, SEEK_SET) != 0) {
+        if (r->f) fclose(r->f);
+        r->f = NULL;
+        return -1;
+    }
+    return 0;
+}
+
+static void reader_close(log_reader *r)
+{
+    if (r->f) fclose(r->f);
+    free(r->data);
+    memset(r, 0, sizeof *r);
+}
+
+/* The offset of the next sync word at or after `from`, or -1 at the end of the file. */
+static long long find_sync(log_reader *r, long long from)
+{
+    if (fseeko(r->f, from, SEEK_SET) != 0) return -1;
+    uint32_t w = 0;
+    long long pos = from;
+    int c, have = 0;
+    while ((c = getc(r->f)) != EOF) {
+        w = w << 8 | (uint32_t)c;
+        pos++;
+        if (++have >= 4 && w == LOG_SYNC) return pos - 4;
+    }
+    return -1;
+}
+
+/* The next well-formed event into r->channel, r->data and r->datalen: 1, or 0 at the end
+ * (corrupt stretches and a truncated tail skipped and counted), or -1 when reading fails. */
+static int reader_next(log_reader *r)
+{
+    while (r->offset < r->size) {
+        unsigned char h[LOG_HEADER];
+        long long at = r->offset;
+        if (r->size - at < LOG_HEADER) { r->truncated++; r->offset = r->size; return 0; }
+        if (fseeko(r->f, at, SEEK_SET) != 0 || fread(h, 1, LOG_HEADER, r->f) != LOG_HEADER) return -1;
+        int32_t chanlen = (int32_t)be32(h + 20), datalen = (int32_t)be32(h + 24);
+        int sync = be32(h) == LOG_SYNC;
+        int lengths = chanlen > 0 && chanlen < GS_STREAM_CHANNEL_MAX && datalen >= 0;
+        long long end = at + LOG_HEADER + (lengths ? (long long)chanlen + datalen : 0);
+        if (sync && lengths && end > r->size) {
+            long long next = find_sync(r, at + 4);
+            if (next < 0) { r->truncated++; r->offset = r->size; return 0; }
+            r->corrupt++; /* lengths that run past the next event */
+            r->offset = next;
+            continue;
+        }
+        if (!sync || !lengths) {
+            r->corrupt++;
+            long long next = find_sync(r, at + 1);
+            r->offset = next < 0 ? r->size : next;
+            continue;
+        }
+        if ((size_t)datalen + 1 > r->cap) {
+            unsigned char *grown = realloc(r->data, (size_t)datalen + 1);
+            if (!grown) return -1;
+            r->data = grown;
+            r->cap = (size_t)datalen + 1;
+        }
+        if (fread(r->channel, 1, (size_t)chanlen, r->f) != (size_t)chanlen ||
+            fread(r->data, 1, (size_t)datalen, r->f) != (size_t)datalen)
+            return -1;
+        r->channel[chanlen] = 0;
+        r->datalen = datalen;
+        r->offset = end;
+        return 1;
+    }
+    return 0;
+}
+
+int gs_log_check(const char *path, gs_log_check_result *res, char *err, size_t errsz)
+{
+    memset(res, 0, sizeof *res);
+    log_reader r;
+    errno = 0;
+    if (reader_open(&r, path)) {
+        set_err(err, errsz, "%s: cannot open the LCM log (%s)", path, errno ? strerror(errno) : "error");
+        return -1;
+    }
+    int k;
+    while ((k = reader_next(&r)) > 0) res->events++;
+    res->corrupt = r.corrupt;
+    res->truncated = r.truncated;
+    reader_close(&r);
+    if (k < 0) { set_err(err, errsz, "%s: read error after %ld events", path, res->events); return -1; }
+    return 0;
+}
+
 /* ---- replay ---- */
 
 /* The prefix of channel when it ends in one of our suffixes, else 0. */
@@ -170,25 +289,20 @@ int gs_replay_to_mot(const char *log_path, const char *mot_path, const gs_replay
         strcpy(res->prefix, opt->prefix);
     }
     errno = 0;
-    lcm_eventlog_t *log = lcm_eventlog_create(log_path, "r");
-    if (!log) {
+    log_reader log;
+    if (reader_open(&log, log_path)) {
         set_err(err, errsz, "%s: cannot open the LCM log (%s)", log_path, errno ? strerror(errno) : "error");
         return -1;
     }
     gs_msg model = { .kind = GS_MSG_FOREIGN };
     state_rows rows = { .ncoord = -1 };
-    int rc = -1;
-    lcm_eventlog_event_t *ev;
-    while ((ev = lcm_eventlog_read_next_event(log))) {
+    int rc = -1, got;
+    while ((got = reader_next(&log)) > 0) {
         res->events++;
-        char chan[GS_STREAM_CHANNEL_MAX];
-        if (ev->channellen <= 0 || ev->channellen >= (int32_t)sizeof chan) { lcm_eventlog_free_event(ev); continue; }
-        memcpy(chan, ev->channel, (size_t)ev->channellen);
-        chan[ev->channellen] = 0;
+        const char *chan = log.channel;
         if (!res->prefix[0]) channel_prefix(chan, res->prefix);
         gs_msg msg;
-        int kind = res->prefix[0] ? gs_msg_decode(res->prefix, chan, ev->data, ev->datalen, &msg, NULL) : 0;
-        lcm_eventlog_free_event(ev);
+        int kind = res->prefix[0] ? gs_msg_decode(res->prefix, chan, log.data, log.datalen, &msg, NULL) : 0;
         if (kind < 0) { res->malformed++; continue; }
         if (kind == GS_MSG_MODEL) {
             gs_msg_free(&model);
@@ -202,7 +316,10 @@ int gs_replay_to_mot(const char *log_path, const char *mot_path, const gs_replay
             if (rows.ncoord < 0 && st->env == res->env && st->episode == res->episode) rows.ncoord = st->ncoord;
             int mine = st->env == res->env && st->episode == res->episode && st->ncoord == rows.ncoord &&
                        isfinite(st->time) && (rows.nrow == 0 || st->time > rows.time[rows.nrow - 1]);
+            int finite = 1;
+            for (int c = 0; mine && c < st->ncoord; c++) finite &= isfinite(st->q[c]) != 0;
             if (!mine) res->other++;
+            else if (!finite) res->nonfinite++;
             else if (rows_push(&rows, st->time, st->q)) {
                 set_err(err, errsz, "%s: out of memory after %d states", log_path, rows.nrow);
                 gs_msg_free(&msg);
@@ -211,12 +328,19 @@ int gs_replay_to_mot(const char *log_path, const char *mot_path, const gs_replay
         }
         gs_msg_free(&msg);
     }
+    res->corrupt = log.corrupt;
+    res->truncated = log.truncated;
+    if (got < 0) {
+        set_err(err, errsz, "%s: read error after %ld events", log_path, res->events);
+        goto done;
+    }
     res->rows = rows.nrow;
     res->ncoord = rows.ncoord > 0 ? rows.ncoord : 0;
     if (rows.nrow == 0) {
-        set_err(err, errsz, "%s: no %s/SIM_STATE message%s to replay (%ld events read, %ld malformed)",
-                log_path, res->prefix[0] ? res->prefix : "PREFIX",
-                res->env >= 0 ? " of the chosen environment" : "", res->events, res->malformed);
+        set_err(err, errsz, "%s: no %s/SIM_STATE message%s to replay (%ld events read, %ld malformed, "
+                "%ld corrupt stretches skipped%s)", log_path, res->prefix[0] ? res->prefix : "PREFIX",
+                res->env >= 0 ? " of the chosen environment" : "", res->events, res->malformed, res->corrupt,
+                res->truncated ? ", the last event cut short" : "");
         goto done;
     }
     if (model.kind != GS_MSG_MODEL) {
@@ -231,7 +355,7 @@ int gs_replay_to_mot(const char *log_path, const char *mot_path, const gs_replay
     }
     rc = write_mot(mot_path, &model.u.model, &rows, err, errsz);
 done:
-    lcm_eventlog_destroy(log);
+    reader_close(&log);
     gs_msg_free(&model);
     free(rows.time);
     free(rows.q);

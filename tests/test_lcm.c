@@ -455,6 +455,91 @@ static double mot_error(const gs_table *t)
     return worst;
 }
 
+/* The bytes of a file, and a file of bytes. */
+static unsigned char *slurp(const char *path, long *n)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    *n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    unsigned char *b = malloc((size_t)*n + 1);
+    if (b && fread(b, 1, (size_t)*n, f) != (size_t)*n) { free(b); b = NULL; }
+    fclose(f);
+    return b;
+}
+
+static void spit(const char *path, const unsigned char *b, long n)
+{
+    FILE *f = fopen(path, "wb");
+    if (f) { fwrite(b, 1, (size_t)n, f); fclose(f); }
+}
+
+/* The offset of the event after the one at `at` (lcm-logger's format: 28-byte header). */
+static long next_event(const unsigned char *b, long at)
+{
+    long chan = (long)b[at + 20] << 24 | b[at + 21] << 16 | b[at + 22] << 8 | b[at + 23];
+    long data = (long)b[at + 24] << 24 | b[at + 25] << 16 | b[at + 26] << 8 | b[at + 27];
+    return at + 28 + chan + data;
+}
+
+/* A data length of 2^31 - 1 (liblcm's reader wrote through NULL on it), garbage between
+ * events, and a log cut mid-event: each is skipped and counted, and the states around it
+ * still replay; a replayed state with a NaN coordinate is left out of the .mot. */
+static void check_corrupted_logs(const char *good, const char *dir)
+{
+    long n;
+    unsigned char *b = slurp(good, &n);
+    CHECK(b != NULL, "read the log back");
+    if (!b) return;
+    char bad[160], mot[160], err[512];
+    snprintf(bad, sizeof bad, "%s/bad.lcm", dir);
+    snprintf(mot, sizeof mot, "%s/bad.mot", dir);
+    long e3 = next_event(b, next_event(b, next_event(b, 0))); /* the fourth event: a state */
+    gs_replay_result res;
+
+    unsigned char *huge = malloc((size_t)n);
+    memcpy(huge, b, (size_t)n);
+    huge[e3 + 24] = 0x7f; huge[e3 + 25] = huge[e3 + 26] = huge[e3 + 27] = 0xff;
+    spit(bad, huge, n);
+    CHECK(gs_replay_to_mot(bad, mot, NULL, &res, err, sizeof err) == 0, "huge data length: %s", err);
+    CHECK(res.corrupt == 1 && res.truncated == 0 && res.rows >= 200, "huge data length: corrupt %ld truncated %ld "
+          "rows %d", res.corrupt, res.truncated, res.rows);
+    gs_log_check_result chk;
+    CHECK(gs_log_check(bad, &chk, err, sizeof err) == 0 && chk.corrupt == 1, "gs_log_check finds it: %ld", chk.corrupt);
+    free(huge);
+
+    unsigned char *junk = malloc((size_t)n + 7);
+    memcpy(junk, b, (size_t)e3);
+    memcpy(junk + e3, "garbage", 7);
+    memcpy(junk + e3 + 7, b + e3, (size_t)(n - e3));
+    spit(bad, junk, n + 7);
+    CHECK(gs_replay_to_mot(bad, mot, NULL, &res, err, sizeof err) == 0 && res.corrupt == 1 && res.rows == 201,
+          "garbage between events: corrupt %ld rows %d (%s)", res.corrupt, res.rows, err);
+    free(junk);
+
+    spit(bad, b, n - 5);
+    CHECK(gs_replay_to_mot(bad, mot, NULL, &res, err, sizeof err) == 0 && res.truncated == 1 && res.corrupt == 0,
+          "cut mid-event: truncated %ld corrupt %ld (%s)", res.truncated, res.corrupt, err);
+    CHECK(gs_log_check(bad, &chk, err, sizeof err) == 0 && chk.truncated == 1, "gs_log_check: truncated %ld",
+          chk.truncated);
+    free(b);
+
+    gs_log *l = gs_log_create(bad, err, sizeof err);
+    unsigned char buf[4096];
+    int len = valid_packet(GS_MSG_MODEL, buf, sizeof buf);
+    gs_log_write(l, 1, PREFIX "/MODEL", buf, len);
+    double q[3] = { 0.1, 0.2, 0.3 }, qnan[3] = { 0.1, NAN, 0.3 }; /* valid_packet's model has 3 coordinates */
+    for (int k = 0; k < 3; k++) {
+        gaitsim_sim_state st = { .time = 0.01 * k, .env = 0, .ncoord = 3, .q = k == 1 ? qnan : q, .qdot = q };
+        len = gaitsim_sim_state_encode(buf, 0, sizeof buf, &st);
+        gs_log_write(l, 2 + k, PREFIX "/SIM_STATE", buf, len);
+    }
+    CHECK(gs_log_close(l, err, sizeof err) == 0, "%s", err);
+    CHECK(gs_replay_to_mot(bad, mot, NULL, &res, err, sizeof err) == 0 && res.rows == 2 && res.nonfinite == 1,
+          "NaN state left out: rows %d nonfinite %ld (%s)", res.rows, res.nonfinite, err);
+}
+
 TEST(log_and_replay_to_mot)
 {
     char dir[] = "/tmp/gaitsim_lcm_XXXXXX", logp[128], mot[128], err[512];
@@ -515,6 +600,8 @@ TEST(log_and_replay_to_mot)
     CHECK(tab && tab->nrow == 201 && tab->values[5 * 4 + 1] == 99 && fabs(tab->values[5 * 4] - 99 * 180 / M_PI) < 1e-9,
           "env 1 values");
     gs_table_free(tab);
+
+    check_corrupted_logs(logp, dir);
 
     /* Errors name the file and what is missing. */
     CHECK(gs_replay_to_mot("/nonexistent/x.lcm", mot, NULL, NULL, err, sizeof err) == -1 &&

@@ -291,9 +291,34 @@ static void channel_regex(char *out, size_t n, const char *prefix)
     snprintf(out + j, n - j, "/.*");
 }
 
+
+/* A file:// URL is read by liblcm's log reader, which trusts the lengths in the file (a
+ * corrupt one makes it write through NULL): the log is checked first and refused when it
+ * has anything but well-formed events. 0 when the URL is not a file or the log is sound. */
+static int check_file_url(const char *url)
+{
+    if (!url || strncmp(url, "file://", 7)) return 0;
+    char path[4096], err[512];
+    snprintf(path, sizeof path, "%s", url + 7);
+    path[strcspn(path, "?")] = 0;
+    gs_log_check_result r;
+    if (gs_log_check(path, &r, err, sizeof err)) {
+        fprintf(stderr, "gaitsim-monitor: %s\n", err);
+        return 1;
+    }
+    if (r.corrupt || r.truncated) {
+        fprintf(stderr, "gaitsim-monitor: %s: %ld well-formed events, %ld corrupt stretch%s%s: liblcm's reader cannot "
+                "read it safely (gaitsim-monitor --replay skips what is corrupt)\n", path, r.events, r.corrupt,
+                r.corrupt == 1 ? "" : "es", r.truncated ? " and a last event cut short" : "");
+        return 1;
+    }
+    return 0;
+}
+
 static int run_monitor(monitor *m)
 {
     char err[512], regex[2 * GS_STREAM_PREFIX_MAX + 4];
+    if (check_file_url(m->opt.url)) return 1;
     m->lcm = lcm_create(m->opt.url);
     if (!m->lcm) {
         fprintf(stderr, "gaitsim-monitor: cannot start LCM on %s (bad URL, or no network or "
@@ -367,8 +392,10 @@ static int replay(const options *o)
         return 1;
     }
     printf("%s: %d states of env %d episode %d (%d coordinates, prefix %s) written to %s; "
-           "%ld events read, %ld malformed, %ld other states skipped\n", o->replay, res.rows, res.env,
-           res.episode, res.ncoord, res.prefix, o->to, res.events, res.malformed, res.other);
+           "%ld events read, %ld malformed, %ld other states skipped, %ld non-finite states skipped, "
+           "%ld corrupt stretches skipped%s\n", o->replay, res.rows, res.env, res.episode, res.ncoord, res.prefix,
+           o->to, res.events, res.malformed, res.other, res.nonfinite, res.corrupt,
+           res.truncated ? ", the last event cut short" : "");
     return 0;
 }
 

@@ -89,7 +89,21 @@ typedef struct {
     long events;                       /* events read from the log */
     long malformed;                    /* events on the prefix that did not decode */
     long other;                        /* states of other envs, episodes or shapes */
+    long nonfinite;                    /* states of the episode with a NaN or infinite coordinate (skipped) */
+    long corrupt;                      /* stretches of the file that are not events (skipped) */
+    long truncated;                    /* 1 when the last event is cut short by the end of the file */
 } gs_replay_result;
+
+/* What gs_log_check found: well-formed events (sync word, lengths inside the file), corrupt
+ * stretches between them and a cut-short last event. */
+typedef struct {
+    long events, corrupt, truncated;
+} gs_log_check_result;
+
+/* Scans an LCM log (lcm-logger's format) without trusting its lengths. 0, or -1 with a
+ * message when it cannot be read. liblcm's own reader (file:// URLs, lcm-logplayer) must
+ * only be given a log with no corrupt stretch and no truncated event. */
+int gs_log_check(const char *path, gs_log_check_result *res, char *err, size_t errsz);
 
 /* Reads the LCM log at log_path and writes the coordinates of one environment's episode as
  * an OpenSim motion file (version=1, inDegrees=yes: rotational coordinates in degrees,
