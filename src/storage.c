@@ -124,6 +124,14 @@ int gs_table_column(const gs_table *t, const char *name)
     return count == 1 ? found : -1;
 }
 
+int gs_table_check_time(const gs_table *t, const char *path, double time, char *err, size_t errsz)
+{
+    if (t->nrow > 0 && time >= t->time[0] && time <= t->time[t->nrow - 1]) return 0;
+    set_err(err, errsz, "%s: time %g s is outside the file's span [%.10g, %.10g] s", path, time,
+            t->nrow > 0 ? t->time[0] : NAN, t->nrow > 0 ? t->time[t->nrow - 1] : NAN);
+    return -1;
+}
+
 double gs_table_interp(const gs_table *t, int c, double time)
 {
     int n = t->nrow;
@@ -149,6 +157,8 @@ typedef struct {
     char *line;   /* the current line, trailing newline and spaces removed */
     size_t cap;
     int lineno;   /* 1-based number of the current line */
+    long version, nrows, ncolumns; /* the header's, -1 when absent */
+    int nrows_line, ncolumns_line; /* and where they stand */
 } line_reader;
 
 /* Next line into r->line; 0 at end of file. */
@@ -179,6 +189,20 @@ static int is_header_key(const char *key)
     return 0;
 }
 
+/* A count of the header (version, nRows, nColumns): a whole number >= 0. */
+static int header_count(line_reader *r, const char *key, const char *value, long *out, char *err, size_t errsz)
+{
+    char *end;
+    errno = 0;
+    long v = strtol(value, &end, 10);
+    if (end == value || *end || errno || v < 0) {
+        set_err(err, errsz, "%s:%d: expected %s=<a whole number >= 0>, found %s=%s", r->path, r->lineno, key, key, value);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
 /* One header line (trimmed). Returns 0, or -1 with err set. */
 static int header_line(line_reader *r, char *s, gs_table *t, char *err, size_t errsz)
 {
@@ -186,6 +210,15 @@ static int header_line(line_reader *r, char *s, gs_table *t, char *err, size_t e
     if (!eq) return 0; /* free text */
     *eq = '\0';
     char *key = trim(s), *value = trim(eq + 1);
+    if (strcasecmp(key, "version") == 0) return header_count(r, "version", value, &r->version, err, errsz);
+    if (strcasecmp(key, "nRows") == 0) {
+        r->nrows_line = r->lineno;
+        return header_count(r, "nRows", value, &r->nrows, err, errsz);
+    }
+    if (strcasecmp(key, "nColumns") == 0) {
+        r->ncolumns_line = r->lineno;
+        return header_count(r, "nColumns", value, &r->ncolumns, err, errsz);
+    }
     if (strcasecmp(key, "inDegrees") == 0) {
         if (strcasecmp(value, "yes") == 0) t->in_degrees = 1;
         else if (strcasecmp(value, "no") == 0) t->in_degrees = 0;
@@ -195,6 +228,32 @@ static int header_line(line_reader *r, char *s, gs_table *t, char *err, size_t e
             return -1;
         }
     }
+    return 0;
+}
+
+/* The coordinate a label names for gs_table_column: a label without '/', or a path
+ * ending in /value (its coordinate's name); NULL for other labels (/forceset/x/activation). */
+static const char *coordinate_of(const char *label, size_t *len)
+{
+    size_t n = strlen(label);
+    if (strchr(label, '/') && (n < 6 || strcmp(label + n - 6, "/value"))) return NULL;
+    return short_name(label, len);
+}
+
+/* Two columns with one label, or naming one coordinate, would leave gs_table_column to
+ * pick one or none: an error naming both columns (counted as in the file, time = 1). */
+static int check_duplicates(line_reader *r, const gs_table *t, char *err, size_t errsz)
+{
+    for (int a = 0; a < t->ncol; a++)
+        for (int b = a + 1; b < t->ncol; b++) {
+            size_t la, lb;
+            const char *ca = coordinate_of(t->labels[a], &la), *cb = coordinate_of(t->labels[b], &lb);
+            int same = !strcmp(t->labels[a], t->labels[b]) || (ca && cb && la == lb && !strncmp(ca, cb, la));
+            if (!same) continue;
+            set_err(err, errsz, "%s:%d: columns %d (%s) and %d (%s) name the same %s", r->path, r->lineno, a + 2,
+                    t->labels[a], b + 2, t->labels[b], strcmp(t->labels[a], t->labels[b]) ? "coordinate" : "label");
+            return -1;
+        }
     return 0;
 }
 
@@ -227,7 +286,7 @@ static int read_labels(line_reader *r, gs_table *t, char *err, size_t errsz)
     memmove(labels, labels + 1, (size_t)(n - 1) * sizeof *labels);
     t->labels = labels;
     t->ncol = n - 1;
-    return 0;
+    return check_duplicates(r, t, err, errsz);
 oom:
     for (int i = 0; i < n; i++) free(labels[i]);
     free(labels);
@@ -254,6 +313,11 @@ static int read_row(line_reader *r, gs_table *t, int row, char *err, size_t errs
                         r->path, r->lineno, k + 1, k == 0 ? "time" : t->labels[k - 1], tok);
                 return -1;
             }
+            if (!isfinite(v)) {
+                set_err(err, errsz, "%s:%d: row %d, column %d (%s): expected a finite number, found '%s'",
+                        r->path, r->lineno, row + 1, k + 1, k == 0 ? "time" : t->labels[k - 1], tok);
+                return -1;
+            }
             if (k == 0) t->time[row] = v;
             else t->values[(size_t)row * t->ncol + (k - 1)] = v;
         }
@@ -265,10 +329,6 @@ static int read_row(line_reader *r, gs_table *t, int row, char *err, size_t errs
         return -1;
     }
     double time = t->time[row];
-    if (!isfinite(time)) {
-        set_err(err, errsz, "%s:%d: expected a finite time, found %g", r->path, r->lineno, time);
-        return -1;
-    }
     if (row > 0 && time < t->time[row - 1]) {
         set_err(err, errsz, "%s:%d: expected time >= %.17g (the previous row's), found %.17g",
                 r->path, r->lineno, t->time[row - 1], time);
@@ -287,6 +347,25 @@ static int grow_rows(gs_table *t, int *cap)
     if (!values) return -1;
     t->values = values;
     *cap = c;
+    return 0;
+}
+
+/* The header's nRows and nColumns (time included) against the data. OpenSim's own
+ * TimeSeriesTable files (version >= 3) may carry a stale nColumns, which its reader
+ * ignores (opensim-core's Moco coordinates.sto says 40 over 32 columns): there only nRows
+ * is checked. */
+static int check_counts(line_reader *r, const gs_table *t, char *err, size_t errsz)
+{
+    if (r->nrows >= 0 && r->nrows != t->nrow) {
+        set_err(err, errsz, "%s:%d: the header says nRows=%ld, the file has %d row%s of numbers", r->path,
+                r->nrows_line, r->nrows, t->nrow, t->nrow == 1 ? "" : "s");
+        return -1;
+    }
+    if (r->ncolumns >= 0 && r->ncolumns != t->ncol + 1 && r->version < 3) {
+        set_err(err, errsz, "%s:%d: the header says nColumns=%ld, the labels name %d columns (time included)",
+                r->path, r->ncolumns_line, r->ncolumns, t->ncol + 1);
+        return -1;
+    }
     return 0;
 }
 
@@ -358,12 +437,12 @@ static int read_body(line_reader *r, gs_table *t, char *err, size_t errsz)
                 r->path, r->lineno + 1);
         return -1;
     }
-    return 0;
+    return check_counts(r, t, err, errsz);
 }
 
 gs_table *gs_storage_read(const char *path, char *err, size_t errsz)
 {
-    line_reader r = {.path = path};
+    line_reader r = {.path = path, .version = -1, .nrows = -1, .ncolumns = -1};
     r.f = fopen(path, "r");
     if (!r.f) {
         set_err(err, errsz, "%s: cannot open: %s", path, strerror(errno));

@@ -278,7 +278,18 @@ TEST(malformed_files_name_file_and_line)
     check_malformed("word.mot", HEAD "0\t1\t2\n\n0.01\tabc\t2\n", 10, "number in column 2 (a)");
     check_malformed("half.mot", HEAD "0\t1\t2x\n", 8, "'2x'");
     check_malformed("backwards.mot", HEAD "0.1\t1\t2\n0.05\t1\t2\n", 9, "expected time >=");
-    check_malformed("nantime.mot", HEAD "nan\t1\t2\n", 8, "finite time");
+    check_malformed("nantime.mot", HEAD "nan\t1\t2\n", 8, "row 1, column 1 (time): expected a finite number");
+    check_malformed("nanvalue.mot", HEAD "0\t1\t2\n0.01\t1\tnan\n", 9,
+                    "row 2, column 3 (b): expected a finite number, found 'nan'");
+    check_malformed("infvalue.mot", HEAD "0\t-inf\t2\n0.01\t1\t2\n", 8, "row 1, column 2 (a)");
+    check_malformed("nrows.mot", HEAD "0\t1\t2\n", 3, "nRows=2, the file has 1 row");
+    check_malformed("ncolumns.mot", "Coordinates\nversion=1\nnRows=1\nnColumns=4\nendheader\ntime\ta\tb\n0\t1\t2\n",
+                    4, "nColumns=4, the labels name 3 columns");
+    check_malformed("badcount.mot", "Coordinates\nnRows=two\nendheader\ntime\ta\n0\t1\n", 2, "nRows=two");
+    check_malformed("duplicate.mot", "Coordinates\nendheader\ntime\ta\tb\ta\n0\t1\t2\t3\n", 3,
+                    "columns 2 (a) and 4 (a) name the same label");
+    check_malformed("samecoord.mot", "Coordinates\nendheader\ntime\t/jointset/j/q/value\tq\n0\t1\t2\n", 3,
+                    "name the same coordinate");
     check_malformed("degrees.mot", "Coordinates\nversion=1\ninDegrees=maybe\nendheader\ntime\ta\n0\t1\n", 3,
                     "inDegrees=yes or inDegrees=no");
 
@@ -290,18 +301,21 @@ TEST(malformed_files_name_file_and_line)
 TEST(lenient_where_opensim_is)
 {
     char err[512] = "";
-    /* nRows wrong, nColumns wrong, extra keys, space-separated labels, CRLF, blank lines,
-     * NaN values (OpenSim writes NaN for missing data) */
+    /* nColumns wrong in a version 3 file, extra keys, space-separated labels, CRLF, blank
+     * lines, paths that are not coordinates sharing a last component */
     const char *path = write_text("lenient.mot",
-                                  "inDegrees=yes\r\nnRows=7\r\nnColumns=9\r\nDataType=double\r\n"
-                                  "some comment\r\nendheader\r\n\r\ntime a b\r\n"
-                                  "0 1 2\r\n\r\n0.5   NaN\t-2e-3   \r\n");
+                                  "inDegrees=yes\r\nversion=3\r\nnRows=2\r\nnColumns=9\r\nDataType=double\r\n"
+                                  "some comment\r\nendheader\r\n\r\ntime /forceset/m1/activation /forceset/m2/activation\r\n"
+                                  "0 1 2\r\n\r\n0.5   7\t-2e-3   \r\n");
     gs_table *t = gs_storage_read(path, err, sizeof err);
     CHECK(t != NULL, "%s", err);
     if (!t) return;
     CHECK(t->nrow == 2 && t->ncol == 2 && t->in_degrees == 1, "%d x %d deg %d", t->nrow, t->ncol, t->in_degrees);
-    CHECK(strcmp(t->labels[1], "b") == 0, "label %s", t->labels[1]);
-    CHECK(t->values[2] != t->values[2], "NaN read");
+    CHECK(strcmp(t->labels[1], "/forceset/m2/activation") == 0, "label %s", t->labels[1]);
+    CHECK(t->values[2] == 7, "value read");
+    CHECK(gs_table_check_time(t, path, 0.25, err, sizeof err) == 0, "0.25 s is inside");
+    CHECK(gs_table_check_time(t, path, 0.6, err, sizeof err) == -1 && strstr(err, "outside the file's span"),
+          "0.6 s is outside: %s", err);
     CHECK_NEAR(t->values[3], -2e-3, 0, "exponent");
     CHECK_NEAR(t->time[1], 0.5, 0, "time");
     gs_table_free(t);

@@ -124,9 +124,8 @@ static int read_pose(const gs_model *m, const char *path, double t, int have_tim
     gs_table *tab = gs_storage_read(path, err, sizeof err);
     if (!tab) { fprintf(stderr, "gaitsim-info: %s\n", err); return -1; }
     if (!have_time) t = tab->time[0];
-    if (t < tab->time[0] || t > tab->time[tab->nrow - 1]) {
-        fprintf(stderr, "gaitsim-info: %s: time %g is outside the file's span [%g, %g]\n", path, t, tab->time[0],
-                tab->time[tab->nrow - 1]);
+    if (gs_table_check_time(tab, path, t, err, sizeof err)) {
+        fprintf(stderr, "gaitsim-info: %s\n", err);
         gs_table_free(tab);
         return -1;
     }

@@ -235,6 +235,12 @@ int main(int argc, char **argv)
         }
         gs_table *t = gs_storage_read(path, err, sizeof err);
         if (!t) { fprintf(stderr, PROG ": --init: %s\n", err); return 1; }
+        if (!sep) at = t->time[0];
+        if (gs_table_check_time(t, path, at, err, sizeof err)) {
+            fprintf(stderr, PROG ": --init: %s\n", err);
+            gs_table_free(t);
+            return 1;
+        }
         state_from_table(m, t, at, q, qd);
         gs_table_free(t);
     }

@@ -10,11 +10,14 @@
  *     time<TAB>label1<TAB>...     column labels, tab-separated (space-separated when the
  *     0.0<TAB>1.0<TAB>...         line has no tab), then one row of numbers per line
  *
- * Lenient as OpenSim is: nRows and nColumns are not trusted (coordinates.sto says
- * nColumns=40 but has 32 columns), unknown header lines are ignored, labels may be
- * paths like /jointset/hip_r/hip_flexion_r/value. Strict where it matters: a missing
- * endheader, a row with the wrong number of values, something that is not a number,
- * decreasing time, a file without rows: each is an error "file:line: what was expected".
+ * Lenient as OpenSim is: unknown header lines are ignored, labels may be paths like
+ * /jointset/hip_r/hip_flexion_r/value, and the nColumns of a version >= 3 file (OpenSim's
+ * TimeSeriesTable, whose reader ignores it: coordinates.sto says 40 over 32 columns) is
+ * not checked. Strict where it matters: a missing endheader, nRows or nColumns that
+ * disagree with the data, two columns with one label or naming one coordinate, a row with
+ * the wrong number of values, something that is not a number, a NaN or infinite value,
+ * decreasing time, a file without rows: each is an error "file:line: what was expected",
+ * with the row and column for a value.
  *
  * The inDegrees flag is kept as read (no when absent); the file does not say which
  * columns are angles (that is the model's knowledge), so callers convert the
@@ -51,6 +54,10 @@ int gs_table_column(const gs_table *t, const char *name);
 /* Column c at time t, linearly interpolated between the rows around t; the first or
  * last row's value outside the time span. */
 double gs_table_interp(const gs_table *t, int c, double time);
+
+/* 0 when time lies within t's span [first, last row]; else -1 and "path: time ... is
+ * outside the file's span [a, b] s" in err. Every tool checks a time in a file this way. */
+int gs_table_check_time(const gs_table *t, const char *path, double time, char *err, size_t errsz);
 
 /* Reads an OpenSim Storage file. Returns NULL and writes "path:line: what was
  * expected" into err (errsz bytes) on failure. */
