@@ -3,6 +3,7 @@
 #include "gaitsim/atomic_file.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -347,6 +348,85 @@ static int read_head(const char *path, unsigned char **data, rbuf *b, gs_ppo_con
     return 0;
 }
 
+/* ---- non-finite numbers ----
+ * A checkpoint whose CRCs hold may still carry a NaN or an infinity (a diverged run saved
+ * it): every number is checked before it is used, and the first bad one is named. */
+
+/* Where parameter i of the stored block [policy network | log_std | value network] lies. */
+static void param_name(const gs_mlp_arch *pa, int act, const gs_mlp_arch *va, size_t i, char *out, size_t n)
+{
+    size_t npi = gs_mlp_param_count(pa);
+    const gs_mlp_arch *a = pa;
+    const char *net = "policy";
+    if (i >= npi && i < npi + (size_t)act) { snprintf(out, n, "log_std %zu", i - npi); return; }
+    if (i >= npi) { i -= npi + (size_t)act; a = va; net = "value"; }
+    for (int l = 0; l < a->n_layers; l++) {
+        size_t nw = (size_t)a->sizes[l + 1] * a->sizes[l], nb = (size_t)a->sizes[l + 1];
+        if (i < nw) { snprintf(out, n, "%s network layer %d weight %zu", net, l + 1, i); return; }
+        if (i < nw + nb) { snprintf(out, n, "%s network layer %d bias %zu", net, l + 1, i - nw); return; }
+        i -= nw + nb;
+    }
+    snprintf(out, n, "parameter %zu", i);
+}
+
+/* The index of the first non-finite float or double of a block, or -1. */
+static long first_nonfinite_f32(const unsigned char *at, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        float v;
+        memcpy(&v, at + i * sizeof v, sizeof v);
+        if (!isfinite(v)) return (long)i;
+    }
+    return -1;
+}
+
+static long first_nonfinite_f64(const unsigned char *at, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        double v;
+        memcpy(&v, at + i * sizeof v, sizeof v);
+        if (!isfinite(v)) return (long)i;
+    }
+    return -1;
+}
+
+/* Checks the normaliser (count, mean and m2 at mean_at, clip) and `blocks` copies of the
+ * parameter block at params_at (1: the parameters; 3: with Adam's two moments). 0, or -1
+ * with "path: <what> is not finite" in err. */
+static int check_finite(const char *path, const unsigned char *d, double count, size_t mean_at, int nn, float clip,
+                        size_t params_at, const gs_mlp_arch *pa, int act, const gs_mlp_arch *va, int blocks,
+                        char *err, size_t errsz)
+{
+    static const char *const block_names[3] = {"", "Adam first moment of ", "Adam second moment of "};
+    if (!isfinite(count) || count < 0) {
+        snprintf(err, errsz, "%s: the observation normaliser's sample count is %g: expected a finite count >= 0 "
+                 "(the checkpoint is refused)", path, count);
+        return -1;
+    }
+    if (!isfinite(clip)) {
+        snprintf(err, errsz, "%s: the observation normaliser's clip is %g: expected a finite number (the checkpoint "
+                 "is refused)", path, clip);
+        return -1;
+    }
+    long bad = first_nonfinite_f64(d + mean_at, 2 * (size_t)nn);
+    if (bad >= 0) {
+        snprintf(err, errsz, "%s: the observation normaliser's %s of observation %ld is not finite (the checkpoint "
+                 "is refused)", path, bad < nn ? "mean" : "variance sum", bad % nn);
+        return -1;
+    }
+    size_t want = gs_mlp_param_count(pa) + (size_t)act + gs_mlp_param_count(va);
+    for (int k = 0; k < blocks; k++) {
+        bad = first_nonfinite_f32(d + params_at + (size_t)k * want * sizeof(float), want);
+        if (bad < 0) continue;
+        char name[96];
+        param_name(pa, act, va, (size_t)bad, name, sizeof name);
+        snprintf(err, errsz, "%s: %s%s is not finite (NaN or infinite: a diverged run?); the checkpoint is refused",
+                 path, block_names[k], name);
+        return -1;
+    }
+    return 0;
+}
+
 int gs_checkpoint_load(gs_ppo *p, const char *path, char *err, size_t errsz)
 {
     unsigned char *d;
@@ -410,6 +490,7 @@ int gs_checkpoint_load(gs_ppo *p, const char *path, char *err, size_t errsz)
         snprintf(err, errsz, "%s: corrupted: payload of %zu bytes does not match its fields", path, b.len);
         goto out;
     }
+    if (check_finite(path, b.data, count, mean_at, nn, nclip, params_at, &pa, act, &va, 3, err, errsz)) goto out;
     /* everything checked: commit (the trainer keeps its own configuration; create it from
      * gs_checkpoint_read_config to resume exactly) */
     p->update = update;
@@ -506,6 +587,7 @@ int gs_checkpoint_load_policy(const char *path, const char *expect_task, int exp
         snprintf(err, errsz, "%s: corrupted: payload of %zu bytes does not match its fields", path, b.len);
         goto out;
     }
+    if (check_finite(path, b.data, count, mean_at, nn, nclip, params_at, &pa, act, &va, 1, err, errsz)) goto out;
     snprintf(out->task, sizeof out->task, "%s", cfg.env);
     out->obs_size = obs;
     out->action_size = act;

@@ -138,6 +138,25 @@ TEST(damaged_and_mismatched_files_are_refused_with_the_reason)
     char err[400];
     const char *good = path_in_dir("good.ckpt"), *bad = path_in_dir("bad.ckpt");
     CHECK(gs_checkpoint_save(p, good, err, sizeof err) == 0, "save: %s", err);
+    /* Valid checksums over a NaN weight and an infinite Adam moment: refused by name. */
+    const char *nan_path = path_in_dir("nan.ckpt");
+    float w = p->agent.params[3];
+    p->agent.params[3] = NAN;
+    CHECK(gs_checkpoint_save(p, nan_path, err, sizeof err) == 0, "save: %s", err);
+    CHECK(try_load(&c, nan_path, err, sizeof err) == -1 && strstr(err, "policy network layer 1 weight 3 is not finite"),
+          "NaN weight, training load: \"%s\"", err);
+    printf("  %-20s -> %s\n", "NaN weight", err);
+    gs_policy_checkpoint pc;
+    CHECK(gs_checkpoint_load_policy(nan_path, NULL, 0, 0, &pc, err, sizeof err) == -1 &&
+          strstr(err, "policy network layer 1 weight 3"), "NaN weight, policy load: \"%s\"", err);
+    p->agent.params[3] = w;
+    p->agent.adam_v[0] = INFINITY;
+    CHECK(gs_checkpoint_save(p, nan_path, err, sizeof err) == 0, "save: %s", err);
+    CHECK(try_load(&c, nan_path, err, sizeof err) == -1 && strstr(err, "Adam second moment of policy network"),
+          "infinite Adam moment: \"%s\"", err);
+    CHECK(gs_checkpoint_load_policy(nan_path, NULL, 0, 0, &pc, err, sizeof err) == 0,
+          "evaluation does not read the Adam moments: \"%s\"", err);
+    gs_policy_checkpoint_free(&pc);
     gs_ppo_destroy(p);
     long n;
     unsigned char *d = slurp(good, &n);

@@ -2,6 +2,7 @@
  * as a .mot (radians), the tool's JSON body origins, muscle-tendon lengths, moment arms and
  * equilibrium tendon forces (--activation) agree with tests/oracle/; and bad input fails
  * with a message. */
+#include "gaitsim/json.h"
 #include "gs_test.h"
 #include "oracle_csv.h"
 
@@ -134,13 +135,36 @@ TEST(info_summary_and_errors)
     out = run(TOOL " " MODEL " --pose tests/gs_test.h --muscles 2>&1", &st);
     CHECK(out && st != 0 && strstr(out, "tests/gs_test.h:"), "a bad pose file fails with file:line: %s", out);
     free(out);
+    out = run(TOOL " " MODEL " --pose data/walk_fullbody92.mot --time 9 2>&1", &st);
+    CHECK(out && st != 0 && strstr(out, "time 9 s is outside the file's span"), "a time outside the file: %s", out);
+    free(out);
+    out = run(TOOL " " MODEL " --scale 1e308 1e308 2>&1", &st);
+    CHECK(out && st != 0 && strstr(out, "must be in"), "absurd scale factors are refused: %s", out);
+    free(out);
     out = run(TOOL " " MODEL " --bogus 2>&1", &st);
     CHECK(out && st != 0 && strstr(out, "--bogus"), "an unknown flag is named: %s", out);
     free(out);
 }
 
+/* JSON has no NaN or infinity: they print as null, and the writer says it did. */
+TEST(json_numbers_are_null_when_not_finite)
+{
+    char buf[128] = "";
+    FILE *f = fmemopen(buf, sizeof buf, "w");
+    CHECK(f != NULL, "fmemopen");
+    if (!f) return;
+    int nulls = gs_json_number(f, "%.3g", 1.5);
+    fputc(' ', f);
+    nulls += gs_json_number(f, "%.3g", NAN);
+    fputc(' ', f);
+    nulls += gs_json_number(f, "%.3g", -INFINITY);
+    fclose(f);
+    CHECK(!strcmp(buf, "1.5 null null") && nulls == 2, "wrote \"%s\", %d nulls", buf, nulls);
+}
+
 int main(void)
 {
+    RUN(json_numbers_are_null_when_not_finite);
     RUN(info_at_oracle_poses_matches_opensim);
     RUN(info_summary_and_errors);
     return TEST_SUMMARY();

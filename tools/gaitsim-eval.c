@@ -14,6 +14,7 @@
 #include "gaitsim/atomic_file.h"
 #include "gaitsim/checkpoint.h"
 #include "gaitsim/eval.h"
+#include "gaitsim/json.h"
 #include "gaitsim/stats.h"
 #include "gaitsim/stream.h"
 #include "gaitsim/svg.h"
@@ -409,23 +410,7 @@ static void report_text(FILE *out, const char *source, const survival_table *t,
     }
 }
 
-static void json_string(FILE *out, const char *s)
-{
-    fputc('"', out);
-    for (const unsigned char *c = (const unsigned char *)s; *c; c++) {
-        if (*c == '"' || *c == '\\') fprintf(out, "\\%c", *c);
-        else if (*c < 0x20) fprintf(out, "\\u%04x", *c);
-        else fputc(*c, out);
-    }
-    fputc('"', out);
-}
-
-/* JSON has no NaN or infinity: those print as null (none arise from valid counts). */
-static void json_number(FILE *out, double x)
-{
-    if (x == x && x - x == 0.0) fprintf(out, "%.17g", x);
-    else fputs("null", out);
-}
+static void json_number(FILE *out, double x) { gs_json_number(out, "%.17g", x); }
 
 static void json_chi2(FILE *out, const gs_chi2_result *c)
 {
@@ -443,7 +428,7 @@ static void report_json(FILE *out, const survival_table *t, const survival_tests
     fputs(",\n \"per_condition\": {", out);
     for (int j = 0; j < t->ncond; j++) {
         fputs(j ? ",\n   " : "\n   ", out);
-        json_string(out, t->cond[j]);
+        gs_json_string(out, t->cond[j]);
         fputs(": ", out);
         json_chi2(out, &r->per_condition[j]);
     }
@@ -451,9 +436,9 @@ static void report_json(FILE *out, const survival_table *t, const survival_tests
     for (int k = 0; k < r->npairs; k++) {
         const gs_pairwise_result *q = &r->pairwise[k];
         fputs(k ? ",\n   {\"a\": " : "\n   {\"a\": ", out);
-        json_string(out, t->ctrl[q->a]);
+        gs_json_string(out, t->ctrl[q->a]);
         fputs(", \"b\": ", out);
-        json_string(out, t->ctrl[q->b]);
+        gs_json_string(out, t->ctrl[q->b]);
         fputs(", \"chi2\": ", out);
         json_number(out, q->chi2);
         fputs(", \"p\": ", out);
@@ -681,8 +666,7 @@ static void json_curve(FILE *f, const double *y)
     fputc('[', f);
     for (int p = 0; p < GS_CYCLE_POINTS; p++) {
         if (p) fputs(", ", f);
-        if (y[p] == y[p] && !isinf(y[p])) fprintf(f, "%.6g", y[p]);
-        else fputs("null", f);
+        gs_json_number(f, "%.6g", y[p]);
     }
     fputc(']', f);
 }
@@ -789,11 +773,11 @@ static int write_summary_json(const run_state *S, const gs_eval_cell *cells, con
     FILE *f = open_memstream(&buf, &len);
     if (!f) return -1;
     fputs("{\"scenario\": ", f);
-    json_string(f, gs_scenario_name(o->scenario));
+    gs_json_string(f, gs_scenario_name(o->scenario));
     fputs(", \"model\": ", f);
-    json_string(f, o->model_path);
+    gs_json_string(f, o->model_path);
     fputs(", \"reference\": ", f);
-    json_string(f, o->ref_path);
+    gs_json_string(f, o->ref_path);
     fprintf(f, ", \"trials\": %d, \"duration_s\": %.17g, \"seed\": %llu, \"stiffness_every\": %d,\n \"action\": \"%s\","
             " \"condition_kind\": \"%s\", \"conditions\": [",
             o->trials, o->duration, (unsigned long long)o->seed, o->stiffness_every,
@@ -803,9 +787,9 @@ static int write_summary_json(const run_state *S, const gs_eval_cell *cells, con
     fputs("],\n \"controllers\": [", f);
     for (int c = 0; c < o->nctrl; c++) {
         fputs(c ? ",\n  {\"name\": " : "\n  {\"name\": ", f);
-        json_string(f, o->ctrl[c].name);
+        gs_json_string(f, o->ctrl[c].name);
         fputs(", \"checkpoint\": ", f);
-        json_string(f, o->ctrl[c].path);
+        gs_json_string(f, o->ctrl[c].path);
         fprintf(f, ", \"update\": %ld, \"samples\": %ld,\n   \"pooled\": ", o->ctrl[c].pol.update, o->ctrl[c].pol.samples);
         json_cell(f, m, r0, &pooled[c]);
         fputs(",\n   \"per_condition\": {", f);

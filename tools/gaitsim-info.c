@@ -10,6 +10,7 @@
  * at activation A in static equilibrium with zero speeds (as OpenSim's equilibrateMuscles):
  * its tendon force, and the joint stiffness of every rotational coordinate (the paper's
  * Methods, gaitsim/stiffness.h). Errors go to stderr, exit 1. */
+#include "gaitsim/json.h"
 #include "gaitsim/kinematics.h"
 #include "gaitsim/muscle.h"
 #include "gaitsim/stiffness.h"
@@ -26,15 +27,21 @@ static void usage(FILE *f)
                "                    [--scale HEIGHT_M MASS_KG]\n");
 }
 
-static void json_str(const char *s)
+static void json_str(const char *s) { gs_json_string(stdout, s); }
+
+/* Numbers that are not finite print as null; their count goes into "null_values". */
+static int json_nulls;
+
+static void json_num(double x) { json_nulls += gs_json_number(stdout, "%.12g", x); }
+
+static void json_vec3(const double v[3])
 {
-    putchar('"');
-    for (; *s; s++) {
-        if (*s == '"' || *s == '\\') printf("\\%c", *s);
-        else if ((unsigned char)*s < 0x20) printf("\\u%04x", *s);
-        else putchar(*s);
+    putchar('[');
+    for (int i = 0; i < 3; i++) {
+        if (i) printf(", ");
+        json_num(v[i]);
     }
-    putchar('"');
+    putchar(']');
 }
 
 static void json_names(const char *key, int n, const char *(*name)(const gs_model *, int), const gs_model *m, int last)
@@ -195,13 +202,16 @@ static void print_pose(const gs_model *m, gs_kin *k, int muscles, int json, cons
                     printf("  stiffness %-20s %10.3f N m/rad\n", m->coords[c].name, eq->stiffness[c]);
         return;
     }
-    printf("{\n  \"mass\": %.10g,\n  \"com\": [%.12g, %.12g, %.12g],\n  \"bodies\": [\n", m->total_mass, com[0], com[1],
-           com[2]);
+    json_nulls = 0;
+    printf("{\n  \"mass\": %.10g,\n  \"com\": ", m->total_mass);
+    json_vec3(com);
+    printf(",\n  \"bodies\": [\n");
     for (int b = 0; b < m->nbody; b++) {
         printf("    {\"name\": ");
         json_str(m->bodies[b].name);
-        printf(", \"origin\": [%.12g, %.12g, %.12g]}%s\n", k->body[b].p[0], k->body[b].p[1], k->body[b].p[2],
-               b + 1 < m->nbody ? "," : "");
+        printf(", \"origin\": ");
+        json_vec3(k->body[b].p);
+        printf("}%s\n", b + 1 < m->nbody ? "," : "");
     }
     printf("  ]");
     if (muscles) {
@@ -209,15 +219,22 @@ static void print_pose(const gs_model *m, gs_kin *k, int muscles, int json, cons
         for (int i = 0; i < m->nmuscle; i++) {
             printf("    {\"name\": ");
             json_str(m->muscles[i].name);
-            printf(", \"mtu_length\": %.12g, ", k->mtu_length[i]);
-            if (eq) printf("\"tendon_force\": %.12g, ", eq->force[i]);
+            printf(", \"mtu_length\": ");
+            json_num(k->mtu_length[i]);
+            printf(", ");
+            if (eq) {
+                printf("\"tendon_force\": ");
+                json_num(eq->force[i]);
+                printf(", ");
+            }
             printf("\"moment_arms\": {");
             int first = 1;
             for (int c = 0; c < m->ncoord; c++) {
                 if (m->coords[c].motion != GS_COORD_ROTATIONAL || m->coords[c].locked) continue;
                 printf("%s", first ? "" : ", ");
                 json_str(m->coords[c].name);
-                printf(": %.12g", k->moment_arm[(size_t)i * m->ncoord + c]);
+                printf(": ");
+                json_num(k->moment_arm[(size_t)i * m->ncoord + c]);
                 first = 0;
             }
             printf("}}%s\n", i + 1 < m->nmuscle ? "," : "");
@@ -231,11 +248,15 @@ static void print_pose(const gs_model *m, gs_kin *k, int muscles, int json, cons
             if (m->coords[c].motion != GS_COORD_ROTATIONAL || m->coords[c].locked) continue;
             printf("%s", first ? "" : ", ");
             json_str(m->coords[c].name);
-            printf(": %.12g", eq->stiffness[c]);
+            printf(": ");
+            json_num(eq->stiffness[c]);
             first = 0;
         }
         printf("}");
     }
+    if (json_nulls)
+        printf(",\n  \"null_values\": %d,\n  \"null_reason\": \"NaN or infinite at this pose (a muscle whose "
+               "equilibrium does not exist, a singular moment arm): written as null\"", json_nulls);
     printf("\n}\n");
 }
 

@@ -20,6 +20,7 @@
  * pelvis_height (final, m), non_foot_contact (any body other than a foot touched the
  * ground during the run), non_finite (the state went non-finite or exploded, which
  * ends the run early but cleanly), status. Exit status 1 on bad arguments or files. */
+#include "gaitsim/json.h"
 #include "gaitsim/kinematics.h"
 #include "gaitsim/model.h"
 #include "gaitsim/msk.h"
@@ -359,11 +360,13 @@ int main(int argc, char **argv)
         gs_table_free(states);
     }
     double rtf = wall > 0.0 ? sim_time / wall : 0.0;
-    if (json)
-        printf("{\"sim_time\": %.6f, \"wall_time\": %.6f, \"realtime_factor\": %.3f, \"pelvis_height\": %.6f, "
-               "\"non_foot_contact\": %s, \"non_finite\": %s, \"status\": \"%s\"}\n",
-               sim_time, wall, rtf, pelvis.p[1], non_foot ? "true" : "false",
+    if (json) {
+        printf("{\"sim_time\": %.6f, \"wall_time\": %.6f, \"realtime_factor\": %.3f, \"pelvis_height\": ",
+               sim_time, wall, rtf);
+        gs_json_number(stdout, "%.6f", pelvis.p[1]); /* null when the run went non-finite: "status" says so */
+        printf(", \"non_foot_contact\": %s, \"non_finite\": %s, \"status\": \"%s\"}\n", non_foot ? "true" : "false",
                status != GS_SIM_OK ? "true" : "false", status_name);
+    }
     else
         printf("%s on %s: %.3f s simulated in %.3f s (%.1fx real time), pelvis height %.3f m, "
                "non-foot contact: %s, status: %s\n", m->name, terrain_spec, sim_time, wall, rtf, pelvis.p[1],
