@@ -4,6 +4,7 @@
 #   make run      the main job on the shipped defaults
 #   make bench    benchmarks (figures, not pass/fail)
 #   make deps     install the Debian packages gaitsim needs (apt-get when root)
+#   make check-sanitize  every test built with -fsanitize=address,undefined (build-sanitize/)
 # Each public target first runs `make deps`, then builds in a sub-make so that
 # pkg-config is asked only once the packages are there.
 
@@ -47,7 +48,7 @@ LCM_H     := $(LCM_C:.c=.h)
 LIB_OBJ   += $(LCM_C:$(BUILD)/gen/%.c=$(BUILD)/obj/gen_%.o)
 BENCH_LDLIBS := -lopenblas
 
-.PHONY: all deps test run bench clean build-all build-tests build-bench
+.PHONY: all deps test run bench clean build-all build-tests build-bench check-sanitize
 .DEFAULT_GOAL := all
 
 all: deps
@@ -59,6 +60,13 @@ deps:
 test: deps
 	@$(MAKE) --no-print-directory build-all build-tests
 	@sh scripts/run_tests.sh $(TESTS)
+
+# The whole suite built with AddressSanitizer and UndefinedBehaviorSanitizer (LeakSanitizer
+# on) in build-sanitize/, at -O1; docs/reliability.md has its figures.
+SAN_BUILD := build-sanitize
+check-sanitize: deps
+	@$(MAKE) --no-print-directory BUILD=$(SAN_BUILD) OPT=-O1 SANITIZE=address,undefined build-all build-tests
+	@sh scripts/check_sanitize.sh $(TESTS:$(BUILD)/%=build/%)
 
 run: deps
 	@$(MAKE) --no-print-directory build-all
@@ -85,9 +93,11 @@ $(BUILD)/gen/gaitsim_%.c $(BUILD)/gen/gaitsim_%.h: lcm/%.lcm
 	@mkdir -p $(@D)
 	lcm-gen -c --c-cpath $(BUILD)/gen --c-hpath $(BUILD)/gen $<
 
+# lcm-gen's code memcpy()s empty arrays from and to NULL (undefined in C, harmless in
+# glibc): UBSan's nonnull check is off for the generated files only.
 $(BUILD)/obj/gen_%.o: $(BUILD)/gen/%.c | $(LCM_H)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -Wno-unused-parameter -c $< -o $@
+	$(CC) $(CFLAGS) $(if $(SANITIZE),-fno-sanitize=nonnull-attribute) -Wno-unused-parameter -c $< -o $@
 
 $(BUILD)/%: tools/%.c $(LIB)
 	@mkdir -p $(@D)
@@ -107,6 +117,6 @@ $(BUILD)/bench/%: bench/%.c $(LIB)
 	$(CC) $(CFLAGS) $< -o $@ $(LIB) $(LDLIBS) $(BENCH_LDLIBS)
 
 clean:
-	rm -rf $(BUILD)
+	rm -rf $(BUILD) $(SAN_BUILD)
 
 -include $(wildcard $(BUILD)/obj/*.d $(BUILD)/*.d $(BUILD)/tests/*.d $(BUILD)/bench/*.d)

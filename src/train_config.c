@@ -347,7 +347,7 @@ int gs_train_resolve(const gs_train_conf *c, gs_train_settings *s, char *err, si
         char why[256];
         if (strlen(e->value) >= sizeof s->gait.terrain || gs_terrain_parse(&t, e->value, 0, why, sizeof why) < 0)
             return bad(e, err, errsz, "a terrain (flat, see docs/simulation.md)");
-        snprintf(s->gait.terrain, sizeof s->gait.terrain, "%s", e->value);
+        memcpy(s->gait.terrain, e->value, strlen(e->value) + 1); /* its length checked above */
     }
     if ((e = find_entry(c, "threads")) && to_int(e, 1, 256, &s->threads, err, errsz)) return -1;
     if ((e = find_entry(c, "checkpoint_every")) && to_int(e, 1, INT_MAX, &s->checkpoint_every, err, errsz))

@@ -252,7 +252,7 @@ static int json_has_non_number(const char *s)
 }
 
 /* Runs argv (NULL-terminated) with stdout to out_path and stderr to err_path, under an
- * address-space limit of 8 GiB; the outcome. */
+ * address-space limit of 8 GiB (none under make check-sanitize); the outcome. */
 static int run_tool(char *const argv[], const char *out_path, const char *err_path, int json, double *seconds)
 {
     struct timespec t0, t1;
@@ -264,7 +264,7 @@ static int run_tool(char *const argv[], const char *out_path, const char *err_pa
         dup2(o, 1);
         dup2(e, 2);
         struct rlimit as = {8ull << 30, 8ull << 30};
-        setrlimit(RLIMIT_AS, &as);
+        if (!getenv("ASAN_OPTIONS")) setrlimit(RLIMIT_AS, &as); /* AddressSanitizer reserves terabytes */
         execv(argv[0], argv);
         _exit(127);
     }
@@ -436,14 +436,18 @@ static int make_log(const char *path)
     unsigned char buf[4096];
     char *names[3] = {"hip", "knee", "ankle"};
     int8_t rot[3] = {1, 1, 1};
+    double none[1] = {0}, *rows[1] = {none};
+    /* lcm-gen's encoders memcpy from every array, so empty ones still point somewhere */
     gaitsim_model_description md = {.model_name = "m", .model_path = "", .ncoord = 3, .coord_name = names,
-                                    .coord_rotational = rot, .nmuscle = 0, .nbody = 0, .nfoot = 0, .ncontact = 0,
-                                    .nreward = 0};
+                                    .coord_rotational = rot, .muscle_name = names, .body_name = names,
+                                    .contact_name = names, .reward_name = names, .foot_name = names};
     int len = gaitsim_model_description_encode(buf, 0, sizeof buf, &md);
     gs_log_write(l, 1, "GAITSIM/MODEL", buf, len);
     for (int k = 0; k < 20; k++) {
         double q[3] = {0.01 * k, -0.02 * k, 0.03 * k};
-        gaitsim_sim_state st = {.time = 0.01 * k, .env = 0, .episode = 0, .ncoord = 3, .q = q, .qdot = q};
+        gaitsim_sim_state st = {.time = 0.01 * k, .env = 0, .episode = 0, .ncoord = 3, .q = q, .qdot = q,
+                                .excitation = none, .activation = none, .fiber_length = none, .tendon_force = none,
+                                .grf = rows, .cop = rows, .contact = rot};
         len = gaitsim_sim_state_encode(buf, 0, sizeof buf, &st);
         gs_log_write(l, 2 + k, "GAITSIM/SIM_STATE", buf, len);
     }
@@ -470,7 +474,11 @@ static void fuzz_format(int fi)
         snprintf(e_path, sizeof e_path, "%s/stderr", dir);
         build_argv(&f->tools[t], in, out, argv, store);
         int o = run_tool(argv, o_path, e_path, f->tools[t].json, &s);
-        CHECK(o == CLEAN_RUN, "%s: the base file gives \"%s\" with %s", f->name, outcome_names[o], f->tools[t].name);
+        bytes e = o == CLEAN_RUN ? (bytes){0} : slurp(e_path);
+        if (e.b) e.b[e.n] = 0;
+        CHECK(o == CLEAN_RUN, "%s: the base file gives \"%s\" with %s: %s", f->name, outcome_names[o], f->tools[t].name,
+              e.b ? (const char *)e.b : "");
+        free(e.b);
     }
     gs_rng r;
     gs_rng_seed(&r, seed, (uint64_t)fi);

@@ -218,11 +218,19 @@ int main(int argc, char **argv)
         fprintf(stderr, PROG ": --terrain: %s\n", err);
         return 1;
     }
+    /* everything allocated from here on is freed at done:, on success or failure */
+    int rc = 1;
+    double *q = NULL, *qd = NULL, *u = NULL, *target = NULL;
+    excitation_source xs = {0};
+    gs_msk *ms = NULL;
+    gs_sim *s = NULL;
+    gs_table *traj = NULL, *states = NULL;
     gs_model *m = gs_model_load(model_path, NULL, err, sizeof err);
-    if (!m) { fprintf(stderr, PROG ": %s\n", err); return 1; }
+    if (!m) { fprintf(stderr, PROG ": %s\n", err); goto done; }
     int n = m->ncoord;
-    double *q = calloc((size_t)n + 1, sizeof *q), *qd = calloc((size_t)n + 1, sizeof *qd);
-    if (!q || !qd) { fprintf(stderr, PROG ": out of memory\n"); return 1; }
+    q = calloc((size_t)n + 1, sizeof *q);
+    qd = calloc((size_t)n + 1, sizeof *qd);
+    if (!q || !qd) { fprintf(stderr, PROG ": out of memory\n"); goto done; }
     gs_model_default_q(m, q);
     for (int c = 0; c < n; c++) qd[c] = m->coords[c].default_speed;
     if (init) {
@@ -232,41 +240,40 @@ int main(int argc, char **argv)
         char *sep = strrchr(path, '@');
         if (sep) {
             *sep = '\0';
-            if (parse_number("--init time", sep + 1, -1e9, 1e9, &at)) return 1;
+            if (parse_number("--init time", sep + 1, -1e9, 1e9, &at)) goto done;
         }
         gs_table *t = gs_storage_read(path, err, sizeof err);
-        if (!t) { fprintf(stderr, PROG ": --init: %s\n", err); return 1; }
+        if (!t) { fprintf(stderr, PROG ": --init: %s\n", err); goto done; }
         if (!sep) at = t->time[0];
         if (gs_table_check_time(t, path, at, err, sizeof err)) {
             fprintf(stderr, PROG ": --init: %s\n", err);
             gs_table_free(t);
-            return 1;
+            goto done;
         }
         state_from_table(m, t, at, q, qd);
         gs_table_free(t);
     }
     if (!opt.fix_pelvis) lift_onto_ground(m, &terrain, q);
 
-    excitation_source xs;
-    gs_msk *ms = NULL;
-    gs_sim *s = NULL;
-    double *u = calloc((size_t)m->nmuscle + 1, sizeof *u), *target = calloc((size_t)m->nactuator + 1, sizeof *target);
+    u = calloc((size_t)m->nmuscle + 1, sizeof *u);
+    target = calloc((size_t)m->nactuator + 1, sizeof *target);
+    if (!u || !target) { fprintf(stderr, PROG ": out of memory\n"); goto done; }
     if (excitation) {
-        if (excitation_open(m, excitation, &xs, err, sizeof err)) { fprintf(stderr, PROG ": %s\n", err); return 1; }
+        if (excitation_open(m, excitation, &xs, err, sizeof err)) { fprintf(stderr, PROG ": %s\n", err); goto done; }
         gs_msk_options mo;
         gs_msk_default_options(&mo);
         mo.sim = opt;
         ms = gs_msk_create(m, &terrain, &mo, err, sizeof err);
-        if (!ms) { fprintf(stderr, PROG ": %s\n", err); return 1; }
+        if (!ms) { fprintf(stderr, PROG ": %s\n", err); goto done; }
         s = gs_msk_sim(ms);
         excitation_at(m, &xs, 0.0, u);
         gs_msk_reset(ms, q, qd, u); /* activations start at the first excitations */
         for (int a = 0; a < m->nactuator; a++) target[a] = q[m->actuators[a].coord];
-        if (pd_spec && parse_pd_targets(m, pd_spec, target)) return 1;
+        if (pd_spec && parse_pd_targets(m, pd_spec, target)) goto done;
         gs_msk_set_pd_targets(ms, target);
     } else {
         s = gs_sim_create(m, &terrain, &opt, err, sizeof err);
-        if (!s) { fprintf(stderr, PROG ": %s\n", err); return 1; }
+        if (!s) { fprintf(stderr, PROG ": %s\n", err); goto done; }
         gs_sim_reset(s, q, qd);
     }
     gs_sim_status status = gs_sim_status_now(s);
@@ -274,16 +281,16 @@ int main(int argc, char **argv)
 
     long steps = lround(duration / opt.dt), every = lround(OUT_PERIOD / opt.dt);
     if (every < 1) every = 1;
-    gs_table *traj = out ? gs_table_alloc((int)(steps / every + 1), n) : NULL;
-    if (out && !traj) { fprintf(stderr, PROG ": out of memory\n"); return 1; }
+    traj = out ? gs_table_alloc((int)(steps / every + 1), n) : NULL;
+    if (out && !traj) { fprintf(stderr, PROG ": out of memory\n"); goto done; }
     int stiff[6], nstiff = 0;
     for (int k = 0; k < 6; k++)
         if (gs_model_coord(m, STIFFNESS_COORDS[k]) >= 0) stiff[nstiff++] = gs_model_coord(m, STIFFNESS_COORDS[k]);
     int nstate_col = 3 * m->nmuscle + nstiff;
-    gs_table *states = out_states ? gs_table_alloc((int)(steps / every + 1), nstate_col) : NULL;
-    if (out_states && !states) { fprintf(stderr, PROG ": out of memory\n"); return 1; }
+    states = out_states ? gs_table_alloc((int)(steps / every + 1), nstate_col) : NULL;
+    if (out_states && !states) { fprintf(stderr, PROG ": out of memory\n"); goto done; }
     gs_stream *lcm = gs_stream_open_flags(&lcm_flags, lcm_err, sizeof lcm_err);
-    if (lcm_flags.enabled && !lcm && lcm_flags.required) { fprintf(stderr, PROG ": %s\n", lcm_err); return 1; }
+    if (lcm_flags.enabled && !lcm && lcm_flags.required) { fprintf(stderr, PROG ": %s\n", lcm_err); goto done; }
     gs_stream_describe_sim(lcm, m, 0, NULL);
     gs_stream_episode_start(lcm, 0, 0);
     gs_stream_publish_sim(lcm, 0, 0, m, s, ms, u); /* the state at t = 0, as --out's first row */
@@ -331,14 +338,13 @@ int main(int argc, char **argv)
     gs_stream_episode_end(lcm, 0, 0, sim_time, status == GS_SIM_OK && mstatus == GS_MSK_OK);
     gs_stream_close(lcm);
 
-    int rc = 0;
+    rc = 0;
     if (traj) {
         traj->nrow = rows;
         traj->in_degrees = 0;
         gs_table_set_name(traj, "Coordinates");
         for (int c = 0; c < n; c++) gs_table_set_label(traj, c, m->coords[c].name);
         if (gs_storage_write(out, traj, 10, err, sizeof err)) { fprintf(stderr, PROG ": %s\n", err); rc = 1; }
-        gs_table_free(traj);
     }
     if (states) {
         states->nrow = rows;
@@ -357,7 +363,6 @@ int main(int argc, char **argv)
             gs_table_set_label(states, 3 * m->nmuscle + j, label);
         }
         if (gs_storage_write(out_states, states, 10, err, sizeof err)) { fprintf(stderr, PROG ": %s\n", err); rc = 1; }
-        gs_table_free(states);
     }
     double rtf = wall > 0.0 ? sim_time / wall : 0.0;
     if (json) {
@@ -371,8 +376,12 @@ int main(int argc, char **argv)
         printf("%s on %s: %.3f s simulated in %.3f s (%.1fx real time), pelvis height %.3f m, "
                "non-foot contact: %s, status: %s\n", m->name, terrain_spec, sim_time, wall, rtf, pelvis.p[1],
                non_foot ? "yes" : "no", status_name);
+done:
+    gs_table_free(traj);
+    gs_table_free(states);
     if (ms) gs_msk_free(ms); else gs_sim_free(s);
-    if (excitation) { gs_table_free(xs.table); free(xs.column); }
+    gs_table_free(xs.table);
+    free(xs.column);
     gs_model_free(m);
     free(q);
     free(qd);
