@@ -311,7 +311,7 @@ typedef struct {
     const char *name, *ext;
     const char *base; /* the valid file mutants come from */
     mutation_kind kind;
-    tool_cmd tools[3];
+    tool_cmd tools[4];
 } format;
 
 static long counts[8][NOUTCOME];
@@ -347,14 +347,20 @@ static void keep_failure(const char *in, const char *ext, char *const argv[], in
     printf("\n");
 }
 
+/* A new output path for each run: gaitsim-train refuses a folder that holds a run. */
+static void fresh_out(char *out, size_t n)
+{
+    static long nrun;
+    snprintf(out, n, "%s/out_%ld", dir, nrun++);
+}
+
 /* Runs every tool of format f on `in`; returns the number of failures. */
 static int run_format_tools(int fi, const format *f, const char *in, const char *what)
 {
     int failures = 0;
-    for (int t = 0; t < 3 && f->tools[t].name; t++) {
+    for (int t = 0; t < 4 && f->tools[t].name; t++) {
         char store[24][512], *argv[24], out[128], stdout_path[128], stderr_path[128];
-        static long nrun;
-        snprintf(out, sizeof out, "%s/out_%ld", dir, nrun++); /* fresh: gaitsim-train refuses an existing run */
+        fresh_out(out, sizeof out);
         snprintf(stdout_path, sizeof stdout_path, "%s/stdout", dir);
         snprintf(stderr_path, sizeof stderr_path, "%s/stderr", dir);
         build_argv(&f->tools[t], in, out, argv, store);
@@ -376,7 +382,9 @@ static format formats[] = {
         {"sim", {"build/gaitsim-sim", "@IN", "--duration", "0.05", "--excitation", "0.1", "--json", NULL}, 1},
         {"eval", {"build/gaitsim-eval", "--model", "@IN", "--policy", "STD=" POLICY, "--scenario", "flat", "--trials",
                   "1", "--duration", "0.05", "--threads", "1", "--reference", "data/walk_planar18.mot", "--out",
-                  "@OUT", NULL}, 0}}},
+                  "@OUT", NULL}, 0},
+        {"train", {"build/gaitsim-train", "--model", "@IN", "--reference", "data/walk_planar18.mot", "--out", "@OUT",
+                   "--envs", "2", "--steps-per-env", "4", "--updates", "1", NULL}, 0}}},
     {"mot", ".mot", "data/walk_planar18.mot", TEXT, {
         {"info", {"build/gaitsim-info", MODEL, "--pose", "@IN", "--time", "0.5", "--muscles", "--activation", "0.2",
                   "--json", NULL}, 1},
@@ -467,9 +475,9 @@ static void fuzz_format(int fi)
     snprintf(in, sizeof in, "%s/in%s", dir, f->ext);
     spit(in, &base);
     /* The base file must run cleanly, or the mutants test nothing. */
-    for (int t = 0; t < 3 && f->tools[t].name; t++) {
+    for (int t = 0; t < 4 && f->tools[t].name; t++) {
         char store[24][512], *argv[24], out[128], o_path[128], e_path[128];
-        snprintf(out, sizeof out, "%s/base_out", dir);
+        fresh_out(out, sizeof out);
         snprintf(o_path, sizeof o_path, "%s/stdout", dir);
         snprintf(e_path, sizeof e_path, "%s/stderr", dir);
         build_argv(&f->tools[t], in, out, argv, store);
