@@ -52,6 +52,19 @@ static csv_table *csv_read(const char *path)
     return t;
 }
 
+static void csv_free(csv_table *t)
+{
+    if (!t) return;
+    for (int r = 0; r < t->nrow; r++) {
+        for (int c = 0; c < t->ncol; c++) free(t->cell[r][c]);
+        free(t->cell[r]);
+    }
+    for (int c = 0; c < t->ncol; c++) free(t->head[c]);
+    free(t->head);
+    free(t->cell);
+    free(t);
+}
+
 static int csv_col(const csv_table *t, const char *name)
 {
     for (int i = 0; i < t->ncol; i++)

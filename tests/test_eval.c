@@ -483,6 +483,14 @@ static int read_csv(const char *path, csv *c)
     return 0;
 }
 
+static void csv_free(csv *c)
+{
+    for (int j = 0; j < c->ncol && j < 64; j++) free(c->header[j]);
+    for (int r = 0; r < c->nrow && r < 64; r++)
+        for (int j = 0; j < c->ncol && j < 64; j++) free(c->cell[r][j]);
+    memset(c, 0, sizeof *c);
+}
+
 static int csv_col(const csv *c, const char *name)
 {
     for (int j = 0; j < c->ncol; j++)
@@ -526,7 +534,10 @@ TEST(tiny_run_writes_summary_and_trials)
         jr = csv_col(&c, "r_track"), jmu = csv_col(&c, "fall_mu"), jrms = csv_col(&c, "rms_deg_knee_angle_r");
     CHECK(jc >= 0 && jk >= 0 && js >= 0 && jf >= 0 && jcause >= 0 && jseed >= 0 && jr >= 0 && jmu >= 0 && jrms >= 0,
           "columns present");
-    if (jc < 0 || jk < 0 || js < 0 || jf < 0 || jcause < 0 || jseed < 0 || jr < 0 || jmu < 0 || jrms < 0) return;
+    if (jc < 0 || jk < 0 || js < 0 || jf < 0 || jcause < 0 || jseed < 0 || jr < 0 || jmu < 0 || jrms < 0) {
+        csv_free(&c);
+        return;
+    }
     int survived[2][2] = {{0}};
     for (int i = 0; i < c.nrow; i++) {
         int s = atoi(c.cell[i][js]), ci = strcmp(c.cell[i][jc], "B") == 0, ki = strcmp(c.cell[i][jk], "0.35") == 0;
@@ -596,6 +607,7 @@ TEST(tiny_run_writes_summary_and_trials)
     if (mot && sto) CHECK(mot->nrow == sto->nrow && mot->nrow > 10, "%d rows", mot->nrow);
     gs_table_free(mot);
     gs_table_free(sto);
+    csv_free(&c);
 }
 
 TEST(trials_do_not_depend_on_the_thread_count)
@@ -669,6 +681,7 @@ TEST(tiny_run_streams_events_and_the_table_over_lcm)
     int survived = 0;
     if (read_csv(TMP "/run_lcm/trials.csv", &c) == 0)
         for (int i = 0; i < c.nrow; i++) survived += atoi(c.cell[i][csv_col(&c, "survived")]);
+    csv_free(&c);
     printf("  streamed: %d end events, %d tables; last table %d done, %d survived\n", ends, tables, last_done,
            last_survived);
     CHECK(ends == 8 && tables == 8, "one end event and one table per trial (%d, %d)", ends, tables);

@@ -114,6 +114,9 @@ TEST(info_at_oracle_poses_matches_opensim)
     CHECK(worst_len < 1e-6, "MTU lengths within 1e-6 m");
     CHECK(worst_r < 1e-5, "moment arms within 1e-5 m");
     CHECK(forces > 400 && worst_force <= 1.0, "tendon forces within 1 %% or 1 N");
+    csv_free(poses);
+    csv_free(bodies);
+    csv_free(mus);
 }
 
 TEST(info_summary_and_errors)

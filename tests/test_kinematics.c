@@ -96,6 +96,9 @@ TEST(body_origins_and_com_match_opensim)
         free(q);
         gs_kin_free(k);
         gs_model_free(m);
+        csv_free(poses);
+        csv_free(bodies);
+        csv_free(com);
     }
 }
 
@@ -143,6 +146,8 @@ TEST(muscle_lengths_and_moment_arms_match_opensim)
         free(q);
         gs_kin_free(k);
         gs_model_free(m);
+        csv_free(poses);
+        csv_free(mus);
     }
 }
 
