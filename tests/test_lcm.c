@@ -740,6 +740,24 @@ static int publish_run(const char *url, const char *prefix)
     return failed != 0;
 }
 
+/* A log liblcm's reader would write through NULL on (a data length of 2^31 - 1) is refused
+ * before liblcm sees it when given as a file:// URL, and replays with the event skipped. */
+TEST(corrupt_log_is_refused_before_liblcm_reads_it)
+{
+    CHECK(access("build/gaitsim-monitor", X_OK) == 0, "build/gaitsim-monitor missing: build it (make)");
+    const char *cmds[2] = {
+        "build/gaitsim-monitor --lcm 'file://tests/fuzz/replay_data_length_2e31.lcm?speed=0' --plain --duration 2 2>&1",
+        "build/gaitsim-monitor --replay tests/fuzz/replay_data_length_2e31.lcm --to /tmp/gaitsim_never.mot 2>&1"};
+    const char *expect[2] = {"liblcm's reader cannot read it safely", "the last event cut short"};
+    for (int k = 0; k < 2; k++) {
+        FILE *p = popen(cmds[k], "r");
+        char out[1024] = "";
+        if (p) out[fread(out, 1, sizeof out - 1, p)] = 0;
+        int st = p ? pclose(p) : -1;
+        CHECK(WIFEXITED(st) && WEXITSTATUS(st) == 1 && strstr(out, expect[k]), "%s: status %d: %s", cmds[k], st, out);
+    }
+}
+
 TEST(udp_multicast_in_network_namespace)
 {
     char dir[] = "/tmp/gaitsim_netns_XXXXXX", cmd[512], path[256], err[512];
@@ -851,6 +869,7 @@ int main(int argc, char **argv)
     RUN(open_failures_are_clear);
     RUN(flags);
     RUN(request_url_is_the_port_above);
+    RUN(corrupt_log_is_refused_before_liblcm_reads_it);
     RUN(udp_multicast_in_network_namespace);
     return TEST_SUMMARY();
 }

@@ -80,6 +80,13 @@ TEST(bad_arguments_fail_with_a_message)
     CHECK(system(TOOL " models/planar18.osim --out-states /tmp/x.sto > /dev/null 2>&1") != 0, "states need muscles");
     CHECK(system(TOOL " models/fullbody92.osim --excitation 0.1 --pd-target knee_angle_r=0.2 > /dev/null 2>&1") != 0,
           "a PD target on a coordinate without an actuator");
+    /* --init at a time the file does not cover: refused as gaitsim-info refuses it */
+    FILE *p = popen(TOOL " models/planar18.osim --init data/walk_planar18.mot@5 --duration 0.01 2>&1", "r");
+    char out[512] = "";
+    if (p) out[fread(out, 1, sizeof out - 1, p)] = 0;
+    int st = p ? pclose(p) : -1;
+    CHECK(st != 0 && strstr(out, "data/walk_planar18.mot: time 5 s is outside the file's span [0, 1.1445] s"),
+          "--init outside the file: %s", out);
 }
 
 int main(void)
