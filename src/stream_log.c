@@ -97,8 +97,9 @@ int gs_log_close(gs_log *l, char *err, size_t errsz)
  * per event, the sync word 0xEDA1DA01, the event number and timestamp (int64), the channel
  * and data lengths (int32), then the channel name and the data, all big-endian. An event
  * is accepted when its sync word is there and its lengths fit in the file (channel 1 to
- * GS_STREAM_CHANNEL_MAX - 1 bytes); anything else is skipped up to the next sync word and
- * counted as one corrupt stretch; a last event cut short is counted as truncated. */
+ * GS_STREAM_CHANNEL_MAX - 1 = 95 bytes; LCM's own limit is 63); anything else is skipped
+ * up to the next sync word and counted as one corrupt stretch; a last event cut short is
+ * counted as truncated. */
 #define LOG_SYNC 0xEDA1DA01u
 #define LOG_HEADER 28
 
