@@ -48,7 +48,7 @@ LCM_H     := $(LCM_C:.c=.h)
 LIB_OBJ   += $(LCM_C:$(BUILD)/gen/%.c=$(BUILD)/obj/gen_%.o)
 BENCH_LDLIBS := -lopenblas
 
-.PHONY: all deps test run bench clean build-all build-tests build-bench check-sanitize
+.PHONY: all deps test run bench clean build-all build-tests build-bench check-sanitize run-sanitized
 .DEFAULT_GOAL := all
 
 all: deps
@@ -62,10 +62,15 @@ test: deps
 	@sh scripts/run_tests.sh $(TESTS)
 
 # The whole suite built with AddressSanitizer and UndefinedBehaviorSanitizer (LeakSanitizer
-# on) in build-sanitize/, at -O1; docs/reliability.md has its figures.
+# on) in build-sanitize/, at -O1; docs/reliability.md has its figures. The test list is
+# the sanitized build's own (run-sanitized runs inside the sub-make); MPI=0: an MPI
+# library's own allocations are not gaitsim's to check.
 SAN_BUILD := build-sanitize
 check-sanitize: deps
-	@$(MAKE) --no-print-directory BUILD=$(SAN_BUILD) OPT=-O1 SANITIZE=address,undefined build-all build-tests
+	@$(MAKE) --no-print-directory BUILD=$(SAN_BUILD) OPT=-O1 SANITIZE=address,undefined MPI=0 \
+	    build-all build-tests run-sanitized
+
+run-sanitized:
 	@sh scripts/check_sanitize.sh $(TESTS:$(BUILD)/%=build/%)
 
 run: deps
