@@ -6,6 +6,7 @@
 #   make deps     install the Debian packages gaitsim needs (apt-get when root)
 #   MPI=0         build without MPI, best in its own BUILD=dir (default: with Open MPI when
 #                 pkg-config finds ompi-c; the tools then also run under mpirun, docs/cluster.md)
+#   make check-sanitize  every test built with -fsanitize=address,undefined (build-sanitize/)
 # Each public target first runs `make deps`, then builds in a sub-make so that
 # pkg-config is asked only once the packages are there.
 
@@ -23,7 +24,12 @@ MPI_CFLAGS := $(if $(filter 1,$(MPI)),$(shell pkg-config --cflags ompi-c 2>/dev/
 MPI_LIBS   := $(if $(filter 1,$(MPI)),$(shell pkg-config --libs ompi-c 2>/dev/null))
 
 WARN    := -Wall -Wextra -Wshadow -Wno-unused-parameter $(if $(WERROR),-Werror)
-CFLAGS  ?= -O2 -g
+# OPT: any of -O0 to -O3 (results are the same bits at each, docs/reliability.md);
+# SANITIZE: e.g. address,undefined (make check-sanitize builds with it in build-sanitize/).
+OPT      ?= -O2
+SANITIZE ?=
+CFLAGS  ?= -g
+CFLAGS  += $(OPT) $(if $(SANITIZE),-fsanitize=$(SANITIZE) -fno-omit-frame-pointer -fno-sanitize-recover=all)
 CFLAGS  += -std=c11 -D_GNU_SOURCE -march=native -fno-math-errno -pthread -MMD -MP $(WARN) \
            -Iinclude -I$(BUILD)/gen $(shell pkg-config --cflags $(PKGS) 2>/dev/null) $(MPI_CFLAGS)
 LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) $(SUNDIALS_LIBS) $(MPI_LIBS) -lm -lpthread
@@ -34,6 +40,10 @@ TOOL_SRC  := $(wildcard tools/*.c)
 TOOLS     := $(TOOL_SRC:tools/%.c=$(BUILD)/%)
 TEST_SRC  := $(filter-out $(if $(filter 1,$(MPI)),,tests/test_mpi.c),$(wildcard tests/test_*.c))
 TESTS     := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+# test_nn_gemm again with the product and activation code built at -O0 and -O3 (the rest of
+# the library as built): its thread-count checks must hold at every level, not only -O2.
+NN_LEVEL_TESTS := $(BUILD)/tests/test_nn_gemm_O0 $(BUILD)/tests/test_nn_gemm_O3
+TESTS     += $(NN_LEVEL_TESTS)
 BENCH_SRC := $(wildcard bench/bench_*.c)
 BENCHES   := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIB       := $(BUILD)/libgaitsim.a
@@ -46,7 +56,7 @@ LCM_H     := $(LCM_C:.c=.h)
 LIB_OBJ   += $(LCM_C:$(BUILD)/gen/%.c=$(BUILD)/obj/gen_%.o)
 BENCH_LDLIBS := -lopenblas
 
-.PHONY: all deps test run bench clean build-all build-tests build-bench
+.PHONY: all deps test run bench clean build-all build-tests build-bench check-sanitize run-sanitized
 .DEFAULT_GOAL := all
 
 all: deps
@@ -58,6 +68,18 @@ deps:
 test: deps
 	@$(MAKE) --no-print-directory build-all build-tests
 	@sh scripts/run_tests.sh $(TESTS)
+
+# The whole suite built with AddressSanitizer and UndefinedBehaviorSanitizer (LeakSanitizer
+# on) in build-sanitize/, at -O1; docs/reliability.md has its figures. The test list is
+# the sanitized build's own (run-sanitized runs inside the sub-make); MPI=0: an MPI
+# library's own allocations are not gaitsim's to check.
+SAN_BUILD := build-sanitize
+check-sanitize: deps
+	@$(MAKE) --no-print-directory BUILD=$(SAN_BUILD) OPT=-O1 SANITIZE=address,undefined MPI=0 \
+	    build-all build-tests run-sanitized
+
+run-sanitized:
+	@sh scripts/check_sanitize.sh $(TESTS:$(BUILD)/%=build/%)
 
 run: deps
 	@$(MAKE) --no-print-directory build-all
@@ -85,9 +107,11 @@ $(BUILD)/gen/gaitsim_%.c $(BUILD)/gen/gaitsim_%.h: lcm/%.lcm
 	@mkdir -p $(@D)
 	lcm-gen -c --c-cpath $(BUILD)/gen --c-hpath $(BUILD)/gen $<
 
+# lcm-gen's code memcpy()s empty arrays from and to NULL (undefined in C, harmless in
+# glibc): UBSan's nonnull check is off for the generated files only.
 $(BUILD)/obj/gen_%.o: $(BUILD)/gen/%.c | $(LCM_H)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -Wno-unused-parameter -c $< -o $@
+	$(CC) $(CFLAGS) $(if $(SANITIZE),-fno-sanitize=nonnull-attribute) -Wno-unused-parameter -c $< -o $@
 
 $(BUILD)/%: tools/%.c $(LIB)
 	@mkdir -p $(@D)
@@ -97,11 +121,16 @@ $(BUILD)/tests/%: tests/%.c tests/gs_test.h $(LIB)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $< -o $@ $(LIB) $(LDLIBS)
 
+$(NN_LEVEL_TESTS): $(BUILD)/tests/test_nn_gemm_%: tests/test_nn_gemm.c src/nn_gemm.c src/nn_mlp.c src/nn_simd.h \
+                   tests/gs_test.h $(LIB)
+	@mkdir -p $(@D)
+	$(CC) $(filter-out $(OPT) -MMD -MP,$(CFLAGS)) -$* $(filter %.c,$^) -o $@ $(LIB) $(LDLIBS)
+
 $(BUILD)/bench/%: bench/%.c $(LIB)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $< -o $@ $(LIB) $(LDLIBS) $(BENCH_LDLIBS)
 
 clean:
-	rm -rf $(BUILD)
+	rm -rf $(BUILD) $(SAN_BUILD)
 
 -include $(wildcard $(BUILD)/obj/*.d $(BUILD)/*.d $(BUILD)/tests/*.d $(BUILD)/bench/*.d)

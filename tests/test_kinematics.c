@@ -108,6 +108,9 @@ TEST(body_origins_and_com_match_opensim)
         free(q);
         gs_kin_free(k);
         gs_model_free(m);
+        csv_free(poses);
+        csv_free(bodies);
+        csv_free(com);
     }
 }
 
@@ -170,6 +173,8 @@ TEST(muscle_lengths_and_moment_arms_match_opensim)
         free(q);
         gs_kin_free(k);
         gs_model_free(m);
+        csv_free(poses);
+        csv_free(mus);
     }
 }
 
