@@ -9,7 +9,10 @@
 #             episodes the controller learnt to catch up a lagging mass centre but overshot
 #             beyond 8 s, where it had never been (docs/training.md)
 #   ACT, STIF0-3, ACT-random: Table 3's objectives fine-tuned from standard (10 s episodes,
-#             16 x 1000, lr 2e-4), with r_A and r_S scaled onto this model by the rule below
+#             8 x 1000, lr 2e-4), with r_A and r_S scaled onto this model by the rule below
+#             and the objective's share of the reward tripled: weights 0.7, 0.3, 0 for ACT and
+#             ACT-random, 0.7, 0.15, 0.15 for STIF0-3 (the paper: 0.9, 0.1, 0 and 0.9, 0.05,
+#             0.05; with its weights ACT lowered sum a^2 by 3 % in 72 updates: docs/task.md)
 # The scaling rule (docs/task.md, "Learnable forms of r_A and r_S"), from a flat-ground
 # evaluation of the standard controller (10 trials x 20 s):
 #   activation_scale = the standard's mean sum_i a_i^2, so r_A = exp(-1) at the standard;
@@ -19,7 +22,7 @@
 # Every stage resumes where it stopped (gaitsim-train --resume) when rerun, and prints its
 # wall time. Usage: scripts/train_study.sh [MODEL] [RUN_DIR]; environment THREADS (all
 # cores), STAGE1_UPDATES (700), STAGE2_UPDATES (1242), STAGE3_UPDATES (73), STANDARD_UPDATES (135),
-# FINE_TUNE_UPDATES (150).
+# FINE_TUNE_UPDATES (one count for all six; by default each its shipped count below).
 set -e
 MODEL=${1:-planar18}
 RUN=${2:-runs/study_$MODEL}
@@ -70,10 +73,20 @@ echo "== scaling rule: activation_scale $ACT_SCALE (the standard's sum a^2), sti
     "(8 N m/deg over its hip, knee, ankle stiffness $2, $3, $4 N m/deg)"
 SCALES="--activation-scale $ACT_SCALE --stiffness-scale $STIFF_SCALE --stiffness-tolerance 24"
 
+# The shipped fine-tuned controllers are the checkpoints of these updates: of each run's
+# checkpoints (every 5 updates, kept every 10 from update 60 to 160-180), the one that tracked
+# best in a screen of 4 flat trials x 20 s at gaitsim-eval --seed 777, unlike the tables' seeds
+# (data/controllers/README.md has the screen).
+shipped_updates() {
+    case $1 in ACT) echo 130 ;; STIF0) echo 60 ;; STIF1) echo 80 ;; STIF2) echo 130 ;; STIF3) echo 120 ;;
+        ACT-random) echo 140 ;; esac
+}
 seed=21
 for o in ACT STIF0 STIF1 STIF2 STIF3 ACT-random; do
-    train "$o" "${FINE_TUNE_UPDATES:-150}" --objective "$o" $SCALES --init "$RUN/standard/checkpoint.bin" \
-        --reference-obs 1 --episode-s 10 --envs 16 --steps-per-env 1000 --lr 2e-4 --checkpoint-every 5 --seed $seed
+    case $o in ACT*) weights=0.7,0.3,0 ;; *) weights=0.7,0.15,0.15 ;; esac
+    train "$o" "${FINE_TUNE_UPDATES:-$(shipped_updates "$o")}" --objective "$o" --weights $weights $SCALES \
+        --init "$RUN/standard/checkpoint.bin" --reference-obs 1 --episode-s 10 --envs 8 --steps-per-env 1000 \
+        --lr 2e-4 --checkpoint-every 5 --seed $seed
     cp "$RUN/$o/checkpoint.bin" "$RUN/controllers/${MODEL}_$o.ckpt"
     seed=$((seed + 1))
 done
