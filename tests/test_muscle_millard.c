@@ -67,6 +67,8 @@ static int compare_equilibrium(const char *osim, const char *prefix, int expect_
            "1 %%/1 N tolerance (%s); fiber length worst relative error %.3g\n",
            prefix, rows, skipped, worst_F, worst, where, worst_l);
     CHECK(rows == expect_rows, "%d rows compared, expected %d", rows, expect_rows);
+    csv_free(poses);
+    csv_free(mus);
     gs_model_free(m);
     return rows;
 }
@@ -251,6 +253,8 @@ static void relaxes_to_opensim(const char *osim, const char *prefix)
            prefix, F[where], F_os[where], m->muscles[where].name, worst, st.cv_steps, st.rhs_evals);
     CHECK(worst <= 1.0, "relaxed forces within 1 %% or 1 N of OpenSim's equilibrium");
     free(L); free(u); free(F); free(F_os);
+    csv_free(poses);
+    csv_free(mus);
     gs_muscles_free(g);
     gs_model_free(m);
 }
