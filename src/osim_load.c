@@ -244,6 +244,11 @@ static xmlNode *find_function(const xmlNode *n)
     return NULL;
 }
 
+static void free_function(gs_function *f)
+{
+    if (f->type == GS_FN_SIMM_SPLINE || f->type == GS_FN_NATURAL_SPLINE) gs_function_free(f);
+}
+
 static int read_function(loader *L, const xmlNode *fn, gs_function *f)
 {
     const char *type = (const char *)fn->name;
@@ -601,7 +606,10 @@ static void read_joint(build *B, xmlNode *jn)
         for (int k = 0; k < 3; k++)
             if (j.axes[k].coord >= 0) m->coords[j.axes[k].coord].motion = GS_COORD_ROTATIONAL;
     }
-    if (B->L.failed) return;
+    if (B->L.failed) {
+        for (int k = 0; k < 6; k++) free_function(&j.axes[k].fn);
+        return;
+    }
     GROW(m->joints, B->nfile_joint, B->cap_joint);
     int cap = B->cap_joint;
     B->joint_nodes = realloc(B->joint_nodes, (size_t)cap * sizeof *B->joint_nodes);
@@ -1279,6 +1287,7 @@ gs_model *gs_model_load(const char *path, const gs_load_options *opt, char *err,
     free(B.joint_nodes); free(B.joint_child); free(B.joint_parent); free(B.unsupported_wraps);
     xmlFreeDoc(doc);
     if (B.L.failed) {
+        if (m->njoint == 0) m->njoint = B.nfile_joint; /* read, not yet sorted: they own their functions */
         gs_model_free(m);
         return NULL;
     }
@@ -1297,11 +1306,6 @@ gs_model *gs_model_load(const char *path, const gs_load_options *opt, char *err,
         gs_model_scale(m, length_scale, mass_scale);
     }
     return m;
-}
-
-static void free_function(gs_function *f)
-{
-    if (f->type == GS_FN_SIMM_SPLINE || f->type == GS_FN_NATURAL_SPLINE) gs_function_free(f);
 }
 
 void gs_model_free(gs_model *m)

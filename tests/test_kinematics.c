@@ -285,6 +285,7 @@ TEST(rajagopal_couplers_and_wrapped_moment_arms)
     CHECK(npatella == 4 * poses->nrow, "4 muscles over the right patella at each pose, found %d rows", npatella);
     CHECK(worst_patella < 1e-7, "knee moment arms over the patella match central differences (worst %.3g)", worst_patella);
     free(q);
+    csv_free(poses);
     gs_kin_free(k);
     gs_model_free(m);
 }
