@@ -74,7 +74,7 @@ echo "== scaling rule: activation_scale $ACT_SCALE (the standard's sum a^2), sti
 SCALES="--activation-scale $ACT_SCALE --stiffness-scale $STIFF_SCALE --stiffness-tolerance 24"
 
 # The shipped fine-tuned controllers are the checkpoints of these updates: of each run's
-# checkpoints (every 5 updates, kept every 10 from update 60 to 160-180), the one that tracked
+# checkpoints at updates 60, 70, ..., 160 (180 for ACT and ACT-random), the one that tracked
 # best in a screen of 4 flat trials x 20 s at gaitsim-eval --seed 777, unlike the tables' seeds
 # (data/controllers/README.md has the screen).
 shipped_updates() {
