@@ -180,6 +180,30 @@ TEST(muscle_lengths_and_moment_arms_match_opensim)
 
 /* The analytic gradient of the path length against central differences of the length,
  * at random poses inside the coordinate ranges: this checks the partial velocities. */
+/* Moment arms by central differences of the path lengths, -dL/dq with step h, into fd
+ * (muscle-major, nmuscle x ncoord) for every coordinate c with !skip(m, c); q is restored. */
+static void fd_moment_arms(const gs_model *m, gs_kin *k, double *q, double h, int (*skip)(const gs_model *, int),
+                           double *fd)
+{
+    double *Lp = malloc((size_t)m->nmuscle * sizeof *Lp);
+    for (int c = 0; c < m->ncoord; c++) {
+        if (skip && skip(m, c)) continue;
+        double q0 = q[c];
+        q[c] = q0 + h; gs_kin_forward(m, k, q); gs_path_lengths(m, k);
+        memcpy(Lp, k->mtu_length, (size_t)m->nmuscle * sizeof *Lp);
+        q[c] = q0 - h; gs_kin_forward(m, k, q); gs_path_lengths(m, k);
+        q[c] = q0;
+        for (int i = 0; i < m->nmuscle; i++) fd[(size_t)i * m->ncoord + c] = -(Lp[i] - k->mtu_length[i]) / (2 * h);
+    }
+    free(Lp);
+}
+
+/* Rajagopal's locked coordinates and the patella angles, which follow the knee. */
+static int locked_or_patella(const gs_model *m, int c)
+{
+    return m->coords[c].locked || c == gs_model_coord(m, "knee_angle_r_beta") || c == gs_model_coord(m, "knee_angle_l_beta");
+}
+
 TEST(moment_arms_equal_finite_differences_of_length)
 {
     gs_model *m = load(CASES[0].model);
@@ -196,23 +220,16 @@ TEST(moment_arms_equal_finite_differences_of_length)
         gs_kin_partials(m, k);
         gs_path_lengths(m, k);
         gs_path_moment_arms(m, k);
-        double *r = malloc((size_t)m->nmuscle * m->ncoord * sizeof *r), *Lp = malloc((size_t)m->nmuscle * sizeof *Lp);
-        memcpy(r, k->moment_arm, (size_t)m->nmuscle * m->ncoord * sizeof *r);
-        const double h = 1e-6;
-        for (int c = 0; c < m->ncoord; c++) {
-            double q0 = q[c];
-            q[c] = q0 + h; gs_kin_forward(m, k, q); gs_path_lengths(m, k);
-            memcpy(Lp, k->mtu_length, (size_t)m->nmuscle * sizeof *Lp);
-            q[c] = q0 - h; gs_kin_forward(m, k, q); gs_path_lengths(m, k);
-            q[c] = q0;
-            for (int i = 0; i < m->nmuscle; i++) {
-                double fd = -(Lp[i] - k->mtu_length[i]) / (2 * h);
-                /* a conditional point switching inside [q-h, q+h] makes the length kink: skip */
-                double e = fabs(fd - r[(size_t)i * m->ncoord + c]);
-                if (e < 1e-3 && e > worst) worst = e;
-            }
+        size_t nr = (size_t)m->nmuscle * m->ncoord;
+        double *r = malloc(nr * sizeof *r), *fd = malloc(nr * sizeof *fd);
+        memcpy(r, k->moment_arm, nr * sizeof *r);
+        fd_moment_arms(m, k, q, 1e-6, NULL, fd);
+        for (size_t ic = 0; ic < nr; ic++) {
+            /* a conditional point switching inside [q-h, q+h] makes the length kink: skip */
+            double e = fabs(fd[ic] - r[ic]);
+            if (e < 1e-3 && e > worst) worst = e;
         }
-        free(r); free(Lp);
+        free(r); free(fd);
     }
     printf("  gait2392 random poses: worst |r - FD| = %.3g\n", worst);
     CHECK(worst < 1e-7, "analytic moment arms match central differences (worst %.3g)", worst);
@@ -250,18 +267,14 @@ TEST(rajagopal_couplers_and_wrapped_moment_arms)
         gs_kin_partials(m, k);
         gs_path_lengths(m, k);
         gs_path_moment_arms(m, k);
-        double *r = malloc((size_t)m->nmuscle * m->ncoord * sizeof *r), *Lp = malloc((size_t)m->nmuscle * sizeof *Lp);
-        memcpy(r, k->moment_arm, (size_t)m->nmuscle * m->ncoord * sizeof *r);
-        const double h = 1e-6;
+        size_t nr = (size_t)m->nmuscle * m->ncoord;
+        double *r = malloc(nr * sizeof *r), *fd = malloc(nr * sizeof *fd);
+        memcpy(r, k->moment_arm, nr * sizeof *r);
+        fd_moment_arms(m, k, q, 1e-6, locked_or_patella, fd);
         for (int c = 0; c < m->ncoord; c++) {
-            if (m->coords[c].locked || c == beta || c == gs_model_coord(m, "knee_angle_l_beta")) continue;
-            double q0 = q[c];
-            q[c] = q0 + h; gs_kin_forward(m, k, q); gs_path_lengths(m, k);
-            memcpy(Lp, k->mtu_length, (size_t)m->nmuscle * sizeof *Lp);
-            q[c] = q0 - h; gs_kin_forward(m, k, q); gs_path_lengths(m, k);
-            q[c] = q0;
+            if (locked_or_patella(m, c)) continue;
             for (int i = 0; i < m->nmuscle; i++) {
-                double fd = -(Lp[i] - k->mtu_length[i]) / (2 * h), e = fabs(fd - r[(size_t)i * m->ncoord + c]);
+                double e = fabs(fd[(size_t)i * m->ncoord + c] - r[(size_t)i * m->ncoord + c]);
                 if (e > 1e-3) continue; /* a wrap engaging inside [q-h, q+h] kinks the length */
                 compared++;
                 above += e > 1e-6;
@@ -278,7 +291,7 @@ TEST(rajagopal_couplers_and_wrapped_moment_arms)
                 }
             }
         }
-        free(r); free(Lp);
+        free(r); free(fd);
     }
     printf("  rajagopal oracle poses: %d knee moment arms over the patella, worst |r - FD| = %.3g; all %d moment "
            "arms: %d differ by more than 1e-6, worst %.3g (%s)\n", npatella, worst_patella, compared, above, worst, where);
