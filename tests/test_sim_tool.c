@@ -73,6 +73,63 @@ TEST(excitation_file_drives_activation_dynamics)
     remove(exc); remove(states); remove(mot);
 }
 
+/* random:LO,HI@HZ: excitations drawn in [LO, HI] from --seed and held for 1/HZ s. The
+ * activations start at the first draw (so they do not move in the first hold), stay in
+ * [LO, HI] (the activation ODE moves a toward the excitation), move one way within each
+ * later hold of 100 ms, and are the same for the same seed and not for another. */
+static gs_table *random_run(int seed, const char *path)
+{
+    char cmd[600], err[256];
+    snprintf(cmd, sizeof cmd,
+             TOOL " models/planar18.osim --fix-pelvis --duration 0.5 --excitation random:0.2,0.6@10 --seed %d "
+                  "--out-states %s > /dev/null 2>&1", seed, path);
+    CHECK(system(cmd) == 0, "%s", cmd);
+    gs_table *t = gs_storage_read(path, err, sizeof err);
+    CHECK(t != NULL, "%s", err);
+    return t;
+}
+
+TEST(random_excitations_are_held_and_seeded)
+{
+    if (access(TOOL, X_OK) != 0) { CHECK(0, TOOL " not built"); return; }
+    char path[128];
+    snprintf(path, sizeof path, "/tmp/gaitsim_simtool_%d_rand.sto", (int)getpid());
+    gs_table *a = random_run(5, path), *b = random_run(5, path), *c = random_run(6, path);
+    remove(path);
+    if (!a || !b || !c) { gs_table_free(a); gs_table_free(b); gs_table_free(c); return; }
+    CHECK(a->nrow == 51, "a row every 10 ms (%d rows)", a->nrow);
+    int nact = 0, wrong_way = 0, moved_first = 0, same = 1, differs = 0;
+    double lo = 1.0, hi = 0.0;
+    for (int k = 0; k < a->ncol; k++) {
+        if (!strstr(a->labels[k], "/activation")) continue;
+        nact++;
+        for (int r = 0; r < a->nrow; r++) {
+            double v = a->values[(size_t)r * a->ncol + k];
+            lo = fmin(lo, v); hi = fmax(hi, v);
+            same &= v == b->values[(size_t)r * b->ncol + k];
+            differs |= fabs(v - c->values[(size_t)r * c->ncol + k]) > 1e-3;
+        }
+        for (int hold = 0; hold < 5; hold++) {
+            int sign = 0;
+            for (int r = 10 * hold; r < 10 * hold + 10; r++) {
+                double d = a->values[(size_t)(r + 1) * a->ncol + k] - a->values[(size_t)r * a->ncol + k];
+                if (hold == 0) { moved_first |= fabs(d) > 1e-6; continue; }
+                int sd = d > 1e-9 ? 1 : d < -1e-9 ? -1 : 0;
+                if (sd && sign && sd != sign) wrong_way++;
+                if (sd) sign = sd;
+            }
+        }
+    }
+    printf("  %d activations in [%.4f, %.4f] over 0.5 s; %d reversals within a hold\n", nact, lo, hi, wrong_way);
+    CHECK(nact == 18, "18 activation columns (%d)", nact);
+    CHECK(lo >= 0.2 - 1e-4 && hi <= 0.6 + 1e-4 && hi - lo > 0.2, "activations within [0.2, 0.6] and spread");
+    CHECK(!moved_first, "activations start at the first draw and hold through the first 100 ms");
+    CHECK(wrong_way == 0, "each activation moves one way within a hold (%d reversals)", wrong_way);
+    CHECK(same, "the same seed gives the same run");
+    CHECK(differs, "another seed gives other excitations");
+    gs_table_free(a); gs_table_free(b); gs_table_free(c);
+}
+
 /* gait10dof18musc's Millard muscles run as Millard's by default, and on their Thelen
  * mapping with --millard-as-thelen (a different muscle model: the tendon forces differ),
  * to the end and finite. */
@@ -110,6 +167,10 @@ TEST(bad_arguments_fail_with_a_message)
           "--millard-as-thelen needs muscles");
     CHECK(system(TOOL " models/planar18.osim --excitation 1.5 > /dev/null 2>&1") != 0, "excitation above 1");
     CHECK(system(TOOL " models/planar18.osim --excitation /nonexistent.sto > /dev/null 2>&1") != 0, "missing file");
+    CHECK(system(TOOL " models/planar18.osim --excitation random:0.6,0.2@100 > /dev/null 2>&1") != 0, "LO above HI");
+    CHECK(system(TOOL " models/planar18.osim --excitation random:0,1@0 > /dev/null 2>&1") != 0, "no hold rate");
+    CHECK(system(TOOL " models/planar18.osim --excitation random:0,1 > /dev/null 2>&1") != 0, "random without @HZ");
+    CHECK(system(TOOL " --help > /dev/null 2>&1") == 0, "--help exits 0");
     CHECK(system(TOOL " models/planar18.osim --out-states /tmp/x.sto > /dev/null 2>&1") != 0, "states need muscles");
     CHECK(system(TOOL " models/fullbody92.osim --excitation 0.1 --pd-target knee_angle_r=0.2 > /dev/null 2>&1") != 0,
           "a PD target on a coordinate without an actuator");
@@ -168,6 +229,7 @@ int main(void)
 {
     RUN(excitation_file_drives_activation_dynamics);
     RUN(millard_muscles_run_as_millard);
+    RUN(random_excitations_are_held_and_seeded);
     RUN(bad_arguments_fail_with_a_message);
     RUN(rajagopal_runs_muscle_driven);
     return TEST_SUMMARY();

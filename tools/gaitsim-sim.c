@@ -2,13 +2,15 @@
  *
  *   gaitsim-sim MODEL [--duration S] [--dt DT] [--terrain flat|slippery:MU|uneven:H]
  *               [--seed N] [--init REF.mot[@T]] [--fix-pelvis] [--out traj.mot] [--json]
- *               [--excitation VALUE|FILE.sto] [--pd-target NAME=RAD,...] [--out-states FILE.sto]
- *               [--millard-as-thelen]
+ *               [--excitation VALUE|FILE.sto|random:LO,HI@HZ] [--pd-target NAME=RAD,...]
+ *               [--out-states FILE.sto] [--millard-as-thelen]
  *
  * Without --excitation the skeleton is passive (no muscle or actuator forces). With it,
  * the muscles (Thelen 2003, CVODE) are driven by a constant excitation or by a file of
  * excitations (columns named by muscle, interpolated in time; muscles without a column get
- * 0), and the coordinate actuators hold their starting angles, or the --pd-target angles,
+ * 0), or by random excitations (random:LO,HI@HZ: each muscle's drawn uniformly in [LO, HI]
+ * from --seed, held for 1/HZ s: random:0,1@100 is the load of training, which changes the
+ * excitations every 10 ms), and the coordinate actuators hold their starting angles, or the --pd-target angles,
  * by stable PD (gaitsim/msk.h). Millard2012EquilibriumMuscles run as OpenSim's
  * (gaitsim/millard.h), or with --millard-as-thelen on their Thelen mapping (models/README.md).
  * --out-states writes activations, fiber lengths, tendon
@@ -27,6 +29,7 @@
 #include "gaitsim/kinematics.h"
 #include "gaitsim/model.h"
 #include "gaitsim/msk.h"
+#include "gaitsim/rng.h"
 #include "gaitsim/sim.h"
 #include "gaitsim/stream_sim.h"
 #include "gaitsim/storage.h"
@@ -41,12 +44,12 @@
 #define PROG "gaitsim-sim"
 #define OUT_PERIOD 0.01 /* s between rows of --out */
 
-static void usage(void)
+static void usage(FILE *to)
 {
-    fprintf(stderr, "usage: " PROG " MODEL [--duration S] [--dt DT] [--terrain flat|slippery:MU|uneven:H]\n"
+    fprintf(to, "usage: " PROG " MODEL [--duration S] [--dt DT] [--terrain flat|slippery:MU|uneven:H]\n"
                     "       [--seed N] [--init REF.mot[@T]] [--fix-pelvis] [--out traj.mot] [--json]\n"
-                    "       [--excitation VALUE|FILE.sto] [--pd-target NAME=RAD,...] [--out-states FILE.sto]\n"
-                    "       [--millard-as-thelen]\n"
+                    "       [--excitation VALUE|FILE.sto|random:LO,HI@HZ] [--pd-target NAME=RAD,...]\n"
+                    "       [--out-states FILE.sto] [--millard-as-thelen]\n"
                     "       [--lcm [URL]] [--lcm-hz RATE] [--lcm-prefix P] [--lcm-required] (docs/lcm.md)\n");
 }
 
@@ -62,16 +65,39 @@ static int parse_number(const char *flag, const char *text, double lo, double hi
     return 0;
 }
 
-/* Muscle drive of a run: a constant or a table of excitations by muscle name. */
+/* Muscle drive of a run: a constant, a table of excitations by muscle name, or random
+ * excitations held for 1/hz s. */
 typedef struct {
-    double constant;  /* used when table is NULL */
+    double constant;  /* used when table is NULL and hz is 0 */
     gs_table *table;
     int *column;      /* nmuscle: the table column of each muscle, -1 for none */
+    double lo, hi, hz; /* random:LO,HI@HZ when hz > 0 */
+    gs_rng rng;
+    long hold;        /* index of the hold whose excitations u holds, -1 before the first */
 } excitation_source;
 
-static int excitation_open(const gs_model *m, const char *spec, excitation_source *x, char *err, size_t errsz)
+/* "random:LO,HI@HZ" -> x; -1 with a message when the spec is malformed */
+static int parse_random(const char *spec, excitation_source *x, char *err, size_t errsz)
+{
+    char tail;
+    if (sscanf(spec, "random:%lf,%lf@%lf%c", &x->lo, &x->hi, &x->hz, &tail) != 3 || !(x->lo >= 0.0) ||
+        !(x->lo <= x->hi) || !(x->hi <= 1.0) || !(x->hz > 0.0) || !(x->hz <= 1e6)) {
+        snprintf(err, errsz, "--excitation %s: expected random:LO,HI@HZ with 0 <= LO <= HI <= 1 and 0 < HZ <= 1e6 "
+                             "(for example random:0,1@100)", spec);
+        return -1;
+    }
+    x->hold = -1;
+    return 0;
+}
+
+static int excitation_open(const gs_model *m, const char *spec, uint64_t seed, excitation_source *x, char *err,
+                           size_t errsz)
 {
     memset(x, 0, sizeof *x);
+    if (!strncmp(spec, "random:", 7)) {
+        gs_rng_seed(&x->rng, seed, 1);
+        return parse_random(spec, x, err, errsz);
+    }
     char *end;
     double v = strtod(spec, &end);
     if (end != spec && *end == '\0') {
@@ -94,10 +120,23 @@ static int excitation_open(const gs_model *m, const char *spec, excitation_sourc
     return 0;
 }
 
-static void excitation_at(const gs_model *m, const excitation_source *x, double t, double *u)
+/* The excitations at time t into u; 1 when they changed since the last call. */
+static int excitation_at(const gs_model *m, excitation_source *x, double t, double *u)
 {
+    if (x->hz > 0.0) {
+        long hold = (long)floor(t * x->hz + 1e-9); /* the 1e-9 keeps a step that starts on a boundary in the new hold */
+        if (hold == x->hold) return 0;
+        for (; x->hold < hold; x->hold++) /* one draw per hold, even for holds shorter than a step */
+            for (int i = 0; i < m->nmuscle; i++) u[i] = x->lo + (x->hi - x->lo) * gs_rng_uniform(&x->rng);
+        return 1;
+    }
+    if (!x->table) {
+        for (int i = 0; i < m->nmuscle; i++) u[i] = x->constant;
+        return 0;
+    }
     for (int i = 0; i < m->nmuscle; i++)
-        u[i] = !x->table ? x->constant : x->column[i] < 0 ? 0.0 : gs_table_interp(x->table, x->column[i], t);
+        u[i] = x->column[i] < 0 ? 0.0 : gs_table_interp(x->table, x->column[i], t);
+    return 1;
 }
 
 /* "name=rad,name=rad": PD targets for the model's coordinate actuators. */
@@ -210,14 +249,15 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--fix-pelvis")) opt.fix_pelvis = 1;
         else if (!strcmp(a, "--millard-as-thelen")) millard_as_thelen = 1;
         else if (!strcmp(a, "--json")) json = 1;
+        else if (!strcmp(a, "--help") || !strcmp(a, "-h")) { usage(stdout); return 0; }
         else if (a[0] != '-' && !model_path) model_path = a;
         else {
             fprintf(stderr, PROG ": unknown or incomplete argument '%s'\n", a);
-            usage();
+            usage(stderr);
             return 1;
         }
     }
-    if (!model_path) { usage(); return 1; }
+    if (!model_path) { usage(stderr); return 1; }
     if ((pd_spec || out_states || millard_as_thelen) && !excitation) {
         fprintf(stderr, PROG ": --pd-target, --out-states and --millard-as-thelen need --excitation (a muscle-driven "
                         "run)\n");
@@ -271,7 +311,7 @@ int main(int argc, char **argv)
     target = calloc((size_t)m->nactuator + 1, sizeof *target);
     if (!u || !target) { fprintf(stderr, PROG ": out of memory\n"); goto done; }
     if (excitation) {
-        if (excitation_open(m, excitation, &xs, err, sizeof err)) { fprintf(stderr, PROG ": %s\n", err); goto done; }
+        if (excitation_open(m, excitation, (uint64_t)seed, &xs, err, sizeof err)) { fprintf(stderr, PROG ": %s\n", err); goto done; }
         gs_msk_options mo;
         gs_msk_options_default(&mo);
         mo.sim = opt;
@@ -324,10 +364,7 @@ int main(int argc, char **argv)
         }
         if (i == steps) break;
         if (ms) {
-            if (xs.table) {
-                excitation_at(m, &xs, gs_sim_time(s), u);
-                gs_msk_set_excitation(ms, u);
-            }
+            if (excitation_at(m, &xs, gs_sim_time(s), u)) gs_msk_set_excitation(ms, u);
             mstatus = gs_msk_step(ms);
             status = gs_sim_status_now(s);
         } else {
