@@ -130,6 +130,25 @@ $(BUILD)/bench/%: bench/%.c $(LIB)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $< -o $@ $(LIB) $(LDLIBS) $(BENCH_LDLIBS)
 
+# interim shared library for python/ (replaced by issue 16's)
+# The library sources compiled again with -fPIC into $(BUILD)/pic/ and linked into
+# $(BUILD)/libgaitsim.so with their dependencies, for the ctypes binding of python/.
+PIC_OBJ := $(LIB_OBJ:$(BUILD)/obj/%.o=$(BUILD)/pic/%.o)
+.PHONY: shared build-shared
+shared: deps
+	@$(MAKE) --no-print-directory build-shared
+build-shared: $(BUILD)/libgaitsim.so
+$(BUILD)/libgaitsim.so: $(PIC_OBJ)
+	$(CC) -shared -o $@ $^ $(LDLIBS)
+$(BUILD)/pic/gen_%.o: $(BUILD)/gen/%.c | $(LCM_H)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -fPIC -Wno-unused-parameter -c $< -o $@
+$(BUILD)/pic/%.o: src/%.c | $(LCM_H)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -fPIC -c $< -o $@
+-include $(wildcard $(BUILD)/pic/*.d)
+# end of the interim shared library
+
 clean:
 	rm -rf $(BUILD) $(SAN_BUILD) $(FUZZ_BUILD)
 
