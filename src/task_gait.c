@@ -42,6 +42,8 @@ typedef struct {
     double stiffness_avg[6];  /* moving average of last_stiffness for r_S (stiff_window > 0) */
     int stiffness_avg_empty;  /* no sample yet in this episode */
     gs_gait_stats stats;
+    gs_gait_reward last_reward; /* of the last step (zeros before the first of an episode) */
+    gs_fall_cause last_fall;    /* of the last step */
     gs_stream *lcm;         /* NULL: not streamed */
     int lcm_id, episode;    /* environment id and episode count on the stream */
 } gait;
@@ -357,6 +359,8 @@ static void start_episode(gait *g, double t_ref, double mu, float *obs)
     g->steps = 0;
     g->first_step = 1;
     g->stiffness_avg_empty = 1;
+    memset(&g->last_reward, 0, sizeof g->last_reward);
+    g->last_fall = GS_FALL_NONE;
     reference_at(g, 0);
     if (g->ref->forward >= 0) {
         g->x_offset = -g->q_ref[g->ref->forward];
@@ -422,6 +426,8 @@ static gs_step_status gait_step(gs_env *env, const float *action, float *obs, fl
         memset(obs, 0, (size_t)env->obs_size * sizeof *obs);
     }
     *reward = (float)r.r_total;
+    g->last_reward = r;
+    g->last_fall = fall;
     gs_gait_stats *st = &g->stats;
     st->sum.r_pos += r.r_pos; st->sum.r_vel += r.r_vel; st->sum.r_end += r.r_end; st->sum.r_com += r.r_com;
     st->sum.r_track += r.r_track; st->sum.r_act += r.r_act; st->sum.r_stiff += r.r_stiff; st->sum.r_total += r.r_total;
@@ -464,6 +470,13 @@ void gs_gait_stats_add(gs_gait_stats *into, const gs_gait_stats *s)
     into->sum_sq_activation += s->sum_sq_activation;
     into->steps += s->steps; into->episodes += s->episodes; into->falls += s->falls;
     into->episode_steps += s->episode_steps;
+}
+
+void gs_gait_last_step(gs_env *env, gs_gait_reward *r, gs_fall_cause *fall)
+{
+    const gait *g = env->data;
+    *r = g->last_reward;
+    *fall = g->last_fall;
 }
 
 gs_msk *gs_gait_msk(gs_env *env) { return ((gait *)env->data)->sim; }

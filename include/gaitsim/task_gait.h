@@ -150,6 +150,10 @@ void gs_gait_stats_add(gs_gait_stats *into, const gs_gait_stats *s);
 struct gs_stream;
 void gs_gait_set_stream(gs_env *env, struct gs_stream *lcm, int id);
 
+/* Reward components and fall cause of the env's last step (zeros and GS_FALL_NONE after a
+ * reset, before the first step). */
+void gs_gait_last_step(gs_env *env, gs_gait_reward *r, gs_fall_cause *fall);
+
 /* The env's simulation (for evaluation and tests). */
 gs_msk *gs_gait_msk(gs_env *env);
 
