@@ -65,9 +65,11 @@ all: deps
 deps:
 	@sh scripts/deps.sh
 
+# Shell tests: tests/test_python.sh needs the shared library and tests/gym_trace.c.
+SCRIPT_TESTS := tests/test_python.sh
 test: deps
-	@$(MAKE) --no-print-directory build-all build-tests
-	@sh scripts/run_tests.sh $(TESTS)
+	@$(MAKE) --no-print-directory build-all build-tests build-shared $(BUILD)/tests/gym_trace
+	@sh scripts/run_tests.sh $(TESTS) $(SCRIPT_TESTS)
 
 # The whole suite built with AddressSanitizer and UndefinedBehaviorSanitizer (LeakSanitizer
 # on) in build-sanitize/, at -O1; docs/reliability.md has its figures. The test list is

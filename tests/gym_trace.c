@@ -2,9 +2,9 @@
  * gaitsim-train and gaitsim-eval drive it, without gym.h, and writes what it saw, so that
  * the Python package's episodes can be compared with it bit for bit:
  *
- *   gym_trace actions MODEL REFERENCE EPISODE_S SEED ACTIONS.bin OUT.bin
+ *   gym_trace actions MODEL REFERENCE EPISODE_S SEED REFERENCE_OBS ACTIONS.bin OUT.bin
  *       reset(SEED), then one step per action row of ACTIONS.bin (float32, action_size
- *       each) until the rows or the episode end;
+ *       each) until the rows or the episode end (REFERENCE_OBS: the task key, 0 or 1);
  *   gym_trace policy MODEL REFERENCE CHECKPOINT EPISODE_S SEED OUT.bin
  *       reset(SEED), then the checkpoint's deterministic action (gaitsim-eval's: the
  *       policy mean made the expected clipped excitation) until the episode ends.
@@ -36,10 +36,10 @@ static int write_step(FILE *f, const float *obs, int n, float reward, int32_t st
 int main(int argc, char **argv)
 {
     int policy_mode = argc == 8 && !strcmp(argv[1], "policy");
-    if (!(argc == 8 && (policy_mode || !strcmp(argv[1], "actions"))))
-        return die("usage: gym_trace actions MODEL REFERENCE EPISODE_S SEED ACTIONS.bin OUT.bin\n"
+    if (!policy_mode && !(argc == 9 && !strcmp(argv[1], "actions")))
+        return die("usage: gym_trace actions MODEL REFERENCE EPISODE_S SEED REFERENCE_OBS ACTIONS.bin OUT.bin\n"
                    "       gym_trace policy MODEL REFERENCE CHECKPOINT EPISODE_S SEED OUT.bin");
-    const char *ckpt = policy_mode ? argv[4] : NULL, *actions_path = policy_mode ? NULL : argv[6];
+    const char *ckpt = policy_mode ? argv[4] : NULL, *actions_path = policy_mode ? NULL : argv[7];
     double episode_s = atof(argv[policy_mode ? 5 : 4]);
     uint64_t seed = strtoull(argv[policy_mode ? 6 : 5], NULL, 10);
     char err[1024];
@@ -52,7 +52,7 @@ int main(int argc, char **argv)
     gs_gait_config cfg;
     gs_gait_config_default(&cfg);
     cfg.episode_s = episode_s;
-    cfg.reference_obs = ckpt && pol.obs_size == gs_gait_obs_size(m) + gs_gait_reference_obs_size(m);
+    cfg.reference_obs = ckpt ? pol.obs_size == gs_gait_obs_size(m) + gs_gait_reference_obs_size(m) : atoi(argv[6]);
     gs_env *env = gs_env_gait_create(m, ref, &cfg, err, sizeof err);
     if (!env) return die(err);
     int D = env->obs_size, A = env->action_size;
@@ -62,7 +62,7 @@ int main(int argc, char **argv)
     memset(&cache, 0, sizeof cache);
     if (!obs || !act || !scratch || (ckpt && gs_mlp_cache_create(&cache, &pol.arch, 1))) return die("out of memory");
     FILE *in = actions_path ? fopen(actions_path, "rb") : NULL;
-    FILE *out = fopen(argv[7], "wb");
+    FILE *out = fopen(argv[argc - 1], "wb");
     if ((actions_path && !in) || !out) return die("cannot open the actions or the output file");
     int32_t sizes[2] = {D, A};
     env->reset(env, seed, obs);

@@ -37,12 +37,13 @@ class Policy:
         rows = 1 if single else (o.shape[0] if o.ndim == 2 else -1)
         if rows < 1:
             raise ValueError(f"act: expected one observation or rows of {self.obs_size}, got shape {o.shape}")
-        o = as_rows(o, np.float32, rows, self.obs_size, "act: observations")
         task = None
         if env is not None:
             task = getattr(getattr(env, "unwrapped", env), "_task", None)
             if task is None:
                 raise TypeError(f"act: env must be a gaitsim environment, got {type(env).__name__}")
+        # rows of the env's observations: the C library says when they are not the policy's
+        o = as_rows(o, np.float32, rows, task.obs_size if task else self.obs_size, "act: observations")
         out = np.empty((rows, self.action_size), dtype=np.float32)
         check(lib.gs_gym_policy_act(self._handle, task.handle if task else None, ptr(o, ctypes.c_float), rows,
                                     ptr(out, ctypes.c_float)), self._handle, lib.gs_gym_policy_error)

@@ -82,4 +82,5 @@ class GaitVectorEnv(VectorEnv):
         return tuple(self._task.render(i, *self.render_size) for i in range(self.num_envs))
 
     def close_extras(self, **kwargs):
-        self._task.close()
+        if hasattr(self, "_task"):  # absent when __init__ failed
+            self._task.close()
