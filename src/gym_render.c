@@ -74,7 +74,7 @@ static void joint_point(const gs_model *m, const gs_pose *pose, int b, double ou
 }
 
 /* Body b's stick: from its parent's joint point to its own, and for a body without
- * children on to twice its mass centre (a torso's, a head's). */
+ * children or on neither side on to twice its mass centre (a torso's, a head's). */
 static void draw_body(canvas *c, const gs_model *m, const gs_pose *pose, int b, const unsigned char *rgb)
 {
     double a[3], e[3];
@@ -84,7 +84,7 @@ static void draw_body(canvas *c, const gs_model *m, const gs_pose *pose, int b, 
         segment(c, col_of(c, a[0]), row_of(c, a[1]), col_of(c, e[0]), row_of(c, e[1]), 2.5, rgb);
     }
     int leaf = 1;
-    for (int k = 0; k < m->nbody && leaf; k++) leaf = m->joints[k].parent != b;
+    for (int k = 0; k < m->nbody && leaf; k++) leaf = m->joints[k].parent != b || rgb == MIDDLE;
     const double *com = m->bodies[b].com;
     if (leaf && (com[0] != 0 || com[1] != 0 || com[2] != 0)) {
         double tip_local[3] = {2 * com[0], 2 * com[1], 2 * com[2]}, tip[3];
