@@ -71,6 +71,7 @@ def bench_gaitsim(seconds, runs):
     rng = np.random.default_rng(0)
     for env_id in ("gaitsim/Planar18Walk-v0", "gaitsim/FullBody92Walk-v0"):
         env = gym.make(env_id)
+        print(f"{env_id}: {env.unwrapped.dt * 1000:g} ms per step")
         report(f"{env_id} single", [single(env, seconds, rng) for _ in range(runs)])
         env.close()
         for threads in (1, 2):
@@ -87,6 +88,7 @@ def bench_myosuite(seconds, runs):
 
     rng = np.random.default_rng(0)
     env = gym.make("myoLegWalk-v0")
+    print(f"myoLegWalk-v0: {env.unwrapped.dt * 1000:g} ms per step")
     report("myoLegWalk-v0 single (MyoSuite, MuJoCo)", [single(env, seconds, rng) for _ in range(runs)])
     env.close()
     print(f"(myosuite {getattr(myosuite, '__version__', '?')})")
