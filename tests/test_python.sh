@@ -11,7 +11,7 @@ PINS="numpy==2.2.6 gymnasium==1.1.1 setuptools==75.8.0"
 export PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_INPUT=1
 
 if [ ! -f "$BUILD/libgaitsim.so" ] || [ ! -x "$BUILD/tests/gym_trace" ]; then
-    make --no-print-directory -s build-shared "$BUILD/tests/gym_trace" >/dev/null 2>&1 ||
+    make --no-print-directory -s BUILD="$BUILD" build-shared "$BUILD/tests/gym_trace" >/dev/null 2>&1 ||
         { echo "FAIL python_package (cannot build $BUILD/libgaitsim.so and $BUILD/tests/gym_trace)"; exit 1; }
 fi
 if ! "$VENV/bin/python" -c "import numpy, gymnasium, setuptools; assert numpy.__version__ == '2.2.6' and gymnasium.__version__ == '1.1.1' and setuptools.__version__ == '75.8.0'" 2>/dev/null; then
