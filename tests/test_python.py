@@ -113,6 +113,9 @@ def test_make_and_make_vec():
     check(env.unwrapped.max_episode_steps == 1000, f"episode of {env.unwrapped.max_episode_steps} steps")
     check(env.observation_space.shape == (27,) and env.action_space.shape == (18,), "planar18 sizes")
     env.close()
+    env = gaitsim.GaitEnv(episode_s=np.float64(0.25), reference_obs=np.True_, friction=np.array([0.5, 0.7]))
+    check(env.max_episode_steps == 25 and env.observation_space.shape == (30,), "NumPy values as task keys")
+    env.close()
     env = gym.make("gaitsim/FullBody92Walk-v0")
     check(env.observation_space.shape == (72,) and env.action_space.shape == (100,),
           f"fullbody92 sizes {env.observation_space.shape} {env.action_space.shape}")

@@ -192,10 +192,12 @@ class Task:
 
 def _value_text(v):
     """A task key's value as gaitsim-train reads it: lists comma-separated, booleans 0/1."""
-    if isinstance(v, bool):
+    if isinstance(v, (bool, np.bool_)):
         return "1" if v else "0"
     if isinstance(v, (list, tuple, np.ndarray)):
         return ",".join(_value_text(x) for x in v)
-    if isinstance(v, float):
-        return repr(v)
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))  # the shortest text that reads back to the same double
+    if isinstance(v, np.integer):
+        return str(int(v))
     return str(v)
