@@ -65,9 +65,11 @@ all: deps
 deps:
 	@sh scripts/deps.sh
 
+# Shell tests: tests/test_python.sh needs the shared library and tests/gym_trace.c.
+SCRIPT_TESTS := tests/test_python.sh
 test: deps
-	@$(MAKE) --no-print-directory build-all build-tests
-	@sh scripts/run_tests.sh $(TESTS)
+	@$(MAKE) --no-print-directory build-all build-tests build-shared $(BUILD)/tests/gym_trace
+	@sh scripts/run_tests.sh $(TESTS) $(SCRIPT_TESTS)
 
 # The whole suite built with AddressSanitizer and UndefinedBehaviorSanitizer (LeakSanitizer
 # on) in build-sanitize/, at -O1; docs/reliability.md has its figures. The test list is
@@ -129,6 +131,25 @@ $(NN_LEVEL_TESTS): $(BUILD)/tests/test_nn_gemm_%: tests/test_nn_gemm.c src/nn_ge
 $(BUILD)/bench/%: bench/%.c $(LIB)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $< -o $@ $(LIB) $(LDLIBS) $(BENCH_LDLIBS)
+
+# interim shared library for python/ (replaced by issue 16's)
+# The library sources compiled again with -fPIC into $(BUILD)/pic/ and linked into
+# $(BUILD)/libgaitsim.so with their dependencies, for the ctypes binding of python/.
+PIC_OBJ := $(LIB_OBJ:$(BUILD)/obj/%.o=$(BUILD)/pic/%.o)
+.PHONY: shared build-shared
+shared: deps
+	@$(MAKE) --no-print-directory build-shared
+build-shared: $(BUILD)/libgaitsim.so
+$(BUILD)/libgaitsim.so: $(PIC_OBJ)
+	$(CC) -shared -o $@ $^ $(LDLIBS)
+$(BUILD)/pic/gen_%.o: $(BUILD)/gen/%.c | $(LCM_H)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -fPIC -Wno-unused-parameter -c $< -o $@
+$(BUILD)/pic/%.o: src/%.c | $(LCM_H)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -fPIC -c $< -o $@
+-include $(wildcard $(BUILD)/pic/*.d)
+# end of the interim shared library
 
 clean:
 	rm -rf $(BUILD) $(SAN_BUILD) $(FUZZ_BUILD)
