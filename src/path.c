@@ -80,6 +80,7 @@ static int path_nodes(const gs_model *m, const gs_kin *k, int mus, gs_path_node 
     for (int i = mu->point_begin; i < mu->point_begin + mu->npoint && n < PATH_MAX_NODES; i++) {
         if (!k->point_active[i]) continue;
         memcpy(nodes[n].pos, &k->point_pos[3 * i], sizeof nodes[n].pos);
+        memcpy(nodes[n].seen, nodes[n].pos, sizeof nodes[n].seen);
         nodes[n].body = m->points[i].body;
         nodes[n].point = i;
         nodes[n].wrap = -1;
@@ -112,13 +113,15 @@ static void muscle_length_gradient(const gs_model *m, const gs_kin *k, int mus, 
     int n = path_nodes(m, k, mus, nodes);
     for (int a = 0; a < n; a++) {
         const gs_path_point *p = nodes[a].point >= 0 ? &m->points[nodes[a].point] : NULL;
-        const double *pos = nodes[a].pos;
+        /* segment directions from the positions as OpenSim sees them (path_internal.h),
+         * the point of application where the point is */
+        const double *pos = nodes[a].pos, *seen = nodes[a].seen;
         double g[3] = {0, 0, 0};
         for (int side = -1; side <= 1; side += 2) {
             int b = a + side;
             if (b < 0 || b >= n || on_surface(m, &nodes[a], &nodes[b])) continue;
-            const double *o = nodes[b].pos;
-            double d[3] = {pos[0] - o[0], pos[1] - o[1], pos[2] - o[2]};
+            const double *o = nodes[b].seen;
+            double d[3] = {seen[0] - o[0], seen[1] - o[1], seen[2] - o[2]};
             double len = sqrt(gs_v3_dot(d, d));
             if (len > 0)
                 for (int i = 0; i < 3; i++) g[i] += d[i] / len; /* d|p - o|/dp */

@@ -11,6 +11,10 @@
 
 typedef struct gs_path_node {
     double pos[3];         /* in ground (m) */
+    double seen[3];        /* in ground as OpenSim's path sees it (m): pos, except for a wrap
+                            * point, whose ground position OpenSim caches when first asked for it
+                            * in an evaluation (Point::getLocationInGround) and keeps while the
+                            * later passes move the point in its body (path_wrap.c) */
     int body;
     int point;             /* model path point index, -1 for a wrap point */
     int wrap;              /* wrap points: model path wrap index; -1 otherwise */

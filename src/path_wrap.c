@@ -8,7 +8,18 @@
  * sqrt((r theta)^2 + axial^2); with more than one wrap on a path it also slides the
  * tangent points until the path is tangent to the helix within 0.1 degree and repeats the
  * wraps (up to 8 passes) until the length changes by less than 0.5 mm. gaitsim repeats
- * those steps, so that its lengths are OpenSim's. */
+ * those steps, so that its lengths are OpenSim's.
+ *
+ * One more OpenSim behaviour matters as soon as a path has two wraps: a PathWrapPoint's
+ * ground position is a cached quantity (Point::getLocationInGround, valid for the whole
+ * Position stage). The first time an evaluation asks for it (the segment choice's length
+ * change, or the path length at the end of a pass) it is computed and kept; later passes
+ * move the point in its body (PathWrapPoint::setLocation), and the next wrap's segment is
+ * built from that new body location (WrapObject::wrapPathSegment reads getLocation), but
+ * every distance OpenSim measures between path points (calcPathLengthChange,
+ * calcLengthAfterPathComputation, the segment directions of the moment arms) still uses
+ * the cached ground position. On Rajagopal 2016's gastrocnemii that is worth up to 5 mm
+ * of length; gaitsim keeps the same cache (wrap_cache). */
 #include "path_internal.h"
 #include "mat3.h"
 
@@ -371,9 +382,30 @@ static gs_path_node wrap_node(const gs_kin *k, const gs_wrap_object *w, int pw, 
     return nd;
 }
 
-static double node_dist(const gs_path_node *a, const gs_path_node *b)
+/* The ground positions OpenSim has cached for the two wrap points of each of a path's
+ * wraps in this evaluation (see the top of the file). */
+typedef struct {
+    int valid[GS_PATH_MAX_WRAPS][2];
+    double pos[GS_PATH_MAX_WRAPS][2][3];
+} wrap_cache;
+
+/* Node j's ground position as OpenSim measures distances with it: a path point's own;
+ * a wrap point's cached one (cached now when this is the first request). */
+static const double *seen_pos(wrap_cache *c, const gs_muscle *mu, gs_path_node *nodes, int n, int j)
 {
-    return sqrt(dist2(v3(a->pos[0], a->pos[1], a->pos[2]), v3(b->pos[0], b->pos[1], b->pos[2])));
+    gs_path_node *nd = &nodes[j];
+    if (nd->wrap < 0) return nd->pos;
+    int first = j + 1 < n && nodes[j + 1].wrap == nd->wrap, w = nd->wrap - mu->wrap_begin, slot = first ? 0 : 1;
+    if (!c->valid[w][slot]) {
+        memcpy(c->pos[w][slot], nd->pos, sizeof c->pos[w][slot]);
+        c->valid[w][slot] = 1;
+    }
+    return c->pos[w][slot];
+}
+
+static double pos_dist(const double *a, const double *b)
+{
+    return sqrt(dist2(v3(a[0], a[1], a[2]), v3(b[0], b[1], b[2])));
 }
 
 /* Wrap object of a node, -1 for a path point. */
@@ -382,13 +414,14 @@ static int node_object(const gs_model *m, const gs_path_node *nd)
     return nd->wrap < 0 ? -1 : m->path_wraps[nd->wrap].object;
 }
 
-/* GeometryPath::calcPathLength. */
-static double path_length(const gs_model *m, const gs_path_node *nodes, int n)
+/* GeometryPath::calcLengthAfterPathComputation (distances as OpenSim sees them). */
+static double path_length(const gs_model *m, const gs_muscle *mu, wrap_cache *c, gs_path_node *nodes, int n)
 {
     double L = 0;
     for (int i = 1; i < n; i++) {
         int o1 = node_object(m, &nodes[i - 1]), o2 = node_object(m, &nodes[i]);
-        L += o1 >= 0 && o1 == o2 ? nodes[i].surface_length : node_dist(&nodes[i - 1], &nodes[i]);
+        L += o1 >= 0 && o1 == o2 ? nodes[i].surface_length
+                                 : pos_dist(seen_pos(c, mu, nodes, n, i - 1), seen_pos(c, mu, nodes, n, i));
     }
     return L;
 }
@@ -406,7 +439,7 @@ static void remove_wrap_nodes(gs_path_node *nodes, int *n, int pw)
 /* One PathWrap (applyWrapObjects' inner body): returns the last wrapPathSegment code, or
  * -1 when the wrap's range has no active point (OpenSim then stops wrapping the path). */
 static int apply_wrap(const gs_model *m, const gs_kin *k, const gs_muscle *mu, int pw, int single,
-                      gs_path_node *nodes, int *n)
+                      wrap_cache *c, gs_path_node *nodes, int *n)
 {
     const gs_path_wrap *w = &m->path_wraps[pw];
     const gs_wrap_object *obj = &m->wrap_objects[w->object];
@@ -439,9 +472,10 @@ static int apply_wrap(const gs_model *m, const gs_kin *k, const gs_muscle *mu, i
             break;
         }
         if (code == WRAPPED) {
+            /* calcPathLengthChange: the tangent points freshly placed, the ends as seen */
             gs_path_node t1 = wrap_node(k, obj, pw, r.r1, 0), t2 = wrap_node(k, obj, pw, r.r2, r.length);
-            double change = node_dist(&nodes[a], &t1) + r.length + node_dist(&t2, &nodes[a + 1]) -
-                            node_dist(&nodes[a], &nodes[a + 1]);
+            const double *pa = seen_pos(c, mu, nodes, *n, a), *pb = seen_pos(c, mu, nodes, *n, a + 1);
+            double change = pos_dist(pa, t1.pos) + r.length + pos_dist(t2.pos, pb) - pos_dist(pa, pb);
             if (change < best_change) best = r, best_at = a + 1, best_change = change;
         }
     }
@@ -471,14 +505,16 @@ int gs_path_wrapped_nodes(const gs_model *m, const gs_kin *k, int mus, gs_path_n
     for (int i = 0; i < nw; i++) order[i] = i, result[i] = NO_WRAP;
     int passes = nw < 2 ? 1 : MAX_WRAP_PASSES, stop = 0;
     double last = INFINITY;
+    wrap_cache cache;
+    memset(cache.valid, 0, sizeof cache.valid);
     for (int pass = 0; pass < passes && !stop; pass++) {
         for (int i = 0; i < nw && !stop; i++) {
-            int code = apply_wrap(m, k, mu, mu->wrap_begin + order[i], nw == 1, nodes, &n);
+            int code = apply_wrap(m, k, mu, mu->wrap_begin + order[i], nw == 1, &cache, nodes, &n);
             if (code < 0) stop = 1;
             else result[i] = code;
         }
         if (stop) break;
-        double L = path_length(m, nodes, n);
+        double L = path_length(m, mu, &cache, nodes, n);
         if (fabs(L - last) < PASS_CONVERGED) break;
         last = L;
         /* applyWrapObjects: the first wrap missed and the second found an end point inside
@@ -489,6 +525,7 @@ int gs_path_wrapped_nodes(const gs_model *m, const gs_kin *k, int mus, gs_path_n
             remove_wrap_nodes(nodes, &n, mu->wrap_begin);
         }
     }
-    *length = path_length(m, nodes, n);
+    *length = path_length(m, mu, &cache, nodes, n);
+    for (int j = 0; j < n; j++) memcpy(nodes[j].seen, seen_pos(&cache, mu, nodes, n, j), sizeof nodes[j].seen);
     return n;
 }
