@@ -147,8 +147,14 @@ static void muscle_length_gradient(const gs_model *m, const gs_kin *k, int mus, 
             }
         }
     }
-    for (int ci = 0; ci < mu->ncrossed; ci++) {
-        int c = m->crossed_coords[mu->crossed_begin + ci];
+    /* Where OpenSim sees a wrap point away from where it is (path_internal.h), its segment
+     * directions no longer follow a rigid motion of the whole path, so every coordinate
+     * that moves one of the path's bodies can have a moment arm, as in OpenSim. */
+    int stale = 0;
+    for (int a = 0; a < n && !stale; a++) stale = memcmp(nodes[a].pos, nodes[a].seen, sizeof nodes[a].pos) != 0;
+    int ncheck = stale ? m->ncoord : mu->ncrossed;
+    for (int ci = 0; ci < ncheck; ci++) {
+        int c = stale ? ci : m->crossed_coords[mu->crossed_begin + ci];
         const double *w = &k->coord_w[3 * c], *v0 = &k->coord_v0[3 * c];
         const unsigned char *moves = &m->coord_moves_body[c * m->nbody];
         double s = 0.0;

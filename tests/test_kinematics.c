@@ -164,11 +164,11 @@ TEST(muscle_lengths_and_moment_arms_match_opensim)
         CHECK(worst_r < 1e-5, "moment arms within 1e-5 m (worst %.3g at %s)", worst_r, worst_where);
         if (nmulti) {
             /* Known gap (models/README.md): the gastrocnemii's two cylinders, with OpenSim's
-             * cached wrap point positions, are within about 1.2e-5 m (length) and 3.6e-4 m
+             * cached wrap point positions, are within about 1.2e-5 m (length) and 1.1e-4 m
              * (moment arms) of OpenSim; the bound fails if that grows. */
             printf("  %d rows of muscles with two path wraps: length worst error %.3g m, moment arm %.3g m\n", nmulti,
                    multi_len, multi_r);
-            CHECK(multi_len < 2e-5 && multi_r < 4e-4, "two-wrap paths within their known gap (%.3g m, %.3g m)",
+            CHECK(multi_len < 2e-5 && multi_r < 2e-4, "two-wrap paths within their known gap (%.3g m, %.3g m)",
                   multi_len, multi_r);
         }
         free(q);
