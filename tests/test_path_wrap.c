@@ -2,7 +2,12 @@
  * gait10dof18musc's soleus_r (on the tibia, so that the ankle moves the path over it):
  * the wrapped length is the two tangent lines plus the great-circle arc in the plane of
  * the end points and the centre, the straight line where the segment misses the sphere,
- * and the moment arm about the ankle equals the central difference of that length. */
+ * and the moment arm about the ankle equals the central difference of that length. A
+ * WrapCylinder whose axis is the ankle's (tibia z), with soleus_r's origin moved to its
+ * insertion's height: the path stays in one plane normal to the axis, where OpenSim's
+ * cylinder algorithm is exact (tangent, circular arc, tangent), so the same checks hold;
+ * off that plane it is not a geodesic and its moment arms (OpenSim's force method) differ
+ * from the length's derivative (test_kinematics reports by how much on Rajagopal 2016). */
 #include "gaitsim/kinematics.h"
 #include "gs_test.h"
 #include "osim_edit.h"
@@ -44,29 +49,39 @@ static void ends_in_sphere(const gs_model *m, const gs_kin *k, int mus, int b, c
     }
 }
 
-/* gait10dof18musc with a WrapSphere of RADIUS on the tibia at c (tibia frame) and a
- * PathWrap of soleus_r over it, written to path. Returns the loaded model. */
-static gs_model *with_sphere(const double c[3], char *path, size_t pathsz)
+#define SOLEUS_ORIGIN "-0.0023999999999999998 -0.15329999999999999 0.0071000000000000004"
+
+/* gait10dof18musc with a WrapSphere (cylinder 0) or a WrapCylinder along the tibia's z (1)
+ * of RADIUS on the tibia at c (tibia frame) and a PathWrap of soleus_r over it, written to
+ * path; origin_z, when finite, replaces soleus_r's origin z. Returns the loaded model. */
+static gs_model *with_wrap(int cylinder, const double c[3], double origin_z, char *path, size_t pathsz)
 {
-    char obj[512];
-    snprintf(obj, sizeof obj, "<objects><WrapSphere name=\"ball\"><translation>%.17g %.17g %.17g</translation>"
-             "<radius>%g</radius><quadrant>all</quadrant></WrapSphere></objects>", c[0], c[1], c[2], RADIUS);
+    char obj[512], origin[128];
+    snprintf(obj, sizeof obj, "<objects><%s name=\"ball\"><translation>%.17g %.17g %.17g</translation>"
+             "<radius>%g</radius>%s<quadrant>all</quadrant></%s></objects>", cylinder ? "WrapCylinder" : "WrapSphere",
+             c[0], c[1], c[2], RADIUS, cylinder ? "<length>1</length>" : "", cylinder ? "WrapCylinder" : "WrapSphere");
     char *s = gs_test_read_file(BASE, NULL);
+    if (isfinite(origin_z)) {
+        snprintf(origin, sizeof origin, "-0.0023999999999999998 -0.15329999999999999 %.17g", origin_z);
+        s = edit_after(s, "<Millard2012EquilibriumMuscle name=\"soleus_r\">", SOLEUS_ORIGIN, origin);
+    }
     s = edit_after(s, "<Body name=\"tibia_r\">", "<objects />", obj);
     s = edit_after(s, "<Millard2012EquilibriumMuscle name=\"soleus_r\">", "<PathWrapSet>\n\t\t\t\t\t\t\t<objects />",
                    "<PathWrapSet><objects><PathWrap name=\"w\"><wrap_object>ball</wrap_object></PathWrap></objects>");
     CHECK(s != NULL, "edited the model");
-    snprintf(path, pathsz, "/tmp/gaitsim_test_%d_sphere.osim", (int)getpid());
+    snprintf(path, pathsz, "/tmp/gaitsim_test_%d_%s.osim", (int)getpid(), cylinder ? "cylinder" : "sphere");
     FILE *f = s ? fopen(path, "wb") : NULL;
     if (f) { fputs(s, f); fclose(f); }
     free(s);
     return f ? load(path) : NULL;
 }
 
-/* With the sphere's centre 0.4 R off the middle of the muscle line (wrapped at every
+/* With the wrap object's centre 0.4 R off the middle of the muscle line (wrapped at every
  * ankle angle) and 0.97 R off (wrapped at some, straight at others). Moment arms are
- * compared with the central difference where the analytic path keeps its kind over it. */
-TEST(sphere_wrap_is_tangents_and_great_circle)
+ * compared with the central difference where the analytic path keeps its kind over it.
+ * The cylinder's path is analytic in the plane z = 0 of its frame, where both end points
+ * stay (the sphere's formula in that plane is the circle's). */
+static void wrap_against_analytic(int cylinder)
 {
     gs_model *m0 = load(BASE);
     CHECK(m0 != NULL, "base model");
@@ -77,8 +92,12 @@ TEST(sphere_wrap_is_tangents_and_great_circle)
     gs_kin *k0 = gs_kin_create(m0);
     gs_kin_forward(m0, k0, q);
     gs_path_lengths(m0, k0);
-    double zero[3] = { 0, 0, 0 }, p[2][3], mid[3];
+    double zero[3] = { 0, 0, 0 }, p[2][3], mid[3], origin_z = NAN;
     ends_in_sphere(m0, k0, sol, tib, zero, p);
+    if (cylinder) { /* the origin at the insertion's height along the ankle axis */
+        origin_z = p[1][2];
+        p[0][2] = origin_z;
+    }
     double u[3] = { p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2] };
     double off[3] = { -u[1], u[0], 0.0 }, no = hypot(off[0], off[1]); /* sagittal, normal to the line */
     for (int i = 0; i < 3; i++) mid[i] = 0.5 * (p[0][i] + p[1][i]);
@@ -87,12 +106,13 @@ TEST(sphere_wrap_is_tangents_and_great_circle)
         double c[3];
         for (int i = 0; i < 3; i++) c[i] = mid[i] + offsets[o] * RADIUS * off[i] / no;
         char path[128];
-        gs_model *m = with_sphere(c, path, sizeof path);
-        CHECK(m && m->nwrapobj == 1 && m->wrap_objects[0].type == GS_WRAP_SPHERE && m->muscles[sol].nwrap == 1,
-              "the sphere and its path wrap are read");
+        gs_model *m = with_wrap(cylinder, c, origin_z, path, sizeof path);
+        gs_wrap_type type = cylinder ? GS_WRAP_CYLINDER : GS_WRAP_SPHERE;
+        CHECK(m && m->nwrapobj == 1 && m->wrap_objects[0].type == type && m->muscles[sol].nwrap == 1,
+              "the %s and its path wrap are read", cylinder ? "cylinder" : "sphere");
         if (!m) continue;
         gs_kin *k = gs_kin_create(m);
-        double worst_len = 0, worst_ma = 0, longest = 0, h = 1e-6;
+        double worst_len = 0, worst_ma = 0, longest = 0, h = 1e-6, worst_z = 0;
         int nwrapped = 0, nstraight = 0, nma = 0;
         for (int i = 0; i <= 20; i++) {
             double qa = -0.5 + 0.05 * i, L[3], La[3], S[3];
@@ -101,6 +121,7 @@ TEST(sphere_wrap_is_tangents_and_great_circle)
                 gs_kin_forward(m, k, q);
                 gs_path_lengths(m, k);
                 ends_in_sphere(m, k, sol, tib, c, p);
+                worst_z = fmax(worst_z, fmax(fabs(p[0][2]), fabs(p[1][2])) * cylinder);
                 L[j] = k->mtu_length[sol];
                 La[j] = sphere_path(p[0], p[1], RADIUS);
                 S[j] = sqrt(pow(p[0][0] - p[1][0], 2) + pow(p[0][1] - p[1][1], 2) + pow(p[0][2] - p[1][2], 2));
@@ -119,9 +140,10 @@ TEST(sphere_wrap_is_tangents_and_great_circle)
             nma++;
             worst_ma = fmax(worst_ma, fabs(k->moment_arm[(size_t)sol * m->ncoord + ank] + (L[2] - L[0]) / (2 * h)));
         }
-        printf("  centre %.2f R off the line, 21 ankle angles: %d wrapped (up to %.2f mm longer than straight), "
-               "%d straight; |L - analytic| %.2e m; %d moment arms, |r + dL/dq| %.2e m\n", offsets[o], nwrapped,
-               1e3 * longest, nstraight, worst_len, nma, worst_ma);
+        printf("  %s, centre %.2f R off the line, 21 ankle angles: %d wrapped (up to %.2f mm longer than straight), "
+               "%d straight; |L - analytic| %.2e m; %d moment arms, |r + dL/dq| %.2e m\n",
+               cylinder ? "cylinder" : "sphere", offsets[o], nwrapped, 1e3 * longest, nstraight, worst_len, nma, worst_ma);
+        CHECK(worst_z < 1e-12, "the end points stay in the cylinder's plane z = 0 (%g m)", worst_z);
         CHECK(o == 0 ? nwrapped == 21 : nwrapped >= 3 && nstraight >= 3, "wrapped and straight cases (%d, %d)",
               nwrapped, nstraight);
         CHECK(worst_len < 1e-9, "lengths equal the tangent-arc-tangent path: %g m", worst_len);
@@ -135,8 +157,13 @@ TEST(sphere_wrap_is_tangents_and_great_circle)
     gs_model_free(m0);
 }
 
+TEST(sphere_wrap_is_tangents_and_great_circle) { wrap_against_analytic(0); }
+
+TEST(cylinder_wrap_in_a_plane_is_tangents_and_arc) { wrap_against_analytic(1); }
+
 int main(void)
 {
     RUN(sphere_wrap_is_tangents_and_great_circle);
+    RUN(cylinder_wrap_in_a_plane_is_tangents_and_arc);
     return TEST_SUMMARY();
 }
