@@ -720,11 +720,11 @@ static int parse_quadrant(const char *q, int *axis, int *sign)
     return 0;
 }
 
-/* A WrapCylinder or WrapSphere (type) on body. */
+/* A WrapCylinder, WrapSphere or WrapTorus (type) on body. */
 static void read_wrap_object(build *B, xmlNode *n, int body, gs_wrap_type type)
 {
     gs_model *m = B->m;
-    const char *kind = type == GS_WRAP_SPHERE ? "WrapSphere" : "WrapCylinder";
+    const char *kind = type == GS_WRAP_SPHERE ? "WrapSphere" : type == GS_WRAP_TORUS ? "WrapTorus" : "WrapCylinder";
     GROW(m->wrap_objects, m->nwrapobj, B->cap_wrapobj);
     gs_wrap_object *w = &m->wrap_objects[m->nwrapobj];
     memset(w, 0, sizeof *w);
@@ -737,10 +737,20 @@ static void read_wrap_object(build *B, xmlNode *n, int body, gs_wrap_type type)
     if (get_vec(&B->L, n, "xyz_body_rotation", ang, 3, 0) < 0 || get_vec(&B->L, n, "translation", w->p, 3, 0) < 0)
         return;
     gs_m3_from_xyz_body(ang, w->R);
-    w->radius = get_num(&B->L, n, "radius", 1.0);
-    w->length = type == GS_WRAP_CYLINDER ? get_num(&B->L, n, "length", 1.0) : 0.0;
+    if (type == GS_WRAP_TORUS) { /* WrapTorus: both radii required (OpenSim's defaults are -1) */
+        w->radius = get_num(&B->L, n, "inner_radius", -1.0);
+        w->ring_radius = get_num(&B->L, n, "outer_radius", -1.0);
+        if (B->L.failed) return;
+        if (!(w->radius >= 0) || !(w->ring_radius > w->radius) || !isfinite(w->ring_radius)) {
+            fail(&B->L, n, "WrapTorus \"%s\": inner_radius >= 0 and outer_radius > inner_radius expected", w->name);
+            return;
+        }
+    } else {
+        w->radius = get_num(&B->L, n, "radius", 1.0);
+        w->length = type == GS_WRAP_CYLINDER ? get_num(&B->L, n, "length", 1.0) : 0.0;
+    }
     if (B->L.failed) return;
-    if (!(w->radius > 0) || !(w->length >= 0) || !isfinite(w->radius) || !isfinite(w->length)) {
+    if (type != GS_WRAP_TORUS && (!(w->radius > 0) || !(w->length >= 0) || !isfinite(w->radius) || !isfinite(w->length))) {
         fail(&B->L, n, "%s \"%s\": radius > 0%s expected", kind, w->name,
              type == GS_WRAP_CYLINDER ? " and length >= 0" : "");
         return;
@@ -754,8 +764,8 @@ static void read_wrap_object(build *B, xmlNode *n, int body, gs_wrap_type type)
     m->nwrapobj++;
 }
 
-/* The WrapObjectSet of every body (after sort_tree: body indices are final). WrapCylinder
- * and WrapSphere are read; other wrap objects are remembered so that path wraps over them
+/* The WrapObjectSet of every body (after sort_tree: body indices are final). WrapCylinder,
+ * WrapSphere and WrapTorus are read; other wrap objects are remembered so that path wraps over them
  * are reported as ignored. */
 static void read_wrap_objects(build *B, const xmlNode *model)
 {
@@ -768,8 +778,9 @@ static void read_wrap_objects(build *B, const xmlNode *model)
         xmlNode *wraps = child(child(bn, "WrapObjectSet"), "objects");
         for (xmlNode *w = wraps ? wraps->children : NULL; w && !B->L.failed; w = w->next) {
             if (!is_elem(w, NULL)) continue;
-            if (is_elem(w, "WrapCylinder") || is_elem(w, "WrapSphere")) {
-                read_wrap_object(B, w, body, is_elem(w, "WrapSphere") ? GS_WRAP_SPHERE : GS_WRAP_CYLINDER);
+            if (is_elem(w, "WrapCylinder") || is_elem(w, "WrapSphere") || is_elem(w, "WrapTorus")) {
+                read_wrap_object(B, w, body, is_elem(w, "WrapSphere") ? GS_WRAP_SPHERE
+                                             : is_elem(w, "WrapTorus") ? GS_WRAP_TORUS : GS_WRAP_CYLINDER);
                 continue;
             }
             B->unsupported_wraps = realloc(B->unsupported_wraps,
@@ -779,7 +790,7 @@ static void read_wrap_objects(build *B, const xmlNode *model)
     }
 }
 
-/* The PathWraps of muscle mu (PathWrapSet): each over a WrapCylinder or WrapSphere, with its
+/* The PathWraps of muscle mu (PathWrapSet): each over a WrapCylinder, WrapSphere or WrapTorus, with its
  * range of path points; a wrap over another wrap object type is ignored with the loader's
  * warning. */
 static void read_path_wraps(build *B, const xmlNode *gp, gs_muscle *mu)
@@ -1191,7 +1202,7 @@ static void read_constraints(build *B, const xmlNode *model)
 static void check_unsupported(build *B, const xmlNode *model)
 {
     if (B->nwrapped)
-        warn(&B->L, B->first_wrap, "path wrapping over wrap objects other than WrapCylinder and WrapSphere is not "
+        warn(&B->L, B->first_wrap, "path wrapping over wrap objects other than WrapCylinder, WrapSphere and WrapTorus is not "
              "supported and is ignored on %d muscle%s (the first is \"%s\"): their lengths differ from OpenSim's",
              B->nwrapped, B->nwrapped == 1 ? "" : "s", B->first_wrapped);
     xmlNode *objs = objects_of(model, "ConstraintSet");

@@ -1,6 +1,7 @@
-/* path_wrap.c: path wrapping over WrapCylinder and WrapSphere as OpenSim 4.6 computes it
- * (opensim-core OpenSim/Simulation/Wrap/WrapCylinder.cpp wrapLine, _make_spiral_path,
- * _adjust_tangent_point; WrapSphere.cpp wrapLine; WrapMath.cpp; GeometryPath.cpp
+/* path_wrap.c: path wrapping over WrapCylinder, WrapSphere and WrapTorus as OpenSim 4.6
+ * computes it (opensim-core OpenSim/Simulation/Wrap/WrapCylinder.cpp wrapLine,
+ * _make_spiral_path, _adjust_tangent_point; WrapSphere.cpp wrapLine; WrapTorus.cpp wrapLine,
+ * findClosestPoint, calcCircleResids; WrapMath.cpp; GeometryPath.cpp
  * applyWrapObjects, calcPathLengthChange, calcPathLength; Apache 2.0). OpenSim's cylinder
  * wrap is not a geodesic solver: it takes the tangent points of the two end points in
  * their own planes normal to the axis, slides them along the axis onto the plane through
@@ -336,6 +337,98 @@ static wrap_result sphere_wrap_line(const gs_wrap_object *w, vec3 p1, vec3 p2)
     return res;
 }
 
+/* WrapTorus::findClosestPoint's line parameter from p along unit n: OpenSim solves its
+ * residual c2 + 2u - 2r (2 c4 u + 2 c3) / rho(u) = 0 (rho the distance of p + u n from the
+ * torus axis) with MINPACK's lmdif from u = 0 (tolerances 1e-4); that residual is the
+ * derivative of |x|^2 - 4 r rho, so its root is the point nearest the circle of radius 2r,
+ * not r: taken as OpenSim has it. gaitsim solves the same residual by Newton's method from
+ * u = 0 to machine precision (steps at most 0.2 m, lmdif's initial bound). Returns 0 when
+ * the line meets the axis or no root is found. */
+static int ring_parameter(double r, vec3 p, vec3 n, double *u_out)
+{
+    double c2 = 2.0 * dot(p, n), c3 = p.v[0] * n.v[0] + p.v[1] * n.v[1], c4 = n.v[0] * n.v[0] + n.v[1] * n.v[1];
+    double c5 = p.v[0] * p.v[0] + p.v[1] * p.v[1], u = 0.0;
+    for (int it = 0; it < 100; it++) {
+        double rho2 = u * u * c4 + 2.0 * c3 * u + c5;
+        if (!(rho2 > 0)) return 0;
+        double rho = sqrt(rho2), a = c4 * u + c3;
+        double g = c2 + 2.0 * u - 4.0 * r * a / rho, dg = 2.0 - 4.0 * r * (c4 * rho2 - a * a) / (rho2 * rho);
+        double step = dg != 0 ? -g / dg : 0.2;
+        if (step > 0.2) step = 0.2;
+        if (step < -0.2) step = -0.2;
+        u += step;
+        if (fabs(step) <= 1e-15 * (1.0 + fabs(u))) break;
+    }
+    *u_out = u;
+    return isfinite(u);
+}
+
+/* WrapTorus::findClosestPoint: the ring point (radius R, z = 0) OpenSim wraps at, from the
+ * line parameter found from each end; the nearer (as OpenSim measures it, from the ring of
+ * radius R) or, with a quadrant, the one on its side. Returns 0 when neither is. */
+static int ring_point(double R, vec3 p1, vec3 p2, int axis, int sign, vec3 *c)
+{
+    vec3 a[2];
+    double d[2];
+    for (int e = 0; e < 2; e++) {
+        vec3 from = e ? p2 : p1, n = unit_or_zero(e ? sub(p1, p2) : sub(p2, p1));
+        double u;
+        if (!ring_parameter(R, from, n, &u)) return 0;
+        a[e] = add(from, mul(n, u));
+        double x = a[e].v[0], y = a[e].v[1], z = a[e].v[2];
+        d[e] = sqrt(x * x + y * y + z * z + R * R - 2.0 * R * sqrt(x * x + y * y));
+    }
+    int best;
+    if (sign != 0) {
+        int s0 = dsign(a[0].v[axis]) == sign, s1 = dsign(a[1].v[axis]) == sign;
+        if (s0 && s1) best = d[0] < d[1] ? 0 : 1;
+        else if (s0) best = 0;
+        else if (s1) best = 1;
+        else return 0;
+    } else {
+        best = d[0] < d[1] ? 0 : 1;
+    }
+    double mag = hypot(a[best].v[0], a[best].v[1]);
+    if (!(mag > 0)) return 0;
+    *c = v3(a[best].v[0] * R / mag, a[best].v[1] * R / mag, 0.0);
+    return 1;
+}
+
+/* WrapTorus::wrapLine: a cylinder of the tube's radius (length 10000, quadrant +x) put at
+ * the ring point c, its x axis towards the torus's centre, y = -z, its axis x cross y along
+ * the ring; the cylinder's wrap, back in the torus frame. OpenSim returns "wrapped" whatever
+ * the cylinder found; where the cylinder did not wrap its tangent points are NaN, so the
+ * segment is never chosen: kept so (code WRAPPED, NaN length). */
+static wrap_result torus_wrap_line(const gs_wrap_object *w, vec3 p1, vec3 p2, int adjust)
+{
+    wrap_result res;
+    memset(&res, 0, sizeof res);
+    vec3 c;
+    if (!ring_point(w->ring_radius, p1, p2, w->wrap_axis, w->wrap_sign, &c)) { res.code = NO_WRAP; return res; }
+    vec3 ax[3] = {unit_or_zero(mul(c, -1.0)), v3(0, 0, -1), v3(0, 0, 0)};
+    ax[2] = cross(ax[0], ax[1]);
+    gs_wrap_object cyl;
+    memset(&cyl, 0, sizeof cyl);
+    cyl.type = GS_WRAP_CYLINDER;
+    cyl.radius = w->radius;
+    cyl.length = 10000.0; /* WrapTorus.cpp CYL_LENGTH */
+    cyl.wrap_axis = 0;
+    cyl.wrap_sign = 1;
+    vec3 q1 = v3(dot(ax[0], sub(p1, c)), dot(ax[1], sub(p1, c)), dot(ax[2], sub(p1, c)));
+    vec3 q2 = v3(dot(ax[0], sub(p2, c)), dot(ax[1], sub(p2, c)), dot(ax[2], sub(p2, c)));
+    wrap_result r = wrap_line(&cyl, q1, q2, adjust);
+    res.code = WRAPPED;
+    if (r.code != WRAPPED && r.code != MANDATORY_WRAP) {
+        res.length = NAN;
+        res.r1 = res.r2 = v3(NAN, NAN, NAN);
+        return res;
+    }
+    res.length = r.length;
+    res.r1 = add(c, add(add(mul(ax[0], r.r1.v[0]), mul(ax[1], r.r1.v[1])), mul(ax[2], r.r1.v[2])));
+    res.r2 = add(c, add(add(mul(ax[0], r.r2.v[0]), mul(ax[1], r.r2.v[1])), mul(ax[2], r.r2.v[2])));
+    return res;
+}
+
 /* Ground position of body b's local point, and back (wrap objects are on bodies). */
 static vec3 to_ground(const gs_kin *k, int b, vec3 local)
 {
@@ -363,7 +456,9 @@ static wrap_result wrap_segment(const gs_kin *k, const gs_path_node *a, const gs
         double d[3] = {lb.v[0] - w->p[0], lb.v[1] - w->p[1], lb.v[2] - w->p[2]};
         gs_m3_tapply(w->R, d, p[i].v);
     }
-    return w->type == GS_WRAP_SPHERE ? sphere_wrap_line(w, p[0], p[1]) : wrap_line(w, p[0], p[1], adjust);
+    if (w->type == GS_WRAP_SPHERE) return sphere_wrap_line(w, p[0], p[1]);
+    if (w->type == GS_WRAP_TORUS) return torus_wrap_line(w, p[0], p[1], adjust);
+    return wrap_line(w, p[0], p[1], adjust);
 }
 
 /* A wrap point node from a tangent point in the cylinder frame. */

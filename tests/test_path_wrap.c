@@ -54,12 +54,22 @@ static void ends_in_sphere(const gs_model *m, const gs_kin *k, int mus, int b, c
 /* gait10dof18musc with a WrapSphere (cylinder 0) or a WrapCylinder along the tibia's z (1)
  * of RADIUS on the tibia at c (tibia frame) and a PathWrap of soleus_r over it, written to
  * path; origin_z, when finite, replaces soleus_r's origin z. Returns the loaded model. */
-static gs_model *with_wrap(int cylinder, const double c[3], double origin_z, char *path, size_t pathsz)
+enum { SPHERE, CYLINDER, TORUS };
+static const char *const KIND[3] = {"WrapSphere", "WrapCylinder", "WrapTorus"};
+#define RING 0.05 /* the torus's ring radius (m) */
+
+static gs_model *with_wrap(int kind, const double c[3], double origin_z, char *path, size_t pathsz)
 {
     char obj[512], origin[128];
-    snprintf(obj, sizeof obj, "<objects><%s name=\"ball\"><translation>%.17g %.17g %.17g</translation>"
-             "<radius>%g</radius>%s<quadrant>all</quadrant></%s></objects>", cylinder ? "WrapCylinder" : "WrapSphere",
-             c[0], c[1], c[2], RADIUS, cylinder ? "<length>1</length>" : "", cylinder ? "WrapCylinder" : "WrapSphere");
+    if (kind == TORUS) /* torus x = tibia x, y = tibia z, axis -tibia y; its ring point (RING, 0, 0) at c */
+        snprintf(obj, sizeof obj, "<objects><WrapTorus name=\"ball\"><xyz_body_rotation>1.5707963267948966 0 0"
+                 "</xyz_body_rotation><translation>%.17g %.17g %.17g</translation><inner_radius>%g</inner_radius>"
+                 "<outer_radius>%g</outer_radius><quadrant>all</quadrant></WrapTorus></objects>", c[0] - RING, c[1],
+                 c[2], RADIUS, RING);
+    else
+        snprintf(obj, sizeof obj, "<objects><%s name=\"ball\"><translation>%.17g %.17g %.17g</translation>"
+                 "<radius>%g</radius>%s<quadrant>all</quadrant></%s></objects>", KIND[kind], c[0], c[1], c[2], RADIUS,
+                 kind == CYLINDER ? "<length>1</length>" : "", KIND[kind]);
     char *s = gs_test_read_file(BASE, NULL);
     if (isfinite(origin_z)) {
         snprintf(origin, sizeof origin, "-0.0023999999999999998 -0.15329999999999999 %.17g", origin_z);
@@ -69,7 +79,7 @@ static gs_model *with_wrap(int cylinder, const double c[3], double origin_z, cha
     s = edit_after(s, "<Millard2012EquilibriumMuscle name=\"soleus_r\">", "<PathWrapSet>\n\t\t\t\t\t\t\t<objects />",
                    "<PathWrapSet><objects><PathWrap name=\"w\"><wrap_object>ball</wrap_object></PathWrap></objects>");
     CHECK(s != NULL, "edited the model");
-    snprintf(path, pathsz, "/tmp/gaitsim_test_%d_%s.osim", (int)getpid(), cylinder ? "cylinder" : "sphere");
+    snprintf(path, pathsz, "/tmp/gaitsim_test_%d_%s.osim", (int)getpid(), KIND[kind]);
     FILE *f = s ? fopen(path, "wb") : NULL;
     if (f) { fputs(s, f); fclose(f); }
     free(s);
@@ -81,7 +91,7 @@ static gs_model *with_wrap(int cylinder, const double c[3], double origin_z, cha
  * compared with the central difference where the analytic path keeps its kind over it.
  * The cylinder's path is analytic in the plane z = 0 of its frame, where both end points
  * stay (the sphere's formula in that plane is the circle's). */
-static void wrap_against_analytic(int cylinder)
+static void wrap_against_analytic(int kind)
 {
     gs_model *m0 = load(BASE);
     CHECK(m0 != NULL, "base model");
@@ -94,22 +104,25 @@ static void wrap_against_analytic(int cylinder)
     gs_path_lengths(m0, k0);
     double zero[3] = { 0, 0, 0 }, p[2][3], mid[3], origin_z = NAN;
     ends_in_sphere(m0, k0, sol, tib, zero, p);
+    int cylinder = kind != SPHERE; /* the torus wraps as a cylinder along the ring */
     if (cylinder) { /* the origin at the insertion's height along the ankle axis */
         origin_z = p[1][2];
         p[0][2] = origin_z;
     }
     double u[3] = { p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2] };
     double off[3] = { -u[1], u[0], 0.0 }, no = hypot(off[0], off[1]); /* sagittal, normal to the line */
+    if (kind == TORUS && off[0] < 0) /* the ring's centre on the line's other side (the tube's inside wraps) */
+        for (int i = 0; i < 2; i++) off[i] = -off[i];
     for (int i = 0; i < 3; i++) mid[i] = 0.5 * (p[0][i] + p[1][i]);
     static const double offsets[2] = { 0.4, 0.97 };
     for (int o = 0; o < 2; o++) {
         double c[3];
         for (int i = 0; i < 3; i++) c[i] = mid[i] + offsets[o] * RADIUS * off[i] / no;
         char path[128];
-        gs_model *m = with_wrap(cylinder, c, origin_z, path, sizeof path);
-        gs_wrap_type type = cylinder ? GS_WRAP_CYLINDER : GS_WRAP_SPHERE;
+        gs_model *m = with_wrap(kind, c, origin_z, path, sizeof path);
+        gs_wrap_type type = kind == TORUS ? GS_WRAP_TORUS : kind == CYLINDER ? GS_WRAP_CYLINDER : GS_WRAP_SPHERE;
         CHECK(m && m->nwrapobj == 1 && m->wrap_objects[0].type == type && m->muscles[sol].nwrap == 1,
-              "the %s and its path wrap are read", cylinder ? "cylinder" : "sphere");
+              "the %s and its path wrap are read", KIND[kind]);
         if (!m) continue;
         gs_kin *k = gs_kin_create(m);
         double worst_len = 0, worst_ma = 0, longest = 0, h = 1e-6, worst_z = 0;
@@ -142,7 +155,7 @@ static void wrap_against_analytic(int cylinder)
         }
         printf("  %s, centre %.2f R off the line, 21 ankle angles: %d wrapped (up to %.2f mm longer than straight), "
                "%d straight; |L - analytic| %.2e m; %d moment arms, |r + dL/dq| %.2e m\n",
-               cylinder ? "cylinder" : "sphere", offsets[o], nwrapped, 1e3 * longest, nstraight, worst_len, nma, worst_ma);
+               KIND[kind], offsets[o], nwrapped, 1e3 * longest, nstraight, worst_len, nma, worst_ma);
         CHECK(worst_z < 1e-12, "the end points stay in the cylinder's plane z = 0 (%g m)", worst_z);
         CHECK(o == 0 ? nwrapped == 21 : nwrapped >= 3 && nstraight >= 3, "wrapped and straight cases (%d, %d)",
               nwrapped, nstraight);
@@ -157,13 +170,19 @@ static void wrap_against_analytic(int cylinder)
     gs_model_free(m0);
 }
 
-TEST(sphere_wrap_is_tangents_and_great_circle) { wrap_against_analytic(0); }
+TEST(sphere_wrap_is_tangents_and_great_circle) { wrap_against_analytic(SPHERE); }
 
-TEST(cylinder_wrap_in_a_plane_is_tangents_and_arc) { wrap_against_analytic(1); }
+TEST(cylinder_wrap_in_a_plane_is_tangents_and_arc) { wrap_against_analytic(CYLINDER); }
+
+/* The torus's y axis along the ankle's: the muscle stays in its x-z plane, where OpenSim's
+ * ring point (from the line's closest approach, WrapTorus::findClosestPoint) is (RING, 0, 0)
+ * at every ankle angle, and the wrap is the in-plane one round the tube's circle there. */
+TEST(torus_wrap_in_its_meridian_plane_is_tangents_and_arc) { wrap_against_analytic(TORUS); }
 
 int main(void)
 {
     RUN(sphere_wrap_is_tangents_and_great_circle);
     RUN(cylinder_wrap_in_a_plane_is_tangents_and_arc);
+    RUN(torus_wrap_in_its_meridian_plane_is_tangents_and_arc);
     return TEST_SUMMARY();
 }

@@ -172,12 +172,14 @@ typedef struct {
 } gs_coord_actuator;
 
 /* Path wrapping (OpenSim's WrapObject subclasses on a body, and a path's PathWrap).
- * WrapCylinder (a cylinder of `radius` and `length` along the z axis of its own frame) and
- * WrapSphere (`radius`, centred on its frame's origin; length 0) are supported, placed in
+ * WrapCylinder (a cylinder of `radius` and `length` along the z axis of its own frame),
+ * WrapSphere (`radius`, centred on its frame's origin; length 0) and WrapTorus (a tube of
+ * `radius`, OpenSim's inner_radius, round a ring of `ring_radius`, its outer_radius, in the
+ * frame's z = 0 plane about its origin) are supported, placed in
  * the body by x_body = R x_obj + p (R from xyz_body_rotation, a body-fixed X-Y-Z
  * sequence). quadrant "+x", "-y", ... restricts wrapping to one side: wrap_axis 0..2 and
  * wrap_sign +-1; "all" is wrap_sign 0. */
-typedef enum { GS_WRAP_CYLINDER, GS_WRAP_SPHERE } gs_wrap_type;
+typedef enum { GS_WRAP_CYLINDER, GS_WRAP_SPHERE, GS_WRAP_TORUS } gs_wrap_type;
 
 typedef struct {
     char name[GS_NAME_MAX];
@@ -185,6 +187,7 @@ typedef struct {
     int body;
     double R[9], p[3];
     double radius, length; /* m */
+    double ring_radius;    /* WrapTorus: the ring's radius (m); 0 for the others */
     int wrap_axis, wrap_sign;
     int active;
 } gs_wrap_object;
