@@ -110,7 +110,10 @@ TEST(wrap_cylinders_and_couplers)
                                     "<PathWrapSet><objects><PathWrap><wrap_object>nowhere</wrap_object></PathWrap>"
                                     "</objects>"};
     const char *two_independent[] = {CONSTRAINTS, COUPLER("knee_angle_r hip_flexion_r")};
+    const char *bad_torus[] = {PELVIS_WRAPS, "<WrapObjectSet><objects><WrapTorus name=\"t\"><inner_radius>0.05"
+                               "</inner_radius><outer_radius>0.02</outer_radius></WrapTorus></objects>"};
     struct { const char *name, *const *edit; int n; const char *expect; } bad[] = {
+        {"bad_torus", bad_torus, 1, "outer_radius > inner_radius expected"},
         {"bad_quadrant", bad_quadrant, 1, "quadrant \"w\""},
         {"unknown_wrap_object", unknown_object, 1, "unknown wrap object \"nowhere\""},
         {"coupler_two_inputs", two_independent, 1, "one independent coordinate expected"},
@@ -126,6 +129,34 @@ TEST(wrap_cylinders_and_couplers)
         gs_model_free(b);
         remove(p2);
     }
+}
+
+/* A WrapTorus and a path wrap over it load with nothing ignored, its radii as written
+ * (OpenSim's inner_radius is the tube's, outer_radius the ring's). */
+TEST(wrap_torus_loads_with_nothing_ignored)
+{
+    const char *edit[] = {PELVIS_WRAPS,
+                          "<WrapObjectSet><objects><WrapTorus name=\"t\"><translation>-0.05 -0.1 0.07</translation>"
+                          "<inner_radius>0.01</inner_radius><outer_radius>0.04</outer_radius><quadrant>+x</quadrant>"
+                          "</WrapTorus></objects>",
+                          HAMSTRINGS_WRAPS,
+                          "<PathWrapSet><objects><PathWrap name=\"w\"><wrap_object>t</wrap_object></PathWrap></objects>"};
+    const char *path = mutated_n("torus", edit, 2);
+    CHECK(path != NULL, "could not make the torus model");
+    if (!path) return;
+    char warnings[4096], err[512];
+    gs_model *m = load_capturing(path, warnings, sizeof warnings, err, sizeof err);
+    CHECK(m != NULL, "%s", err);
+    if (m) {
+        const gs_wrap_object *w = &m->wrap_objects[0];
+        CHECK(m->nwrapobj == 1 && m->npathwrap == 1 && w->type == GS_WRAP_TORUS && w->radius == 0.01 &&
+                  w->ring_radius == 0.04 && w->wrap_axis == 0 && w->wrap_sign == 1,
+              "the torus as written (%d objects, %d path wraps)", m->nwrapobj, m->npathwrap);
+        CHECK(!strstr(warnings, "ignored"), "no warning: \"%s\"", warnings);
+        CHECK(m->muscles[gs_model_muscle(m, "hamstrings_r")].nwrap == 1, "hamstrings_r wraps over the torus");
+    }
+    gs_model_free(m);
+    remove(path);
 }
 
 /* Rajagopal 2016 loads with nothing ignored: its 40 cylinders, 46 path wraps, 2 couplers
@@ -452,6 +483,7 @@ int main(void)
     RUN(scaling_to_the_paper_subject);
     RUN(other_joint_types_follow_opensim);
     RUN(wrap_cylinders_and_couplers);
+    RUN(wrap_torus_loads_with_nothing_ignored);
     RUN(rajagopal_loads_with_nothing_ignored);
     return TEST_SUMMARY();
 }
