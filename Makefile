@@ -1,9 +1,12 @@
 # gaitsim: library, tools, tests and benchmarks.
-#   make          library build/libgaitsim.a and the tools in build/
+#   make          libraries build/libgaitsim.a and build/libgaitsim.so, the tools in build/
+#   make shared   build/libgaitsim.so alone (soname libgaitsim.so.0)
 #   make test     every test program, then one line "N passed, N failed, N skipped"
 #   make run      the main job on the shipped defaults
 #   make bench    benchmarks (figures, not pass/fail); with MPI, 2 ranks against 2 threads
 #   make deps     install the Debian packages gaitsim needs (apt-get when root)
+#   make install  headers, libraries, gaitsim.pc, tools and data under PREFIX (default
+#                 /usr/local; DESTDIR=dir stages it); make uninstall removes exactly that
 #   MPI=0         build without MPI, best in its own BUILD=dir (default: with Open MPI when
 #                 pkg-config finds ompi-c; the tools then also run under mpirun, docs/cluster.md)
 #   make check-sanitize  every test built with -fsanitize=address,undefined (build-sanitize/)
@@ -48,6 +51,19 @@ BENCH_SRC := $(wildcard bench/bench_*.c)
 BENCHES   := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIB       := $(BUILD)/libgaitsim.a
 
+# The shared library: libgaitsim.so.$(SO_VERSION), soname libgaitsim.so.$(SO_MAJOR), and the
+# two symlinks. src/libgaitsim.map exports the public API (gs_* in include/gaitsim/*.h, the
+# generated LCM types, dRandInt) and hides the rest. One set of position-independent objects
+# serves both libraries (PIC: bench figures with and without it in docs/reliability.md);
+# -fno-semantic-interposition lets the compiler inline and call the library's own functions
+# directly, as in the static archive.
+SO_MAJOR  := 0
+SO_VERSION := $(SO_MAJOR).1.0
+SHLIB     := $(BUILD)/libgaitsim.so
+SHLIB_REAL := $(SHLIB).$(SO_VERSION)
+LIB_MAP   := src/libgaitsim.map
+PIC       := -fPIC -fno-semantic-interposition
+
 # LCM message types: lcm/<name>.lcm holds `package gaitsim;` and one `struct <name>`;
 # lcm-gen writes build/gen/gaitsim_<name>.{c,h}, compiled into the library.
 LCM_DEFS  := $(wildcard lcm/*.lcm)
@@ -56,7 +72,8 @@ LCM_H     := $(LCM_C:.c=.h)
 LIB_OBJ   += $(LCM_C:$(BUILD)/gen/%.c=$(BUILD)/obj/gen_%.o)
 BENCH_LDLIBS := -lopenblas
 
-.PHONY: all deps test run bench clean build-all build-tests build-bench check-sanitize run-sanitized
+.PHONY: all deps shared install uninstall test run bench clean build-all build-shared build-tests build-bench \
+        check-sanitize run-sanitized FORCE
 .DEFAULT_GOAL := all
 
 all: deps
@@ -64,6 +81,9 @@ all: deps
 
 deps:
 	@sh scripts/deps.sh
+
+shared: deps
+	@$(MAKE) --no-print-directory build-shared
 
 test: deps
 	@$(MAKE) --no-print-directory build-all build-tests
@@ -91,7 +111,8 @@ bench: deps
 	@for b in $(BENCHES); do echo "== $$b"; $$b || exit 1; done
 	@$(if $(filter 1,$(MPI)),echo "== scripts/bench_mpi.sh"; sh scripts/bench_mpi.sh,echo "(built without MPI: no 2-rank figures)")
 
-build-all: $(LIB) $(TOOLS)
+build-all: $(LIB) $(SHLIB) $(TOOLS)
+build-shared: $(SHLIB)
 build-tests: $(TESTS)
 build-bench: $(BENCHES)
 
@@ -99,9 +120,19 @@ $(LIB): $(LIB_OBJ)
 	@mkdir -p $(@D)
 	$(AR) rcs $@ $^
 
-$(BUILD)/obj/%.o: src/%.c | $(LCM_H)
+# --no-undefined: every symbol the library needs comes from $(LDLIBS).
+$(SHLIB_REAL): $(LIB_OBJ) $(LIB_MAP)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) -shared -Wl,-soname,libgaitsim.so.$(SO_MAJOR) -Wl,--version-script=$(LIB_MAP) \
+	    -Wl,--no-undefined $(LIB_OBJ) -o $@ $(LDLIBS)
+
+$(SHLIB): $(SHLIB_REAL)
+	ln -sf $(<F) $(BUILD)/libgaitsim.so.$(SO_MAJOR)
+	ln -sf libgaitsim.so.$(SO_MAJOR) $@
+
+$(BUILD)/obj/%.o: src/%.c | $(LCM_H) $(BUILD)/gen/gs_datadir.h
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(PIC) -c $< -o $@
 
 $(BUILD)/gen/gaitsim_%.c $(BUILD)/gen/gaitsim_%.h: lcm/%.lcm
 	@mkdir -p $(@D)
@@ -111,7 +142,7 @@ $(BUILD)/gen/gaitsim_%.c $(BUILD)/gen/gaitsim_%.h: lcm/%.lcm
 # glibc): UBSan's nonnull check is off for the generated files only.
 $(BUILD)/obj/gen_%.o: $(BUILD)/gen/%.c | $(LCM_H)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(if $(SANITIZE),-fno-sanitize=nonnull-attribute) -Wno-unused-parameter -c $< -o $@
+	$(CC) $(CFLAGS) $(PIC) $(if $(SANITIZE),-fno-sanitize=nonnull-attribute) -Wno-unused-parameter -c $< -o $@
 
 $(BUILD)/%: tools/%.c $(LIB)
 	@mkdir -p $(@D)
@@ -132,6 +163,55 @@ $(BUILD)/bench/%: bench/%.c $(LIB)
 
 clean:
 	rm -rf $(BUILD) $(SAN_BUILD) $(FUZZ_BUILD)
+
+# ---- install ----
+# PREFIX/include/gaitsim.h and gaitsim/*.h (with the generated LCM headers that
+# gaitsim/stream_msg.h includes), PREFIX/lib/libgaitsim.{a,so*} and pkgconfig/gaitsim.pc,
+# the tools in PREFIX/bin, and the data the tools look for (gaitsim/datadir.h) in
+# PREFIX/share/gaitsim: models/, data/ (reference walks, EMG, published counts) and
+# data/controllers/. scripts/install.sh installs the list INSTALL_LIST prints ("mode
+# source destination") and keeps a manifest, which make uninstall follows. The datadir
+# is compiled in (build/gen/gs_datadir.h, rewritten only when PREFIX changes).
+# The libraries are the build's own: -march=native unless PORTABLE=1 (see above).
+PREFIX   ?= /usr/local
+DESTDIR  ?=
+DATADIR  := $(PREFIX)/share/gaitsim
+PC_REQUIRES_PRIVATE := ode glib-2.0 libxml-2.0 $(if $(filter 1,$(MPI)),ompi-c)
+PC_LIBS_PRIVATE := $(SUNDIALS_LIBS) -lm -lpthread
+DATA_FILES := $(wildcard models/*.osim models/README.md data/*.mot data/*.sto data/*.csv data/README.md \
+                         data/controllers/*)
+
+$(BUILD)/gen/gs_datadir.h: FORCE
+	@mkdir -p $(@D)
+	@printf '#define GS_DATADIR "%s"\n' '$(DATADIR)' > $@.tmp
+	@if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv -f $@.tmp $@; fi
+
+$(BUILD)/gaitsim.pc: src/gaitsim.pc.in FORCE
+	@sed -e 's|@PREFIX@|$(PREFIX)|' -e 's|@VERSION@|$(SO_VERSION)|' \
+	    -e 's|@REQUIRES_PRIVATE@|$(PC_REQUIRES_PRIVATE)|' -e 's|@LIBS_PRIVATE@|$(PC_LIBS_PRIVATE)|' $< > $@
+
+define INSTALL_LIST
+$(foreach f,include/gaitsim.h $(wildcard include/gaitsim/*.h),644 $(f) $(f)
+)$(foreach f,$(LCM_H),644 $(f) include/gaitsim/$(notdir $(f))
+)644 $(LIB) lib/libgaitsim.a
+755 $(SHLIB_REAL) lib/$(notdir $(SHLIB_REAL))
+link $(notdir $(SHLIB_REAL)) lib/libgaitsim.so.$(SO_MAJOR)
+link libgaitsim.so.$(SO_MAJOR) lib/libgaitsim.so
+644 $(BUILD)/gaitsim.pc lib/pkgconfig/gaitsim.pc
+$(foreach f,$(TOOLS),755 $(f) bin/$(notdir $(f))
+)$(foreach f,$(DATA_FILES),644 $(f) share/gaitsim/$(f)
+)
+endef
+export INSTALL_LIST
+
+install: deps
+	@$(MAKE) --no-print-directory build-all $(BUILD)/gaitsim.pc
+	@printf '%s' "$$INSTALL_LIST" | sh scripts/install.sh install '$(DESTDIR)$(PREFIX)'
+
+uninstall:
+	@sh scripts/install.sh uninstall '$(DESTDIR)$(PREFIX)'
+
+FORCE:
 
 -include $(wildcard $(BUILD)/obj/*.d $(BUILD)/*.d $(BUILD)/tests/*.d $(BUILD)/bench/*.d)
 

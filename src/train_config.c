@@ -1,6 +1,7 @@
 /* train_config.c: settings of a training run from `key = value` entries, and back
  * (include/gaitsim/train.h; docs/training.md lists the keys). */
 #include "gaitsim/atomic_file.h"
+#include "gaitsim/datadir.h"
 #include "gaitsim/train.h"
 
 #include <errno.h>
@@ -189,7 +190,8 @@ static int to_path(const gs_train_entry *e, char *out, char *err, size_t errsz)
 }
 
 /* The default reference of a model: data/walk_<name>.mot next to the model's folder
- * (models/x.osim -> data/walk_x.mot), else in the working folder. */
+ * (models/x.osim -> data/walk_x.mot, also in an installed share/gaitsim), else where
+ * gs_data_find finds it (else that name, which the loader then reports missing). */
 static void default_reference(const char *model, char *out)
 {
     const char *base = strrchr(model, '/');
@@ -202,7 +204,9 @@ static void default_reference(const char *model, char *out)
         snprintf(out, GS_TRAIN_VALUE, "%s", tried);
         return;
     }
-    snprintf(out, GS_TRAIN_VALUE, "data/walk_%.*s.mot", (int)n, base);
+    char rel[GS_TRAIN_VALUE], err[8192];
+    snprintf(rel, sizeof rel, "data/walk_%.*s.mot", (int)n, base);
+    gs_data_find(rel, out, GS_TRAIN_VALUE, err, sizeof err);
 }
 
 static int same_objective(const gs_objective *a, const gs_objective *b)

@@ -15,6 +15,7 @@
  *
  * Exit status: 0 done, 1 bad input file (model, reference, checkpoint, counts) or an
  * output that could not be written, 2 bad command line. */
+#include "gaitsim/datadir.h"
 #include "gaitsim/dist.h"
 #include "gaitsim/eval.h"
 #include "gaitsim/stream.h"
@@ -233,13 +234,18 @@ static int parse_int(const char *s, long lo, long hi, long *out)
     return 0;
 }
 
-/* data/walk_<model file stem>.mot */
-static void default_reference(const char *model, char *out, size_t n)
+/* data/walk_<model file stem>.mot, looked up as gaitsim/datadir.h says. 0, or -1 after
+ * printing where it was looked for. */
+static int default_reference(const char *model, char *out, size_t n)
 {
     const char *base = strrchr(model, '/');
     base = base ? base + 1 : model;
     size_t len = strcspn(base, ".");
-    snprintf(out, n, "data/walk_%.*s.mot", (int)len, base);
+    char rel[512], err[8192];
+    snprintf(rel, sizeof rel, "data/walk_%.*s.mot", (int)len, base);
+    if (gs_data_find(rel, out, n, err, sizeof err) == 0) return 0;
+    fprintf(stderr, "gaitsim-eval: the reference walk of %s (--reference MOT to name one): %s\n", model, err);
+    return -1;
 }
 
 /* NAME:CONDITION:TRIAL against the controllers and conditions. */
@@ -271,6 +277,7 @@ static int run(int argc, char **argv)
     const char *stats_path = NULL, *friction = NULL, *heights = NULL, *record = NULL;
     int json = 0, scenario_flags = 0;
     char ref_default[4096];
+    static char emg_default[4096], emg_err[8192];
     static run_options ro;
     gs_experiment_settings *s = &ro.s;
     s->alpha = 0.05;
@@ -281,7 +288,8 @@ static int run(int argc, char **argv)
     s->stiffness_every = 1;
     ro.rank_timeout = 600;
     s->rec_ctrl = s->rec_cond = s->rec_trial = -1;
-    ro.emg_path = "data/electromyography.sto";
+    gs_data_find("data/electromyography.sto", emg_default, sizeof emg_default, emg_err, sizeof emg_err);
+    ro.emg_path = emg_default; /* not found: the figures say so */
     ro.lcm = (gs_stream_flags)GS_STREAM_FLAGS_INIT;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -411,7 +419,7 @@ static int run(int argc, char **argv)
                 return usage_error("%s", "the condition list names one condition twice");
     if (s->trials < 0) s->trials = s->scenario == GS_SCENARIO_SLIPPERY ? 100 : 10;
     if (!s->ref_path) {
-        default_reference(s->model_path, ref_default, sizeof ref_default);
+        if (default_reference(s->model_path, ref_default, sizeof ref_default)) return 1;
         s->ref_path = ref_default;
     }
     if (record && parse_record(s, record)) return 2;
