@@ -14,6 +14,10 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     FILE *f;         /* the temporary file, open for writing */
     char *path;      /* the final path */
@@ -37,5 +41,9 @@ int gs_atomic_write(const char *path, const void *data, size_t n, char *err, siz
  * exists afterwards, or -1 with a message naming the part that could not be made (an
  * empty path is refused: "DIR/NAME" would then be "/NAME"). */
 int gs_make_dirs(const char *path, char *err, size_t errsz);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

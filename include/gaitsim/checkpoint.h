@@ -15,6 +15,10 @@
 
 #include "gaitsim/ppo.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define GS_CHECKPOINT_VERSION 1
 #define GS_CHECKPOINT_HEADER 32
 
@@ -62,5 +66,9 @@ void gs_policy_checkpoint_free(gs_policy_checkpoint *p);
  * (gs_mlp_cache_create); scratch holds n x obs_size floats. */
 void gs_policy_checkpoint_act(const gs_policy_checkpoint *p, gs_mlp_cache *cache,
                               const float *obs, int n, float *scratch, float *action);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -16,6 +16,10 @@
 
 #include <stddef.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct gs_dist gs_dist; /* NULL everywhere stands for a process alone */
 
 /* The job of this process. NULL with a message when MPI cannot start or the build has no
@@ -52,5 +56,9 @@ static inline int gs_dist_first(int n, int r, int size)
     int base = n / size, extra = n % size;
     return r * base + (r < extra ? r : extra);
 }
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -10,6 +10,10 @@
 
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef enum {
     GS_STEP_CONTINUE = 0,   /* episode goes on */
     GS_STEP_TERMINATED = 1, /* the task ended (fall, goal): no value after this state */
@@ -45,5 +49,9 @@ typedef struct {
 
 #define GS_PENDULUM_STEPS 200     /* time limit (steps) */
 #define GS_PENDULUM_MAX_TORQUE 2.0 /* N m */
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

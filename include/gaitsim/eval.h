@@ -26,6 +26,10 @@
 #include "gaitsim/storage.h"
 #include "gaitsim/task_gait.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 struct gs_stream; /* gaitsim/stream.h */
 
 typedef enum { GS_SCENARIO_FLAT = 0, GS_SCENARIO_SLIPPERY = 1, GS_SCENARIO_UNEVEN = 2 } gs_scenario;
@@ -285,5 +289,9 @@ const char *gs_experiment_record(const gs_experiment *x, uint64_t *seed);
 int gs_experiment_write_figures(gs_experiment *x, const gs_table *emg, char *err, size_t errsz);
 const gs_model *gs_experiment_model(const gs_experiment *x);
 void gs_experiment_close(gs_experiment *x);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -6,6 +6,10 @@
 
 #include <stdio.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* s as a JSON string: quotes, backslashes and control characters escaped. */
 void gs_json_string(FILE *f, const char *s);
 
@@ -15,5 +19,9 @@ void gs_json_key(FILE *f, const char *s);
 /* x in printf format fmt (one double conversion, e.g. "%.12g"), or null when x is NaN
  * or infinite. Returns 1 when it wrote null, else 0. */
 int gs_json_number(FILE *f, const char *fmt, double x);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

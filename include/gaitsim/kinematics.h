@@ -6,6 +6,10 @@
 
 #include "gaitsim/model.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     double R[9]; /* orientation in ground, row-major: x_ground = R x_local + p */
     double p[3]; /* origin in ground (m) */
@@ -78,5 +82,9 @@ void gs_path_moment_arm_derivs_many(const gs_model *m, gs_kin *k, const double *
 
 /* Default coordinates of the model (ncoord). */
 void gs_model_default_q(const gs_model *m, double *q);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

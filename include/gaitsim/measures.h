@@ -9,6 +9,10 @@
 #ifndef GAITSIM_MEASURES_H
 #define GAITSIM_MEASURES_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define GS_CYCLE_POINTS 101 /* 0, 1, ..., 100 % of the gait cycle */
 
 /* ---- coactivation index ---- */
@@ -131,5 +135,9 @@ int gs_gait_events(const double *t, const double *grf, int n, const gs_gait_even
  * (sim[i][c] - ref[i][c])^2). nsample < 1 gives 0. */
 void gs_rms_difference_deg(const double *sim, const double *ref, int nsample, int ncoord,
                            double *rms_deg);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

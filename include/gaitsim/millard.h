@@ -10,6 +10,10 @@
 
 #include "gaitsim/model.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define GS_CURVE_MAX_SEGMENTS 5
 
 /* A SmoothSegmentedFunction: nseg quintic Bezier segments (x(u), y(u)), u in [0, 1], joined
@@ -99,5 +103,9 @@ typedef struct {
  * state is 0. */
 void gs_millard_derivative(const gs_millard *p, double a, double lM, double u, double L, double Ldot,
                            double *adot, double *lMdot, gs_millard_eval *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -12,6 +12,10 @@
 
 #include <stddef.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define GS_NAME_MAX 64
 
 /* ---- functions of one coordinate (OpenSim Function subclasses) ---- */
@@ -259,5 +263,9 @@ int gs_model_ndof(const gs_model *m);                     /* unlocked coordinate
 void gs_coupler_apply(const gs_model *m, double *q);
 /* d q[dependent] / d q[independent] of coupler i at q. */
 double gs_coupler_slope(const gs_model *m, int i, const double *q);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -28,6 +28,10 @@
 #include "gaitsim/muscle.h"
 #include "gaitsim/sim.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     gs_sim_options sim;
     gs_muscle_options muscle;   /* gs_muscle_options_default, but rtol 1e-5 (see msk.c) */
@@ -96,5 +100,9 @@ gs_kin *gs_msk_kin(gs_msk *s);
 /* Joint stiffness K (N m/rad) about coordinates coords[0..n) at the current skeleton and
  * muscle states (gs_joint_stiffness_at: the paper's Methods). Returns 0, or -1 (K NaN). */
 int gs_msk_joint_stiffness(gs_msk *s, const int *coords, int n, double *K);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -15,6 +15,10 @@
 #include <stddef.h>
 #include "gaitsim/model.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* ---- one muscle: constants and pure functions (no allocation, thread-safe) ---- */
 
 /* Constants of one muscle, derived once from a gs_muscle by gs_thelen_init. */
@@ -256,5 +260,9 @@ double gs_muscles_fiber_length(const gs_muscles *g, int i); /* muscle i's fiber 
 int gs_muscles_status(const gs_muscles *g, const char **message);
 
 gs_muscle_stats gs_muscles_get_stats(const gs_muscles *g);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -18,6 +18,10 @@
 #include "gaitsim/rng.h"
 #include "gaitsim/threadpool.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* C (m x n, row stride ldc) += A (m x k) B (k x n). Element (i, j) of A is
  * a[i * a_rs + j * a_cs], of B b[i * b_rs + j * b_cs], so either operand may be a
  * transposed view. Summation order over k is fixed (bitwise reproducible).
@@ -94,7 +98,6 @@ size_t gs_mlp_param_count(const gs_mlp_arch *a);
 /* Points m's views into params and grads (each gs_mlp_param_count floats; grads may be NULL). */
 void gs_mlp_bind(gs_mlp *m, const gs_mlp_arch *a, float *params, float *grads);
 
-
 /* Initialisation (documented in docs/learning.md): W_l ~ N(0, g^2 / fan_in) with
  * g = sqrt(2) for ReLU and ELU (He et al., ICCV 2015), 1 for tanh (LeCun et al., 1998),
  * and for the last layer g = out_gain (0.01 for a policy mean, 1 for a value: Andrychowicz
@@ -145,5 +148,9 @@ void gs_normaliser_add(gs_normaliser *s, const float *x);              /* one sa
 void gs_normaliser_merge(gs_normaliser *into, const gs_normaliser *from);
 /* out (B x n) = clip((x - mean) / sqrt(var + 1e-8)); identity while count < 2. */
 void gs_normaliser_apply(const gs_normaliser *s, const float *x, float *out, int B);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

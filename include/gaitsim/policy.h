@@ -15,6 +15,10 @@
 
 #include "gaitsim/nn.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     gs_mlp_arch pi_arch; /* obs -> hidden... -> action mean */
     gs_mlp_arch v_arch;  /* obs -> hidden... -> 1 */
@@ -58,5 +62,9 @@ void gs_gaussian_logp_backward_scaled(const float *mean, const float *inv_var, c
 /* Differential entropy sum_i (log_std_i + 0.5 log(2 pi e)); d/dlog_std_i = 1. */
 float gs_gaussian_entropy(const float *log_std, int n);
 void gs_gaussian_entropy_backward(int n, float dh, float *dlog_std);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -30,6 +30,10 @@
 #include "gaitsim/rng.h"
 #include "gaitsim/threadpool.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef enum { GS_LR_CONSTANT = 0, GS_LR_LINEAR = 1 } gs_lr_schedule;
 
 typedef struct {
@@ -187,5 +191,9 @@ typedef struct {
 void gs_ppo_loss(gs_agent *a, const gs_ppo_config *cfg, gs_mlp_cache *pi_cache,
                  gs_mlp_cache *v_cache, const gs_ppo_batch *b, float *dmean, float *dvalue,
                  gs_ppo_loss_terms *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

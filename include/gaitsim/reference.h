@@ -32,6 +32,10 @@
 #include "gaitsim/model.h"
 #include "gaitsim/storage.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     int ncoord;          /* coordinates */
     char **names;        /* ncoord coordinate names */
@@ -76,5 +80,9 @@ void gs_reference_sample(const gs_reference *r, double t, double *q, double *qdo
 double gs_reference_period(const gs_reference *r);       /* cycle duration T (s) */
 double gs_reference_speed(const gs_reference *r);        /* mean forward speed g_tx / T (m/s), 0 without pelvis_tx */
 double gs_reference_phase(const gs_reference *r, double t); /* (t mod T) / T, in [0, 1) */
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

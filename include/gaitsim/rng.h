@@ -10,6 +10,10 @@
 
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     uint64_t s[4]; /* xoshiro256** state, never all zero */
 } gs_rng;
@@ -21,5 +25,9 @@ double gs_rng_uniform(gs_rng *r);              /* [0, 1), 53 random bits */
 double gs_rng_normal(gs_rng *r);               /* standard normal (Box-Muller; the sine half is dropped so the state stays 32 bytes) */
 uint32_t gs_rng_below(gs_rng *r, uint32_t n);  /* uniform integer in [0, n), n > 0, unbiased */
 void gs_rng_shuffle(gs_rng *r, int *idx, int n); /* Fisher-Yates */
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -27,6 +27,10 @@
 #include "gaitsim/model.h"
 #include "gaitsim/terrain.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     double dt;                /* fixed time step (s); 1e-3 */
     int solver_iterations;    /* dWorldQuickStep's Gauss-Seidel sweeps per step; 5. 0: dWorldStep
@@ -122,5 +126,9 @@ const char *gs_sim_joint_kind(const gs_sim *s, int j);
 
 /* The constraint solver this sim steps with: "dWorldStep" or "dWorldQuickStep". */
 const char *gs_sim_solver(const gs_sim *s);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

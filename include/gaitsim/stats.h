@@ -14,6 +14,10 @@
 #ifndef GAITSIM_STATS_H
 #define GAITSIM_STATS_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* ---- special functions ---- */
 
 /* ln Gamma(x) for x > 0 (+inf for x <= 0). */
@@ -92,5 +96,9 @@ typedef struct {
  * p = 1 if they do not. Returns 0, or -1 (with *out zeroed and p = 1) when fewer than two
  * non-empty groups remain, N <= k, a size is negative or a value is not finite. */
 int gs_anova_oneway(const double *values, const int *sizes, int ngroups, gs_anova_result *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

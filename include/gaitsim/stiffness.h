@@ -12,6 +12,10 @@
 #include "gaitsim/kinematics.h"
 #include "gaitsim/model.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* K of one coordinate from per-muscle values (nmuscle each): moment arms r (m, OpenSim
  * sign), their derivatives dr/dq (m/rad), tendon forces (N) and K_MTU (N/m). */
 double gs_joint_stiffness(int nmuscle, const double *moment_arm, const double *moment_arm_deriv,
@@ -26,5 +30,9 @@ double gs_joint_stiffness(int nmuscle, const double *moment_arm, const double *m
  * memory runs out. */
 int gs_joint_stiffness_at(const gs_model *m, gs_kin *k, const double *q, const double *force,
                           const double *k_mtu, const int *coords, int ncoords, double *K);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -27,6 +27,10 @@
 
 #include <stddef.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     char *name;      /* first header line, e.g. "Coordinates" */
     int in_degrees;  /* 1: the header says inDegrees=yes (angles in degrees) */
@@ -71,5 +75,9 @@ gs_table *gs_storage_read(const char *path, char *err, size_t errsz);
  * one row and labels without blanks. Returns 0, or -1 with a message naming the file
  * in err. */
 int gs_storage_write(const char *path, const gs_table *t, int digits, char *err, size_t errsz);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -37,6 +37,10 @@
 
 #include "gaitsim/model.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define GS_STREAM_DEFAULT_PREFIX "GAITSIM"
 #define GS_STREAM_PREFIX_MAX 64   /* bytes, terminating NUL included */
 #define GS_STREAM_CHANNEL_MAX 96  /* PREFIX/SUFFIX, terminating NUL included */
@@ -217,5 +221,9 @@ typedef struct {
 } gs_stream_eval_info;
 
 int gs_stream_eval(gs_stream *s, const gs_stream_eval_info *p);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

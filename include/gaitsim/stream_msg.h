@@ -21,6 +21,10 @@
 #include "gaitsim_model_description.h"
 #include "gaitsim_model_request.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* One decoded message; which member is valid says `kind`. */
 typedef struct {
     gs_msg_kind kind; /* GS_MSG_FOREIGN: nothing decoded */
@@ -113,5 +117,9 @@ int gs_log_check(const char *path, gs_log_check_result *res, char *err, size_t e
  * the log, no states, unreadable log, unwritable file). res may be NULL. */
 int gs_replay_to_mot(const char *log_path, const char *mot_path, const gs_replay_options *opt,
                      gs_replay_result *res, char *err, size_t errsz);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -13,6 +13,10 @@
 #include "gaitsim/sim.h"
 #include "gaitsim/stream.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* "foot_r", "foot_l": the names of GS_FOOT_R and GS_FOOT_L in the description. */
 extern const char *const gs_stream_foot_names[GS_FOOT_COUNT];
 
@@ -26,5 +30,9 @@ int gs_stream_describe_sim(gs_stream *lcm, const gs_model *m, int nreward, const
  * sent as zeros). Returns 1 when sent, 0 when not due, -1 on failure (counted). */
 int gs_stream_publish_sim(gs_stream *lcm, int env, int episode, const gs_model *m, gs_sim *s,
                           gs_msk *ms, const double *u);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -7,6 +7,10 @@
 
 #include <stddef.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct gs_svg gs_svg;
 
 /* An empty drawing of w x h pixels on a white background; NULL when out of memory. */
@@ -50,5 +54,9 @@ void gs_svg_nice_range(double *lo, double *hi);
 
 /* Writes the drawing to path atomically. Returns 0, or -1 with a message naming the file. */
 int gs_svg_save(const gs_svg *s, const char *path, char *err, size_t errsz);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -53,6 +53,10 @@
 #include "gaitsim/msk.h"
 #include "gaitsim/reference.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef enum { GS_STIFFNESS_NM_PER_DEG = 0, GS_STIFFNESS_NM_PER_RAD = 1 } gs_stiffness_unit;
 
 typedef struct {
@@ -166,5 +170,9 @@ void gs_gait_reward_now(gs_env *env, gs_gait_reward *out);
 /* Joint stiffness used by r_S of the last step, hip/knee/ankle right then left, in the
  * objective's unit. */
 void gs_gait_last_stiffness(gs_env *env, double out[6]);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -4,6 +4,10 @@
 
 #include <stddef.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Columns of the terminal on fd: its window size (TIOCGWINSZ), else $COLUMNS, else 80;
  * 0 when fd is not a terminal (a log file or a pipe: no limit). */
 int gs_term_columns(int fd);
@@ -19,5 +23,9 @@ typedef struct {
  * is shorter than columns (0: no limit), so that a terminal never wraps it; a line of
  * the drop-0 pieces alone that is still too long is cut. Returns out. */
 char *gs_term_fit(char *out, size_t outsz, const gs_term_piece *piece, int n, int columns);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

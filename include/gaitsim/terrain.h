@@ -16,6 +16,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef enum { GS_TERRAIN_FLAT, GS_TERRAIN_SLIPPERY, GS_TERRAIN_UNEVEN } gs_terrain_type;
 
 typedef struct {
@@ -53,5 +57,9 @@ double gs_perlin3(const unsigned char perm[512], double x, double y, double z, d
 
 /* Fills perm[512] with a permutation of 0..255 (twice) drawn from seed. */
 void gs_perlin_permutation(unsigned char perm[512], uint64_t seed);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -6,6 +6,10 @@
 #ifndef GAITSIM_THREADPOOL_H
 #define GAITSIM_THREADPOOL_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct gs_pool gs_pool;
 
 /* n_threads >= 1 (the caller counts as one: n_threads - 1 workers are started).
@@ -14,5 +18,9 @@ gs_pool *gs_pool_create(int n_threads);
 int gs_pool_threads(const gs_pool *p);
 void gs_pool_run(gs_pool *p, int n, void (*fn)(void *ctx, int i), void *ctx);
 void gs_pool_free(gs_pool *p);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

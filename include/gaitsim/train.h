@@ -20,6 +20,10 @@
 #include "gaitsim/ppo.h"
 #include "gaitsim/task_gait.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define GS_TRAIN_VALUE 1024     /* longest value (paths included) + 1 */
 #define GS_TRAIN_ORIGIN 1100    /* "file:line" or "--flag" */
 #define GS_TRAIN_MAX_ENTRIES 64
@@ -114,5 +118,9 @@ const gs_train_settings *gs_train_settings_of(const gs_train *t);
 const gs_model *gs_train_model(const gs_train *t);         /* NULL for the pendulum */
 const gs_reference *gs_train_reference(const gs_train *t); /* NULL for the pendulum */
 void gs_train_close(gs_train *t);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif
