@@ -47,6 +47,9 @@ TESTS     := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 # the library as built): its thread-count checks must hold at every level, not only -O2.
 NN_LEVEL_TESTS := $(BUILD)/tests/test_nn_gemm_O0 $(BUILD)/tests/test_nn_gemm_O3
 TESTS     += $(NN_LEVEL_TESTS)
+# Shell tests (tests/test_*.sh: headers, exported symbols, a staged install), run after the
+# programs with the build's directory and make command in the environment.
+TEST_SCRIPTS := $(wildcard tests/test_*.sh)
 BENCH_SRC := $(wildcard bench/bench_*.c)
 BENCHES   := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 LIB       := $(BUILD)/libgaitsim.a
@@ -87,7 +90,7 @@ shared: deps
 
 test: deps
 	@$(MAKE) --no-print-directory build-all build-tests
-	@sh scripts/run_tests.sh $(TESTS)
+	@GAITSIM_BUILD=$(BUILD) GAITSIM_MAKE='$(MAKE) BUILD=$(BUILD) MPI=$(MPI)' sh scripts/run_tests.sh $(TESTS) $(TEST_SCRIPTS)
 
 # The whole suite built with AddressSanitizer and UndefinedBehaviorSanitizer (LeakSanitizer
 # on) in build-sanitize/, at -O1; docs/reliability.md has its figures. The test list is
