@@ -51,7 +51,7 @@ TESTS     += $(NN_LEVEL_TESTS)
 # programs with the build's directory and make command in the environment.
 TEST_SCRIPTS := $(wildcard tests/test_*.sh)
 BENCH_SRC := $(wildcard bench/bench_*.c)
-BENCHES   := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
+BENCHES   := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%) $(BUILD)/bench/bench_quickstep_locked
 LIB       := $(BUILD)/libgaitsim.a
 
 # The shared library: libgaitsim.so.$(SO_VERSION), soname libgaitsim.so.$(SO_MAJOR), and the
@@ -159,6 +159,17 @@ $(NN_LEVEL_TESTS): $(BUILD)/tests/test_nn_gemm_%: tests/test_nn_gemm.c src/nn_ge
                    tests/gs_test.h $(LIB)
 	@mkdir -p $(@D)
 	$(CC) $(filter-out $(OPT) -MMD -MP,$(CFLAGS)) -$* $(filter %.c,$^) -o $@ $(LIB) $(LDLIBS)
+
+# test_ode_rand links libode before libgaitsim.so, so that libode's dRandInt wins and the
+# library takes its locked way (src/sim_build.c); the other tests link the archive.
+$(BUILD)/tests/test_ode_rand: tests/test_ode_rand.c tests/gs_test.h $(SHLIB)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $< -o $@ -Wl,--no-as-needed -lode -Wl,--as-needed -L$(BUILD) -lgaitsim -Wl,-rpath,$(abspath $(BUILD)) $(LDLIBS)
+
+# bench_quickstep again, linked like test_ode_rand: the locked way's throughput.
+$(BUILD)/bench/bench_quickstep_locked: bench/bench_quickstep.c $(SHLIB)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $< -o $@ -Wl,--no-as-needed -lode -Wl,--as-needed -L$(BUILD) -lgaitsim -Wl,-rpath,$(abspath $(BUILD)) $(LDLIBS)
 
 $(BUILD)/bench/%: bench/%.c $(LIB)
 	@mkdir -p $(@D)

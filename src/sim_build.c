@@ -33,25 +33,95 @@ static void ode_message(int num, const char *msg, va_list ap)
  * dWorldQuickStep (ODE 0.16, quickstep.cpp, REORDERING_METHOD__RANDOMLY) shuffles its
  * constraint rows every 8 iterations with dRandInt, which draws from one seed shared by
  * the whole process: a sim's trajectory would then depend on every other sim stepped
- * before it or beside it in another thread. libode calls dRandInt through its PLT, so
- * the definition below (in the executable or a library loaded before libode) is the one
- * it uses: a linear congruential generator (Numerical Recipes' constants 1664525,
- * 1013904223) whose state belongs to the sim being stepped in this thread, reseeded at
- * every reset. sim_rand_interposed() tells whether the dynamic linker chose it. */
-static _Thread_local uint32_t *rand_state;  /* the stepping sim's generator, or NULL */
-static _Thread_local uint32_t thread_rand_state;
+ * before it or beside it in another thread. Two ways keep each sim's runs its own:
+ *
+ * The fast way, taken when the dynamic linker binds libode's dRandInt calls (made through
+ * its PLT) to the definition below, which it does when libgaitsim comes before libode in
+ * the search order (the executable, or libgaitsim.so linked before libode: pkg-config's
+ * -lgaitsim alone is): inside a step the shuffle draws from the stepping sim's own linear
+ * congruential generator (Numerical Recipes' 1664525, 1013904223), reseeded at every
+ * reset, with no lock between threads. Outside a step (rand_state NULL) dRandInt is
+ * exactly libode's, on ODE's own seed, so other users of ODE in the process draw what they
+ * would without libgaitsim. It stays because it is the fast way: no lock across threads
+ * (2-thread figures in docs/simulation.md).
+ *
+ * The locked way, when libode's own dRandInt won (libode linked before libgaitsim.so):
+ * one mutex around every dWorldQuickStep, which loads the sim's state into ODE's seed
+ * before and takes it back after, restoring the seed other code had. Each sim's runs are
+ * then reproducible and independent of other sims, but they are not the fast way's
+ * trajectories (libode folds the generator's bits differently, see ode_rand_int), and the
+ * steps of different threads wait for each other inside the solver. */
+static _Thread_local uint32_t *rand_state;  /* fast way: the stepping sim's generator, or NULL */
+static _Thread_local gs_sim *rand_locked;   /* locked way: the sim stepping under seed_lock */
+static _Thread_local unsigned long seed_outside; /* locked way: ODE's seed before the step */
+static pthread_mutex_t seed_lock = PTHREAD_MUTEX_INITIALIZER;
+static int rand_interposed;
+
+/* libode's dRandInt (ODE 0.16 misc.cpp, checked against the machine code of libode.so.8):
+ * one step of dRand() (its generator, 1664525 and 1013904223, advanced atomically on the
+ * process-wide seed), the 32 bits folded by xor down to as many as the range needs, then
+ * scaled to [0, n). dRand itself is what libode's dRandInt calls, so concurrent callers of
+ * either see one sequence, as they would with libode's alone. */
+static int ode_rand_int(int n)
+{
+    uint32_t r = (uint32_t)dRand(), un = (uint32_t)n;
+    if (un <= 16u) {
+        r ^= r >> 16;
+        r ^= r >> 8;
+        r ^= r >> 4;
+        if (un <= 2u) {
+            r ^= r >> 2;
+            r ^= r >> 1;
+            return (int)(r & (un >> 1));
+        }
+        if (un <= 4u) {
+            r ^= r >> 2;
+            return (int)(((r & 3u) * un) >> 2);
+        }
+        return (int)(((r & 15u) * un) >> 4);
+    }
+    if (un <= 256u) {
+        r ^= r >> 16;
+        r ^= r >> 8;
+        return (int)(((r & 255u) * un) >> 8);
+    }
+    if (un <= 65536u) {
+        r ^= r >> 16;
+        return (int)(((r & 65535u) * un) >> 16);
+    }
+    return (int)(((uint64_t)r * un) >> 32);
+}
 
 int dRandInt(int n)
 {
-    uint32_t *st = rand_state ? rand_state : &thread_rand_state;
+    uint32_t *st = rand_state;
+    if (!st) return ode_rand_int(n);
     *st = 1664525u * *st + 1013904223u;
     return (int)(((uint64_t)*st * (uint64_t)(n > 0 ? n : 0)) >> 32);
 }
 
-void sim_rand_begin(gs_sim *s) { rand_state = &s->rand_state; }
-void sim_rand_end(void) { rand_state = NULL; }
+void sim_rand_begin(gs_sim *s)
+{
+    if (rand_interposed) {
+        rand_state = &s->rand_state;
+        return;
+    }
+    pthread_mutex_lock(&seed_lock);
+    rand_locked = s;
+    seed_outside = dRandGetSeed();
+    dRandSetSeed(s->rand_state);
+}
 
-static int rand_interposed;
+/* Safe to call without sim_rand_begin (ODE's failed checks end every step with it). */
+void sim_rand_end(void)
+{
+    rand_state = NULL;
+    if (!rand_locked) return;
+    rand_locked->rand_state = (uint32_t)dRandGetSeed();
+    dRandSetSeed(seed_outside);
+    rand_locked = NULL;
+    pthread_mutex_unlock(&seed_lock);
+}
 
 int sim_rand_interposed(void)
 {
@@ -116,10 +186,12 @@ static void ode_init(void)
     dSetMessageHandler(ode_message);
     dSetErrorHandler(ode_fatal);
     dSetDebugHandler(ode_fatal);
-    rand_interposed = dlsym(RTLD_DEFAULT, "dRandInt") == (void *)dRandInt;
-    if (!rand_interposed)
-        fprintf(stderr, "gaitsim: libode's own dRandInt is in use: dWorldQuickStep runs are not "
-                "reproducible (link libgaitsim before libode, dynamically)\n");
+    /* Whose dRandInt the dynamic linker bound: the object holding the one dlsym finds.
+     * (Not `== dRandInt`: in a shared library that address is itself the bound one.) */
+    Dl_info bound, mine;
+    void *f = dlsym(RTLD_DEFAULT, "dRandInt");
+    rand_interposed = f && dladdr(f, &bound) && dladdr((void *)ode_rand_int, &mine) &&
+                      bound.dli_fbase == mine.dli_fbase;
 }
 
 /* ODE 0.16: dInitODE2 once per process, dAllocateODEDataForThread in every thread that

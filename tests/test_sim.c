@@ -344,15 +344,20 @@ TEST(threads_side_by_side)
 }
 
 /* The iterative solver shuffles its rows with random numbers; each sim draws its own
- * (libode's dRandInt is replaced): two fullbody92 sims stepped in turn, with ODE's
- * process-wide generator stirred in between, each match a lone run bit for bit, and a
- * reset replays the same trajectory. */
+ * (libode's dRandInt is replaced, this program linking the archive): two fullbody92 sims
+ * stepped in turn, with ODE's process-wide generator stirred in between, each match a
+ * lone run bit for bit, and a reset replays the same trajectory. 20 sweeps a step:
+ * libode 0.16 shuffles at sweeps 8, 16, ..., never at the default 5
+ * (tests/test_ode_rand.c counts the draws, and checks the other link order). */
 TEST(iterative_solver_reproducible)
 {
     gs_model *m = load("models/fullbody92.osim");
     if (!m) { CHECK(0, "load"); return; }
     char err[512];
-    gs_sim *a = gs_sim_create(m, NULL, NULL, err, sizeof err), *b = gs_sim_create(m, NULL, NULL, err, sizeof err);
+    gs_sim_options o;
+    gs_sim_options_default(&o);
+    o.solver_iterations = 20;
+    gs_sim *a = gs_sim_create(m, NULL, &o, err, sizeof err), *b = gs_sim_create(m, NULL, &o, err, sizeof err);
     CHECK(a && b, "%s", err);
     if (!a || !b) { gs_sim_free(a); gs_sim_free(b); gs_model_free(m); return; }
     CHECK(strcmp(gs_sim_solver(a), "dWorldQuickStep") == 0, "fullbody92 steps with %s", gs_sim_solver(a));
