@@ -13,7 +13,18 @@
 # Each public target first runs `make deps`, then builds in a sub-make so that
 # pkg-config is asked only once the packages are there.
 
-BUILD   := build
+# PORTABLE=1: a library and tools for any x86-64 CPU from x86-64-v2 on (SSE4.2, POPCNT),
+# in build-portable/, with the hot kernels also compiled for AVX2+FMA and chosen at start
+# by __builtin_cpu_supports (src/cpu.h): the NN products and activations (nn_gemm.c and
+# nn_act.c built once per instruction set, src/nn_variant.h, src/nn_dispatch.c) and the
+# Thelen muscle batch (target attributes in muscle_thelen.c). Same bits as the native
+# build on a CPU with FMA. The default build is -march=native: fastest where it is built.
+# make install installs the build it is given: `make PORTABLE=1 install` for other machines.
+PORTABLE ?= 0
+BUILD   := $(if $(filter 1,$(PORTABLE)),build-portable,build)
+# (-Wno-psabi: nn_simd.h's 8-lane vectors pass by value only between static inline
+# functions, so the baseline's different vector ABI does not matter.)
+ARCH    := $(if $(filter 1,$(PORTABLE)),-march=x86-64-v2 -mtune=generic -DGS_PORTABLE -Wno-psabi,-march=native)
 CC      ?= cc
 WERROR  ?=
 PKGS    := ode lcm libxml-2.0 glib-2.0
@@ -33,12 +44,21 @@ OPT      ?= -O2
 SANITIZE ?=
 CFLAGS  ?= -g
 CFLAGS  += $(OPT) $(if $(SANITIZE),-fsanitize=$(SANITIZE) -fno-omit-frame-pointer -fno-sanitize-recover=all)
-CFLAGS  += -std=c11 -D_GNU_SOURCE -march=native -fno-math-errno -pthread -MMD -MP $(WARN) \
+CFLAGS  += -std=c11 -D_GNU_SOURCE $(ARCH) -fno-math-errno -pthread -MMD -MP $(WARN) \
            -Iinclude -I$(BUILD)/gen $(shell pkg-config --cflags $(PKGS) 2>/dev/null) $(MPI_CFLAGS)
 LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) $(SUNDIALS_LIBS) $(MPI_LIBS) -lm -lpthread
 
 LIB_SRC   := $(filter-out src/dist_$(if $(filter 1,$(MPI)),serial,mpi).c,$(wildcard src/*.c))
 LIB_OBJ   := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
+# A portable build: nn_gemm and nn_act twice (baseline, avx2) and nn_dispatch; else no
+# nn_dispatch.
+NN_KERNELS := nn_gemm nn_act
+ifeq ($(PORTABLE),1)
+LIB_OBJ   := $(filter-out $(NN_KERNELS:%=$(BUILD)/obj/%.o),$(LIB_OBJ)) \
+             $(foreach k,$(NN_KERNELS),$(BUILD)/obj/$(k)_baseline.o $(BUILD)/obj/$(k)_avx2.o)
+else
+LIB_OBJ   := $(filter-out $(BUILD)/obj/nn_dispatch.o,$(LIB_OBJ))
+endif
 TOOL_SRC  := $(wildcard tools/*.c)
 TOOLS     := $(TOOL_SRC:tools/%.c=$(BUILD)/%)
 TEST_SRC  := $(filter-out $(if $(filter 1,$(MPI)),,tests/test_mpi.c),$(wildcard tests/test_*.c))
@@ -114,7 +134,9 @@ bench: deps
 	@for b in $(BENCHES); do echo "== $$b"; $$b || exit 1; done
 	@$(if $(filter 1,$(MPI)),echo "== scripts/bench_mpi.sh"; sh scripts/bench_mpi.sh,echo "(built without MPI: no 2-rank figures)")
 
-build-all: $(LIB) $(SHLIB) $(TOOLS)
+# $(LCM_H): targets of their own, so that make keeps them (as intermediates it deleted
+# them): make install copies them, gaitsim/stream_msg.h includes them.
+build-all: $(LIB) $(SHLIB) $(TOOLS) $(LCM_H)
 build-shared: $(SHLIB)
 build-tests: $(TESTS)
 build-bench: $(BENCHES)
@@ -136,6 +158,15 @@ $(SHLIB): $(SHLIB_REAL)
 $(BUILD)/obj/%.o: src/%.c | $(LCM_H) $(BUILD)/gen/gs_datadir.h
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(PIC) -c $< -o $@
+
+# The two variants of a portable build's NN kernels (src/nn_variant.h).
+$(BUILD)/obj/%_baseline.o: src/%.c src/nn_variant.h | $(LCM_H)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(PIC) -include src/nn_variant.h -DGS_NN_VARIANT=baseline -c $< -o $@
+
+$(BUILD)/obj/%_avx2.o: src/%.c src/nn_variant.h | $(LCM_H)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(PIC) -mavx2 -mfma -include src/nn_variant.h -DGS_NN_VARIANT=avx2 -c $< -o $@
 
 $(BUILD)/gen/gaitsim_%.c $(BUILD)/gen/gaitsim_%.h: lcm/%.lcm
 	@mkdir -p $(@D)

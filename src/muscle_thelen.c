@@ -530,7 +530,11 @@ void gs_thelen_batch_free(gs_thelen_batch *b)
  * shift and add (AVX2). */
 #define EXP_UNDERFLOW -708.39
 #define EXP_OVERFLOW 709.78
-#ifdef __FMA__
+/* A portable build (Makefile, PORTABLE=1) keeps the FMA: fma() is an instruction in the
+ * AVX2+FMA copies of the block functions below and a libm call (rounded once, as the
+ * instruction) in the baseline ones, so that every build on every CPU computes the same
+ * bits as a native one on a CPU with FMA. */
+#if defined(__FMA__) || defined(GS_PORTABLE)
 #define MUL_ADD(x, y, z) fma(x, y, z)
 #else
 #define MUL_ADD(x, y, z) ((x) * (y) + (z))
@@ -736,15 +740,56 @@ BATCH_VECTOR_WIDTH static void derivative_small_block(const gs_thelen_batch *b, 
     derivative_lanes(b, i0, BATCH_SMALL_BLOCK, a, lM, u, L, adot, lMdot);
 }
 
+typedef void block_fn(const gs_thelen_batch *b, int i0, const double *restrict a, const double *restrict lM,
+                      const double *restrict u, const double *restrict L, double *restrict adot,
+                      double *restrict lMdot);
+
+/* A portable build carries the two block functions again for AVX2+FMA, chosen at start
+ * where the CPU has both (cpu.h). */
+#ifdef GS_PORTABLE
+#include "cpu.h"
+
+#define BATCH_AVX2 __attribute__((target("avx2,fma,prefer-vector-width=256")))
+
+BATCH_AVX2 static void derivative_block_avx2(const gs_thelen_batch *b, int i0, const double *restrict a,
+                                             const double *restrict lM, const double *restrict u,
+                                             const double *restrict L, double *restrict adot,
+                                             double *restrict lMdot)
+{
+    derivative_lanes(b, i0, BATCH_BLOCK, a, lM, u, L, adot, lMdot);
+}
+
+BATCH_AVX2 static void derivative_small_block_avx2(const gs_thelen_batch *b, int i0, const double *restrict a,
+                                                   const double *restrict lM, const double *restrict u,
+                                                   const double *restrict L, double *restrict adot,
+                                                   double *restrict lMdot)
+{
+    derivative_lanes(b, i0, BATCH_SMALL_BLOCK, a, lM, u, L, adot, lMdot);
+}
+
+static block_fn *run_block = derivative_block, *run_small_block = derivative_small_block;
+
+__attribute__((constructor)) static void choose_blocks(void)
+{
+    if (cpu_avx2_fma()) {
+        run_block = derivative_block_avx2;
+        run_small_block = derivative_small_block_avx2;
+    }
+}
+#else
+#define run_block derivative_block
+#define run_small_block derivative_small_block
+#endif
+
 void gs_thelen_derivative_batch(const gs_thelen_batch *b, int first, int count, const double *a,
                                 const double *lM, const double *u, const double *L, double *adot,
                                 double *lMdot)
 {
     int k = 0;
     for (; k + BATCH_BLOCK <= count; k += BATCH_BLOCK)
-        derivative_block(b, first + k, a + k, lM + k, u + k, L + k, adot + k, lMdot + k);
+        run_block(b, first + k, a + k, lM + k, u + k, L + k, adot + k, lMdot + k);
     for (; k + BATCH_SMALL_BLOCK <= count; k += BATCH_SMALL_BLOCK)
-        derivative_small_block(b, first + k, a + k, lM + k, u + k, L + k, adot + k, lMdot + k);
+        run_small_block(b, first + k, a + k, lM + k, u + k, L + k, adot + k, lMdot + k);
     if (k == count) return;
     /* The last, partial small block: the inputs padded with copies of the last muscle's;
      * the padding lanes read constants up to index n - 1 + BATCH_SMALL_BLOCK - 1 < padded,
@@ -757,7 +802,7 @@ void gs_thelen_derivative_batch(const gs_thelen_batch *b, int first, int count, 
         in[2][j] = u[m];
         in[3][j] = L[m];
     }
-    derivative_small_block(b, first + k, in[0], in[1], in[2], in[3], out[0], out[1]);
+    run_small_block(b, first + k, in[0], in[1], in[2], in[3], out[0], out[1]);
     for (int j = 0; k + j < count; j++) {
         adot[k + j] = out[0][j];
         lMdot[k + j] = out[1][j];

@@ -4,11 +4,16 @@
  * (their #pragma lines): every rounding is written out in the source, each a*b+c that is
  * meant to round once is gs_fma8 / gs_fmaf, so that no result depends on where the
  * compiler would have contracted (which changes with -O0..-O3, inlining and the
- * sanitizers). The build uses -march=native; the minimum and maximum are AVX's. */
+ * sanitizers). The native build uses -march=native; a portable one (Makefile, PORTABLE=1)
+ * compiles these kernels for x86-64-v2 and again for AVX2+FMA (nn_variant.h). x86
+ * intrinsics only where the compiler targets the instruction set; elsewhere the same
+ * operations on GCC's generic vectors, which give the same bits. */
 #ifndef GAITSIM_NN_SIMD_H
 #define GAITSIM_NN_SIMD_H
 
+#if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
+#endif
 #include <stdint.h>
 
 typedef float gs_v8f __attribute__((vector_size(32), aligned(4)));
@@ -22,6 +27,28 @@ static inline gs_v8f gs_fma8(gs_v8f a, gs_v8f b, gs_v8f c)
     return (gs_v8f)_mm256_fmadd_ps((__m256)a, (__m256)b, (__m256)c);
 #else
     return a * b + c;
+#endif
+}
+
+/* a > b ? a : b and a < b ? a : b lane by lane: AVX's max and min, which return b when
+ * either is a NaN. */
+static inline gs_v8f gs_max8(gs_v8f a, gs_v8f b)
+{
+#ifdef __AVX__
+    return (gs_v8f)_mm256_max_ps((__m256)a, (__m256)b);
+#else
+    gs_v8i gt = a > b;
+    return (gs_v8f)((gt & (gs_v8i)a) | (~gt & (gs_v8i)b));
+#endif
+}
+
+static inline gs_v8f gs_min8(gs_v8f a, gs_v8f b)
+{
+#ifdef __AVX__
+    return (gs_v8f)_mm256_min_ps((__m256)a, (__m256)b);
+#else
+    gs_v8i lt = a < b;
+    return (gs_v8f)((lt & (gs_v8i)a) | (~lt & (gs_v8i)b));
 #endif
 }
 
@@ -51,7 +78,7 @@ static inline void gs_elu8_n(gs_v8f *v, int n)
     const gs_v8f log2e = zero + 1.44269504f, ln2_hi = zero - 0.693145752f, ln2_lo = zero - 1.42860677e-6f;
     gs_v8f x[GS_ELU_MAX_VECTORS], t[GS_ELU_MAX_VECTORS], p[GS_ELU_MAX_VECTORS];
     for (int i = 0; i < n; i++) /* in [-87, 0] */
-        x[i] = (gs_v8f)_mm256_max_ps((__m256)lo, _mm256_min_ps((__m256)v[i], (__m256)zero));
+        x[i] = gs_max8(lo, gs_min8(v[i], zero));
     for (int i = 0; i < n; i++) t[i] = gs_fma8(x[i], log2e, shift); /* nearest integer to x / ln2, in the low bits */
     for (int i = 0; i < n; i++) {
         gs_v8f k = t[i] - shift;
@@ -64,7 +91,7 @@ static inline void gs_elu8_n(gs_v8f *v, int n)
     for (int i = 0; i < n; i++) p[i] = gs_fma8(x[i], p[i], one);
     for (int i = 0; i < n; i++) p[i] = gs_fma8(x[i], p[i], one);
     for (int i = 0; i < n; i++) /* max(0, v) keeps a NaN */
-        v[i] = (gs_v8f)_mm256_max_ps((__m256)zero, (__m256)v[i]) + gs_fma8(p[i], (gs_v8f)((gs_v8i)t[i] << 23), -one);
+        v[i] = gs_max8(zero, v[i]) + gs_fma8(p[i], (gs_v8f)((gs_v8i)t[i] << 23), -one);
 }
 
 static inline gs_v8f gs_elu8(gs_v8f v)
@@ -77,7 +104,7 @@ static inline gs_v8f gs_elu8(gs_v8f v)
 static inline gs_v8f gs_elu_grad8(gs_v8f y)
 {
     const gs_v8f zero = {0};
-    return (gs_v8f)_mm256_min_ps((__m256)y, (__m256)zero) + 1.0f;
+    return gs_min8(y, zero) + 1.0f;
 }
 
 #endif

@@ -7,7 +7,8 @@
  *
  * The manifests hold what the default build (-O2, gcc, x86-64) writes; regenerate them
  * with GS_EVAL_OUTPUT_UPDATE=1 build/tests/test_eval_output, only for a change meant to
- * alter the output. Run from the repository root after building build/gaitsim-eval. */
+ * alter the output. Run from the repository root after building build/gaitsim-eval
+ * (GS_EVAL_TOOL=path: another build's, e.g. build-portable/gaitsim-eval; same bytes). */
 #include "gs_test.h"
 
 #include <dirent.h>
@@ -17,7 +18,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#define TOOL "build/gaitsim-eval"
+#define TOOL (getenv("GS_EVAL_TOOL") ? getenv("GS_EVAL_TOOL") : "build/gaitsim-eval")
 #define TMP "build/tests/eval_output"
 #define EXPECTED "tests/expected/eval_output"
 #define PLANAR "--model models/planar18.osim --policy STD=data/controllers/planar18_standard.ckpt " \
@@ -92,7 +93,7 @@ static int run_case(int k, char *dir, size_t n)
     const char *at = strstr(cases[k].args, "DIR");
     if (at) snprintf(args, sizeof args, "%.*s%s%s", (int)(at - cases[k].args), cases[k].args, dir, at + 3);
     else snprintf(args, sizeof args, "%s", cases[k].args);
-    snprintf(cmd, sizeof cmd, TOOL " %s > %s/stdout 2> " TMP "/%s.stderr", args, dir, cases[k].name);
+    snprintf(cmd, sizeof cmd, "%s %s > %s/stdout 2> " TMP "/%s.stderr", TOOL, args, dir, cases[k].name);
     int st = system(cmd);
     char raw[512], kept[512];
     snprintf(raw, sizeof raw, TMP "/%s.stderr", cases[k].name);
@@ -104,7 +105,7 @@ static int run_case(int k, char *dir, size_t n)
 TEST(eval_output_is_unchanged)
 {
     if (!exists(TOOL)) {
-        CHECK(0, TOOL " is not built");
+        CHECK(0, "%s is not built", TOOL);
         return;
     }
     int update = getenv("GS_EVAL_OUTPUT_UPDATE") != NULL;
