@@ -207,7 +207,7 @@ $(BUILD)/bench/%: bench/%.c $(LIB)
 	$(CC) $(CFLAGS) $< -o $@ $(LIB) $(LDLIBS) $(BENCH_LDLIBS)
 
 clean:
-	rm -rf $(BUILD) build build-portable $(SAN_BUILD) $(FUZZ_BUILD)
+	rm -rf $(BUILD) build-portable $(SAN_BUILD) $(FUZZ_BUILD)
 
 # ---- install ----
 # PREFIX/include/gaitsim.h and gaitsim/*.h (with the generated LCM headers that
