@@ -418,11 +418,11 @@ static int run(int argc, char **argv)
             if (fabs(s->cond[j] - s->cond[k]) < 1e-9)
                 return usage_error("%s", "the condition list names one condition twice");
     if (s->trials < 0) s->trials = s->scenario == GS_SCENARIO_SLIPPERY ? 100 : 10;
+    if (record && parse_record(s, record)) return 2;
     if (!s->ref_path) {
         if (default_reference(s->model_path, ref_default, sizeof ref_default)) return 1;
         s->ref_path = ref_default;
     }
-    if (record && parse_record(s, record)) return 2;
     gs_dist_set_timeout(job, ro.rank_timeout);
     return scenario_mode(&ro);
 }
