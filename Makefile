@@ -1,16 +1,30 @@
 # gaitsim: library, tools, tests and benchmarks.
-#   make          library build/libgaitsim.a and the tools in build/
+#   make          libraries build/libgaitsim.a and build/libgaitsim.so, the tools in build/
+#   make shared   build/libgaitsim.so alone (soname libgaitsim.so.0)
 #   make test     every test program, then one line "N passed, N failed, N skipped"
 #   make run      the main job on the shipped defaults
 #   make bench    benchmarks (figures, not pass/fail); with MPI, 2 ranks against 2 threads
 #   make deps     install the Debian packages gaitsim needs (apt-get when root)
+#   make install  headers, libraries, gaitsim.pc, tools and data under PREFIX (default
+#                 /usr/local; DESTDIR=dir stages it); make uninstall removes exactly that
 #   MPI=0         build without MPI, best in its own BUILD=dir (default: with Open MPI when
 #                 pkg-config finds ompi-c; the tools then also run under mpirun, docs/cluster.md)
 #   make check-sanitize  every test built with -fsanitize=address,undefined (build-sanitize/)
 # Each public target first runs `make deps`, then builds in a sub-make so that
 # pkg-config is asked only once the packages are there.
 
-BUILD   := build
+# PORTABLE=1: a library and tools for any x86-64 CPU from x86-64-v2 on (SSE4.2, POPCNT),
+# in build-portable/, with the hot kernels also compiled for AVX2+FMA and chosen at start
+# by __builtin_cpu_supports (src/cpu.h): the NN products and activations (nn_gemm.c and
+# nn_act.c built once per instruction set, src/nn_variant.h, src/nn_dispatch.c) and the
+# Thelen muscle batch (target attributes in muscle_thelen.c). Same bits as the native
+# build on a CPU with FMA. The default build is -march=native: fastest where it is built.
+# make install installs the build it is given: `make PORTABLE=1 install` for other machines.
+PORTABLE ?= 0
+BUILD   := $(if $(filter 1,$(PORTABLE)),build-portable,build)
+# (-Wno-psabi: nn_simd.h's 8-lane vectors pass by value only between static inline
+# functions, so the baseline's different vector ABI does not matter.)
+ARCH    := $(if $(filter 1,$(PORTABLE)),-march=x86-64-v2 -mtune=generic -DGS_PORTABLE -Wno-psabi,-march=native)
 CC      ?= cc
 WERROR  ?=
 PKGS    := ode lcm libxml-2.0 glib-2.0
@@ -30,12 +44,21 @@ OPT      ?= -O2
 SANITIZE ?=
 CFLAGS  ?= -g
 CFLAGS  += $(OPT) $(if $(SANITIZE),-fsanitize=$(SANITIZE) -fno-omit-frame-pointer -fno-sanitize-recover=all)
-CFLAGS  += -std=c11 -D_GNU_SOURCE -march=native -fno-math-errno -pthread -MMD -MP $(WARN) \
+CFLAGS  += -std=c11 -D_GNU_SOURCE $(ARCH) -fno-math-errno -pthread -MMD -MP $(WARN) \
            -Iinclude -I$(BUILD)/gen $(shell pkg-config --cflags $(PKGS) 2>/dev/null) $(MPI_CFLAGS)
 LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) $(SUNDIALS_LIBS) $(MPI_LIBS) -lm -lpthread
 
 LIB_SRC   := $(filter-out src/dist_$(if $(filter 1,$(MPI)),serial,mpi).c,$(wildcard src/*.c))
 LIB_OBJ   := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
+# A portable build: nn_gemm and nn_act twice (baseline, avx2) and nn_dispatch; else no
+# nn_dispatch.
+NN_KERNELS := nn_gemm nn_act
+ifeq ($(PORTABLE),1)
+LIB_OBJ   := $(filter-out $(NN_KERNELS:%=$(BUILD)/obj/%.o),$(LIB_OBJ)) \
+             $(foreach k,$(NN_KERNELS),$(BUILD)/obj/$(k)_baseline.o $(BUILD)/obj/$(k)_avx2.o)
+else
+LIB_OBJ   := $(filter-out $(BUILD)/obj/nn_dispatch.o,$(LIB_OBJ))
+endif
 TOOL_SRC  := $(wildcard tools/*.c)
 TOOLS     := $(TOOL_SRC:tools/%.c=$(BUILD)/%)
 TEST_SRC  := $(filter-out $(if $(filter 1,$(MPI)),,tests/test_mpi.c),$(wildcard tests/test_*.c))
@@ -44,9 +67,25 @@ TESTS     := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 # the library as built): its thread-count checks must hold at every level, not only -O2.
 NN_LEVEL_TESTS := $(BUILD)/tests/test_nn_gemm_O0 $(BUILD)/tests/test_nn_gemm_O3
 TESTS     += $(NN_LEVEL_TESTS)
+# Shell tests (tests/test_*.sh: headers, exported symbols, a staged install), run after the
+# programs with the build's directory and make command in the environment.
+TEST_SCRIPTS := $(wildcard tests/test_*.sh)
 BENCH_SRC := $(wildcard bench/bench_*.c)
-BENCHES   := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
+BENCHES   := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%) $(BUILD)/bench/bench_quickstep_locked
 LIB       := $(BUILD)/libgaitsim.a
+
+# The shared library: libgaitsim.so.$(SO_VERSION), soname libgaitsim.so.$(SO_MAJOR), and the
+# two symlinks. src/libgaitsim.map exports the public API (gs_* in include/gaitsim/*.h, the
+# generated LCM types, dRandInt) and hides the rest. One set of position-independent objects
+# serves both libraries (PIC: bench figures with and without it in docs/reliability.md);
+# -fno-semantic-interposition lets the compiler inline and call the library's own functions
+# directly, as in the static archive.
+SO_MAJOR  := 0
+SO_VERSION := $(SO_MAJOR).1.0
+SHLIB     := $(BUILD)/libgaitsim.so
+SHLIB_REAL := $(SHLIB).$(SO_VERSION)
+LIB_MAP   := src/libgaitsim.map
+PIC       := -fPIC -fno-semantic-interposition
 
 # LCM message types: lcm/<name>.lcm holds `package gaitsim;` and one `struct <name>`;
 # lcm-gen writes build/gen/gaitsim_<name>.{c,h}, compiled into the library.
@@ -56,7 +95,8 @@ LCM_H     := $(LCM_C:.c=.h)
 LIB_OBJ   += $(LCM_C:$(BUILD)/gen/%.c=$(BUILD)/obj/gen_%.o)
 BENCH_LDLIBS := -lopenblas
 
-.PHONY: all deps test run bench clean build-all build-tests build-bench check-sanitize run-sanitized
+.PHONY: all deps shared install uninstall test run bench clean build-all build-shared build-tests build-bench \
+        check-sanitize run-sanitized FORCE
 .DEFAULT_GOAL := all
 
 all: deps
@@ -65,11 +105,12 @@ all: deps
 deps:
 	@sh scripts/deps.sh
 
-# Shell tests: tests/test_python.sh needs the shared library and tests/gym_trace.c.
-SCRIPT_TESTS := tests/test_python.sh
+shared: deps
+	@$(MAKE) --no-print-directory build-shared
+
 test: deps
-	@$(MAKE) --no-print-directory build-all build-tests build-shared $(BUILD)/tests/gym_trace
-	@sh scripts/run_tests.sh $(TESTS) $(SCRIPT_TESTS)
+	@$(MAKE) --no-print-directory build-all build-tests $(BUILD)/tests/gym_trace
+	@GAITSIM_BUILD=$(BUILD) GAITSIM_MAKE='$(MAKE) BUILD=$(BUILD) MPI=$(MPI)' sh scripts/run_tests.sh $(TESTS) $(TEST_SCRIPTS)
 
 # The whole suite built with AddressSanitizer and UndefinedBehaviorSanitizer (LeakSanitizer
 # on) in build-sanitize/, at -O1; docs/reliability.md has its figures. The test list is
@@ -93,7 +134,10 @@ bench: deps
 	@for b in $(BENCHES); do echo "== $$b"; $$b || exit 1; done
 	@$(if $(filter 1,$(MPI)),echo "== scripts/bench_mpi.sh"; sh scripts/bench_mpi.sh,echo "(built without MPI: no 2-rank figures)")
 
-build-all: $(LIB) $(TOOLS)
+# $(LCM_H): targets of their own, so that make keeps them (as intermediates it deleted
+# them): make install copies them, gaitsim/stream_msg.h includes them.
+build-all: $(LIB) $(SHLIB) $(TOOLS) $(LCM_H)
+build-shared: $(SHLIB)
 build-tests: $(TESTS)
 build-bench: $(BENCHES)
 
@@ -101,9 +145,28 @@ $(LIB): $(LIB_OBJ)
 	@mkdir -p $(@D)
 	$(AR) rcs $@ $^
 
-$(BUILD)/obj/%.o: src/%.c | $(LCM_H)
+# --no-undefined: every symbol the library needs comes from $(LDLIBS).
+$(SHLIB_REAL): $(LIB_OBJ) $(LIB_MAP)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) -shared -Wl,-soname,libgaitsim.so.$(SO_MAJOR) -Wl,--version-script=$(LIB_MAP) \
+	    -Wl,--no-undefined $(LIB_OBJ) -o $@ $(LDLIBS)
+
+$(SHLIB): $(SHLIB_REAL)
+	ln -sf $(<F) $(BUILD)/libgaitsim.so.$(SO_MAJOR)
+	ln -sf libgaitsim.so.$(SO_MAJOR) $@
+
+$(BUILD)/obj/%.o: src/%.c | $(LCM_H) $(BUILD)/gen/gs_datadir.h
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(PIC) -c $< -o $@
+
+# The two variants of a portable build's NN kernels (src/nn_variant.h).
+$(BUILD)/obj/%_baseline.o: src/%.c src/nn_variant.h | $(LCM_H)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(PIC) -include src/nn_variant.h -DGS_NN_VARIANT=baseline -c $< -o $@
+
+$(BUILD)/obj/%_avx2.o: src/%.c src/nn_variant.h | $(LCM_H)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $(PIC) -mavx2 -mfma -include src/nn_variant.h -DGS_NN_VARIANT=avx2 -c $< -o $@
 
 $(BUILD)/gen/gaitsim_%.c $(BUILD)/gen/gaitsim_%.h: lcm/%.lcm
 	@mkdir -p $(@D)
@@ -113,7 +176,7 @@ $(BUILD)/gen/gaitsim_%.c $(BUILD)/gen/gaitsim_%.h: lcm/%.lcm
 # glibc): UBSan's nonnull check is off for the generated files only.
 $(BUILD)/obj/gen_%.o: $(BUILD)/gen/%.c | $(LCM_H)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(if $(SANITIZE),-fno-sanitize=nonnull-attribute) -Wno-unused-parameter -c $< -o $@
+	$(CC) $(CFLAGS) $(PIC) $(if $(SANITIZE),-fno-sanitize=nonnull-attribute) -Wno-unused-parameter -c $< -o $@
 
 $(BUILD)/%: tools/%.c $(LIB)
 	@mkdir -p $(@D)
@@ -128,31 +191,72 @@ $(NN_LEVEL_TESTS): $(BUILD)/tests/test_nn_gemm_%: tests/test_nn_gemm.c src/nn_ge
 	@mkdir -p $(@D)
 	$(CC) $(filter-out $(OPT) -MMD -MP,$(CFLAGS)) -$* $(filter %.c,$^) -o $@ $(LIB) $(LDLIBS)
 
+# test_ode_rand links libode before libgaitsim.so, so that libode's dRandInt wins and the
+# library takes its locked way (src/sim_build.c); the other tests link the archive.
+$(BUILD)/tests/test_ode_rand: tests/test_ode_rand.c tests/gs_test.h $(SHLIB)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $< -o $@ -Wl,--no-as-needed -lode -Wl,--as-needed -L$(BUILD) -lgaitsim -Wl,-rpath,$(abspath $(BUILD)) $(LDLIBS)
+
+# bench_quickstep again, linked like test_ode_rand: the locked way's throughput.
+$(BUILD)/bench/bench_quickstep_locked: bench/bench_quickstep.c $(SHLIB)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) $< -o $@ -Wl,--no-as-needed -lode -Wl,--as-needed -L$(BUILD) -lgaitsim -Wl,-rpath,$(abspath $(BUILD)) $(LDLIBS)
+
 $(BUILD)/bench/%: bench/%.c $(LIB)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $< -o $@ $(LIB) $(LDLIBS) $(BENCH_LDLIBS)
 
-# interim shared library for python/ (replaced by issue 16's)
-# The library sources compiled again with -fPIC into $(BUILD)/pic/ and linked into
-# $(BUILD)/libgaitsim.so with their dependencies, for the ctypes binding of python/.
-PIC_OBJ := $(LIB_OBJ:$(BUILD)/obj/%.o=$(BUILD)/pic/%.o)
-.PHONY: shared build-shared
-shared: deps
-	@$(MAKE) --no-print-directory build-shared
-build-shared: $(BUILD)/libgaitsim.so
-$(BUILD)/libgaitsim.so: $(PIC_OBJ)
-	$(CC) -shared -o $@ $^ $(LDLIBS)
-$(BUILD)/pic/gen_%.o: $(BUILD)/gen/%.c | $(LCM_H)
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -fPIC -Wno-unused-parameter -c $< -o $@
-$(BUILD)/pic/%.o: src/%.c | $(LCM_H)
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -fPIC -c $< -o $@
--include $(wildcard $(BUILD)/pic/*.d)
-# end of the interim shared library
-
 clean:
-	rm -rf $(BUILD) $(SAN_BUILD) $(FUZZ_BUILD)
+	rm -rf $(BUILD) build-portable $(SAN_BUILD) $(FUZZ_BUILD)
+
+# ---- install ----
+# PREFIX/include/gaitsim.h and gaitsim/*.h (with the generated LCM headers that
+# gaitsim/stream_msg.h includes), PREFIX/lib/libgaitsim.{a,so*} and pkgconfig/gaitsim.pc,
+# the tools in PREFIX/bin, and the data the tools look for (gaitsim/datadir.h) in
+# PREFIX/share/gaitsim: models/, data/ (reference walks, EMG, published counts) and
+# data/controllers/. scripts/install.sh installs the list INSTALL_LIST prints ("mode
+# source destination") and keeps a manifest, which make uninstall follows. The datadir
+# is compiled in (build/gen/gs_datadir.h, rewritten only when PREFIX changes).
+# The libraries are the build's own: -march=native unless PORTABLE=1 (see above).
+PREFIX   ?= /usr/local
+DESTDIR  ?=
+DATADIR  := $(PREFIX)/share/gaitsim
+PC_REQUIRES_PRIVATE := ode glib-2.0 libxml-2.0 $(if $(filter 1,$(MPI)),ompi-c)
+PC_LIBS_PRIVATE := $(SUNDIALS_LIBS) -lm -lpthread
+DATA_FILES := $(wildcard models/*.osim models/README.md data/*.mot data/*.sto data/*.csv data/README.md \
+                         data/controllers/*)
+
+$(BUILD)/gen/gs_datadir.h: FORCE
+	@mkdir -p $(@D)
+	@printf '#define GS_DATADIR "%s"\n' '$(DATADIR)' > $@.tmp
+	@if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv -f $@.tmp $@; fi
+
+$(BUILD)/gaitsim.pc: src/gaitsim.pc.in FORCE
+	@sed -e 's|@PREFIX@|$(PREFIX)|' -e 's|@VERSION@|$(SO_VERSION)|' \
+	    -e 's|@REQUIRES_PRIVATE@|$(PC_REQUIRES_PRIVATE)|' -e 's|@LIBS_PRIVATE@|$(PC_LIBS_PRIVATE)|' $< > $@
+
+define INSTALL_LIST
+$(foreach f,include/gaitsim.h $(wildcard include/gaitsim/*.h),644 $(f) $(f)
+)$(foreach f,$(LCM_H),644 $(f) include/gaitsim/$(notdir $(f))
+)644 $(LIB) lib/libgaitsim.a
+755 $(SHLIB_REAL) lib/$(notdir $(SHLIB_REAL))
+link $(notdir $(SHLIB_REAL)) lib/libgaitsim.so.$(SO_MAJOR)
+link libgaitsim.so.$(SO_MAJOR) lib/libgaitsim.so
+644 $(BUILD)/gaitsim.pc lib/pkgconfig/gaitsim.pc
+$(foreach f,$(TOOLS),755 $(f) bin/$(notdir $(f))
+)$(foreach f,$(DATA_FILES),644 $(f) share/gaitsim/$(f)
+)
+endef
+export INSTALL_LIST
+
+install: deps
+	@$(MAKE) --no-print-directory build-all $(BUILD)/gaitsim.pc
+	@printf '%s' "$$INSTALL_LIST" | sh scripts/install.sh install '$(DESTDIR)$(PREFIX)'
+
+uninstall:
+	@sh scripts/install.sh uninstall '$(DESTDIR)$(PREFIX)'
+
+FORCE:
 
 -include $(wildcard $(BUILD)/obj/*.d $(BUILD)/*.d $(BUILD)/tests/*.d $(BUILD)/bench/*.d)
 

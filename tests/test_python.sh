@@ -5,7 +5,7 @@
 # build/libgaitsim.so and tests/gym_trace.c. Prints PASS/FAIL/SKIP lines (scripts/run_tests.sh);
 # SKIP when the venv cannot be made or PyPI cannot be reached.
 cd "$(dirname "$0")/.." || exit 1
-BUILD=${BUILD:-build}
+BUILD=${GAITSIM_BUILD:-${BUILD:-build}}
 VENV=$BUILD/python-venv
 PINS="numpy==2.2.6 gymnasium==1.1.1 setuptools==75.8.0"
 export PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_INPUT=1
