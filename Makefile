@@ -155,16 +155,23 @@ $(SHLIB): $(SHLIB_REAL)
 	ln -sf $(<F) $(BUILD)/libgaitsim.so.$(SO_MAJOR)
 	ln -sf libgaitsim.so.$(SO_MAJOR) $@
 
-$(BUILD)/obj/%.o: src/%.c | $(LCM_H) $(BUILD)/gen/gs_datadir.h
+# Every object depends on the compile command (build/cflags, rewritten only when it
+# changes), so a build after a change of flags (PIC, -march, -O) recompiles everything.
+$(BUILD)/cflags: FORCE
+	@mkdir -p $(@D)
+	@printf '%s\n' '$(CC) $(CFLAGS) $(PIC)' > $@.tmp
+	@if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv -f $@.tmp $@; fi
+
+$(BUILD)/obj/%.o: src/%.c $(BUILD)/cflags | $(LCM_H) $(BUILD)/gen/gs_datadir.h
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(PIC) -c $< -o $@
 
 # The two variants of a portable build's NN kernels (src/nn_variant.h).
-$(BUILD)/obj/%_baseline.o: src/%.c src/nn_variant.h | $(LCM_H)
+$(BUILD)/obj/%_baseline.o: src/%.c src/nn_variant.h $(BUILD)/cflags | $(LCM_H)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(PIC) -include src/nn_variant.h -DGS_NN_VARIANT=baseline -c $< -o $@
 
-$(BUILD)/obj/%_avx2.o: src/%.c src/nn_variant.h | $(LCM_H)
+$(BUILD)/obj/%_avx2.o: src/%.c src/nn_variant.h $(BUILD)/cflags | $(LCM_H)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(PIC) -mavx2 -mfma -include src/nn_variant.h -DGS_NN_VARIANT=avx2 -c $< -o $@
 
@@ -174,7 +181,7 @@ $(BUILD)/gen/gaitsim_%.c $(BUILD)/gen/gaitsim_%.h: lcm/%.lcm
 
 # lcm-gen's code memcpy()s empty arrays from and to NULL (undefined in C, harmless in
 # glibc): UBSan's nonnull check is off for the generated files only.
-$(BUILD)/obj/gen_%.o: $(BUILD)/gen/%.c | $(LCM_H)
+$(BUILD)/obj/gen_%.o: $(BUILD)/gen/%.c $(BUILD)/cflags | $(LCM_H)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(PIC) $(if $(SANITIZE),-fno-sanitize=nonnull-attribute) -Wno-unused-parameter -c $< -o $@
 
