@@ -12,6 +12,7 @@
 #include "gaitsim/dist.h"
 #include "gaitsim/env.h"
 #include "gaitsim/eval.h"
+#include "gaitsim/gym.h"
 #include "gaitsim/json.h"
 #include "gaitsim/kinematics.h"
 #include "gaitsim/measures.h"

@@ -23,6 +23,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct gs_gym gs_gym;
 
 /* Reward components per environment and step, gs_gait_reward's order. */
@@ -94,5 +98,9 @@ int gs_gym_policy_action_size(const gs_gym_policy *p);
  * excitation of the clipped Gaussian (gs_gait_expected_action). One thread at a time per
  * policy. Returns 0, or -1. */
 int gs_gym_policy_act(gs_gym_policy *p, const gs_gym *task, const float *obs, int n, float *action);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif
