@@ -19,6 +19,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 /* Plausibility limits, far beyond any human model, that keep every product the dynamics
  * forms from the model finite (a finite 1e300 is as fatal to ODE as a NaN). */
@@ -720,11 +721,14 @@ static int parse_quadrant(const char *q, int *axis, int *sign)
     return 0;
 }
 
-/* A WrapCylinder, WrapSphere or WrapTorus (type) on body. */
+/* A WrapCylinder, WrapSphere, WrapTorus or WrapEllipsoid (type) on body. */
 static void read_wrap_object(build *B, xmlNode *n, int body, gs_wrap_type type)
 {
     gs_model *m = B->m;
-    const char *kind = type == GS_WRAP_SPHERE ? "WrapSphere" : type == GS_WRAP_TORUS ? "WrapTorus" : "WrapCylinder";
+    const char *kind = type == GS_WRAP_SPHERE      ? "WrapSphere"
+                       : type == GS_WRAP_TORUS     ? "WrapTorus"
+                       : type == GS_WRAP_ELLIPSOID ? "WrapEllipsoid"
+                                                   : "WrapCylinder";
     GROW(m->wrap_objects, m->nwrapobj, B->cap_wrapobj);
     gs_wrap_object *w = &m->wrap_objects[m->nwrapobj];
     memset(w, 0, sizeof *w);
@@ -745,12 +749,20 @@ static void read_wrap_object(build *B, xmlNode *n, int body, gs_wrap_type type)
             fail(&B->L, n, "WrapTorus \"%s\": inner_radius >= 0 and outer_radius > inner_radius expected", w->name);
             return;
         }
+    } else if (type == GS_WRAP_ELLIPSOID) { /* WrapEllipsoid: dimensions required (OpenSim's default is -1) */
+        if (get_vec(&B->L, n, "dimensions", w->radii, 3, 1) < 0) return;
+        for (int i = 0; i < 3; i++)
+            if (!(w->radii[i] > 0)) {
+                fail(&B->L, child(n, "dimensions"), "WrapEllipsoid \"%s\": three dimensions (radii) > 0 expected",
+                     w->name);
+                return;
+            }
     } else {
         w->radius = get_num(&B->L, n, "radius", 1.0);
         w->length = type == GS_WRAP_CYLINDER ? get_num(&B->L, n, "length", 1.0) : 0.0;
     }
     if (B->L.failed) return;
-    if (type != GS_WRAP_TORUS && (!(w->radius > 0) || !(w->length >= 0) || !isfinite(w->radius) || !isfinite(w->length))) {
+    if (type != GS_WRAP_TORUS && type != GS_WRAP_ELLIPSOID && (!(w->radius > 0) || !(w->length >= 0) || !isfinite(w->radius) || !isfinite(w->length))) {
         fail(&B->L, n, "%s \"%s\": radius > 0%s expected", kind, w->name,
              type == GS_WRAP_CYLINDER ? " and length >= 0" : "");
         return;
@@ -765,7 +777,7 @@ static void read_wrap_object(build *B, xmlNode *n, int body, gs_wrap_type type)
 }
 
 /* The WrapObjectSet of every body (after sort_tree: body indices are final). WrapCylinder,
- * WrapSphere and WrapTorus are read; other wrap objects are remembered so that path wraps over them
+ * WrapSphere, WrapTorus and WrapEllipsoid are read; other wrap objects are remembered so that path wraps over them
  * are reported as ignored. */
 static void read_wrap_objects(build *B, const xmlNode *model)
 {
@@ -778,9 +790,12 @@ static void read_wrap_objects(build *B, const xmlNode *model)
         xmlNode *wraps = child(child(bn, "WrapObjectSet"), "objects");
         for (xmlNode *w = wraps ? wraps->children : NULL; w && !B->L.failed; w = w->next) {
             if (!is_elem(w, NULL)) continue;
-            if (is_elem(w, "WrapCylinder") || is_elem(w, "WrapSphere") || is_elem(w, "WrapTorus")) {
-                read_wrap_object(B, w, body, is_elem(w, "WrapSphere") ? GS_WRAP_SPHERE
-                                             : is_elem(w, "WrapTorus") ? GS_WRAP_TORUS : GS_WRAP_CYLINDER);
+            if (is_elem(w, "WrapCylinder") || is_elem(w, "WrapSphere") || is_elem(w, "WrapTorus") ||
+                is_elem(w, "WrapEllipsoid")) {
+                read_wrap_object(B, w, body, is_elem(w, "WrapSphere")      ? GS_WRAP_SPHERE
+                                             : is_elem(w, "WrapTorus")     ? GS_WRAP_TORUS
+                                             : is_elem(w, "WrapEllipsoid") ? GS_WRAP_ELLIPSOID
+                                                                           : GS_WRAP_CYLINDER);
                 continue;
             }
             B->unsupported_wraps = realloc(B->unsupported_wraps,
@@ -790,8 +805,8 @@ static void read_wrap_objects(build *B, const xmlNode *model)
     }
 }
 
-/* The PathWraps of muscle mu (PathWrapSet): each over a WrapCylinder, WrapSphere or WrapTorus, with its
- * range of path points; a wrap over another wrap object type is ignored with the loader's
+/* The PathWraps of muscle mu (PathWrapSet): each over a WrapCylinder, WrapSphere, WrapTorus or
+ * WrapEllipsoid, with its range of path points and method (hybrid, midpoint or axial); a wrap over another wrap object type is ignored with the loader's
  * warning. */
 static void read_path_wraps(build *B, const xmlNode *gp, gs_muscle *mu)
 {
@@ -825,11 +840,23 @@ static void read_path_wraps(build *B, const xmlNode *gp, gs_muscle *mu)
         }
         double range[2] = {-1, -1};
         if (get_vec(&B->L, w, "range", range, 2, 0) < 0) return;
+        char method[32];
+        text_of(w, "method", method, sizeof method);
+        int meth = !method[0] || !strcasecmp(method, "hybrid") ? GS_WRAP_HYBRID
+                   : !strcasecmp(method, "midpoint")           ? GS_WRAP_MIDPOINT
+                   : !strcasecmp(method, "axial")              ? GS_WRAP_AXIAL
+                                                               : -1;
+        if (meth < 0) {
+            fail(&B->L, child(w, "method"), "muscle \"%s\": PathWrap method \"%s\" (expected hybrid, midpoint or axial)",
+                 mu->name, method);
+            return;
+        }
         GROW(m->path_wraps, m->npathwrap, B->cap_pathwrap);
         gs_path_wrap *pw = &m->path_wraps[m->npathwrap++];
         pw->object = o;
         pw->start = (int)range[0];
         pw->end = (int)range[1];
+        pw->method = meth;
         mu->nwrap++;
     }
 }
@@ -1202,7 +1229,7 @@ static void read_constraints(build *B, const xmlNode *model)
 static void check_unsupported(build *B, const xmlNode *model)
 {
     if (B->nwrapped)
-        warn(&B->L, B->first_wrap, "path wrapping over wrap objects other than WrapCylinder, WrapSphere and WrapTorus is not "
+        warn(&B->L, B->first_wrap, "path wrapping over wrap objects other than WrapCylinder, WrapSphere, WrapTorus and WrapEllipsoid is not "
              "supported and is ignored on %d muscle%s (the first is \"%s\"): their lengths differ from OpenSim's",
              B->nwrapped, B->nwrapped == 1 ? "" : "s", B->first_wrapped);
     xmlNode *objs = objects_of(model, "ConstraintSet");

@@ -1,7 +1,8 @@
-/* path_wrap.c: path wrapping over WrapCylinder, WrapSphere and WrapTorus as OpenSim 4.6
- * computes it (opensim-core OpenSim/Simulation/Wrap/WrapCylinder.cpp wrapLine,
+/* path_wrap.c: path wrapping over WrapCylinder, WrapSphere, WrapTorus and WrapEllipsoid as
+ * OpenSim 4.6 computes it (opensim-core OpenSim/Simulation/Wrap/WrapCylinder.cpp wrapLine,
  * _make_spiral_path, _adjust_tangent_point; WrapSphere.cpp wrapLine; WrapTorus.cpp wrapLine,
- * findClosestPoint, calcCircleResids; WrapMath.cpp; GeometryPath.cpp
+ * findClosestPoint, calcCircleResids; WrapEllipsoid.cpp wrapLine, calcTangentPoint,
+ * CalcDistanceOnEllipsoid, findClosestPoint, closestPointToEllipse; WrapMath.cpp; GeometryPath.cpp
  * applyWrapObjects, calcPathLengthChange, calcPathLength; Apache 2.0). OpenSim's cylinder
  * wrap is not a geodesic solver: it takes the tangent points of the two end points in
  * their own planes normal to the axis, slides them along the axis onto the plane through
@@ -429,6 +430,374 @@ static wrap_result torus_wrap_line(const gs_wrap_object *w, vec3 p1, vec3 p2, in
     return res;
 }
 
+/* WrapEllipsoid::wrapLine (WrapEllipsoid.cpp; the algorithm of van der Helm, Loan and Smith).
+ * Everything is scaled first by 3 / (sum of the radii), so that the numbers are near 1.
+ * OpenSim then
+ * - gives up (no wrap) unless both ends are outside (an end more than 1e-4 inside in
+ *   (x/a)^2 + ... - 1 is "inside radius"), the directions from the centre to the two ends
+ *   differ (1 - cos > 1e-4), and the line meets the ellipsoid at r1, r2 within the segment;
+ * - finds a surface point c1 that fixes the wrap's plane (PathWrap method): "midpoint", the
+ *   surface point nearest the midpoint of r1 r2; "axial" (Frans' technique), the point
+ *   where r1 r2 crosses the coordinate plane of the axis most parallel to it, projected onto
+ *   that plane's ellipse; "hybrid" (the default), the axial point when that axis is more
+ *   than 0.9 parallel (|cos|), the "fan" (the mean direction from 298 points of r1 r2 to
+ *   their nearest surface points, projected from the midpoint) below 0.7073, and a blend
+ *   between, the axial weight faded out where the axial point is within 0.3 of r1 r2's ends;
+ * - with a quadrant, mirrors c1 to the active side when it is not there (and, where the
+ *   fan had a weight, pulls it that fraction back towards the plane and reprojects it);
+ * - takes the plane through p1, p2 and c1, and in it the tangent points of p1 and of p2 by
+ *   a damped Gauss-Newton iteration from c1 (calcTangentPoint: residuals of the plane, the
+ *   surface, the tangency, to a sum of squares of 1e-8);
+ * - measures the surface path by the ellipse of that plane: rays from the point where the
+ *   plane crosses the axis most normal to it, at equal angles from r1 to r2, hit the surface
+ *   at floor(|r1 r2| / 1 mm) (at most 499) segments, whose chords are summed; a chord under
+ *   1 mm is the length. With a quadrant, a path whose first or last segment turns back
+ *   towards its end point is measured round the far side instead.
+ * Any wrap is "mandatory". The length is that polyline, not a geodesic: on a sphere in the
+ * plane of its centre it is the inscribed polygon of the arc, shorter than the arc by
+ * about L (theta / n)^2 / 24. Where OpenSim would read the previous evaluation's c1 (only
+ * when a nearest-point iteration fails to converge), gaitsim reads the axial estimate. */
+#define ELL_INSIDE 0.0001          /* p1e, p2e below -1e-4: inside */
+#define ELL_COLLINEAR 0.0001       /* ppm */
+#define ELL_TINY 0.00000001        /* ELLIPSOID_TINY: calcTangentPoint's sum of squares */
+#define MU_BLEND_MIN 0.7073        /* 100 % fan */
+#define MU_BLEND_MAX 0.9           /* 100 % axial */
+#define NUM_FAN_SAMPLES 300
+#define SV_BOUNDARY_BLEND 0.3
+#define ELL_SEGMENT 0.001          /* CalcDistanceOnEllipsoid desiredSegLength (m) */
+#define ELL_MAX_SEGMENTS 499
+#define ROUNDOFF_ERROR 0.0000000000002 /* SimmMacros EQUAL_WITHIN_ERROR */
+
+static int near_zero(double x) { return fabs(x) <= ROUNDOFF_ERROR; }
+
+/* closestPointToEllipse (Eberly, Graphics Gems IV): the point (x, y) of the ellipse
+ * (x/a)^2 + (y/b)^2 = 1 nearest (u, v), by Newton's method on the Lagrange parameter (64
+ * steps at most, |f| < 1e-9), points within roundoff of an axis handled apart. */
+static void ellipse_closest(double a, double b, double u, double v, double *x, double *y)
+{
+    double a2 = a * a, b2 = b * b, u2 = u * u, v2 = v * v, a2u2 = a2 * u2, b2v2 = b2 * v2;
+    int nx = near_zero(u), ny = near_zero(v);
+    if (nx && ny) {
+        if (a < b) *x = u < 0.0 ? -a : a, *y = v;
+        else *x = u, *y = v < 0.0 ? -b : b;
+        return;
+    }
+    if (nx) {
+        if (a >= b || fabs(v) >= b - a2 / b) {
+            *x = u;
+            *y = v >= 0 ? b : -b;
+        } else {
+            *y = b2 * v / (b2 - a2);
+            double ydb = *y / b;
+            *x = a * sqrt(fabs(1 - ydb * ydb));
+        }
+        return;
+    }
+    if (ny) {
+        if (b >= a || fabs(u) >= a - b2 / a) {
+            *x = u >= 0 ? a : -a;
+            *y = v;
+        } else {
+            *x = a2 * u / (a2 - b2);
+            double xda = *x / a;
+            *y = b * sqrt(fabs(1 - xda * xda));
+        }
+        return;
+    }
+    double t = (u / a) * (u / a) + (v / b) * (v / b) < 1.0 ? 0.0 : fmax(a, b) * sqrt(u * u + v * v), P = 0, Q = 0;
+    for (int i = 0; i < 64; i++) {
+        P = t + a2;
+        Q = t + b2;
+        double P2 = P * P, Q2 = Q * Q, f = P2 * Q2 - a2u2 * Q2 - b2v2 * P2;
+        if (fabs(f) < 1e-09) break;
+        t -= f / (2.0 * (P * Q * (P + Q) - a2u2 * Q - b2v2 * P));
+    }
+    *x = a2 * u / P;
+    *y = b2 * v / Q;
+}
+
+/* findClosestPoint: the point of the ellipsoid of semi-axes a nearest u into *x. axis >= 0
+ * solves it in the plane where that coordinate is u's (the 2-D ellipse); axis < 0 does so
+ * when a coordinate of u is within roundoff of 0 (the narrowest such section, by the radii
+ * as written, dims). Otherwise Newton's method in 3-D (64 steps, |f| < 1e-9); when it does
+ * not converge *x is left as it was, as OpenSim leaves it. */
+static void ellipsoid_closest(const double a[3], const double dims[3], vec3 u, int axis, vec3 *x)
+{
+    if (axis < 0) {
+        double best = INFINITY;
+        for (int i = 0; i < 3; i++) {
+            if (!near_zero(u.v[i])) continue;
+            double sum = 0;
+            for (int j = 0; j < 3; j++)
+                if (j != i) sum += dims[j];
+            if (best > sum) axis = i, best = sum;
+        }
+    }
+    if (axis == 0) { x->v[0] = u.v[0]; ellipse_closest(a[1], a[2], u.v[1], u.v[2], &x->v[1], &x->v[2]); return; }
+    if (axis == 1) { x->v[1] = u.v[1]; ellipse_closest(a[2], a[0], u.v[2], u.v[0], &x->v[2], &x->v[0]); return; }
+    if (axis == 2) { x->v[2] = u.v[2]; ellipse_closest(a[0], a[1], u.v[0], u.v[1], &x->v[0], &x->v[1]); return; }
+    double a2 = a[0] * a[0], b2 = a[1] * a[1], c2 = a[2] * a[2];
+    double uu = u.v[0], vv = u.v[1], ww = u.v[2];
+    double a2u2 = a2 * (uu * uu), b2v2 = b2 * (vv * vv), c2w2 = c2 * (ww * ww);
+    double t = 0.0;
+    if (!((uu / a[0]) * (uu / a[0]) + (vv / a[1]) * (vv / a[1]) + (ww / a[2]) * (ww / a[2]) < 1.0))
+        t = fmax(fmax(a[0], a[1]), a[2]) * sqrt(uu * uu + vv * vv + ww * ww);
+    for (int i = 0; i < 64; i++) {
+        double P = t + a2, Q = t + b2, R = t + c2, P2 = P * P, Q2 = Q * Q, R2 = R * R;
+        double f = P2 * Q2 * R2 - a2u2 * Q2 * R2 - b2v2 * P2 * R2 - c2w2 * P2 * Q2;
+        if (fabs(f) < 1e-09) {
+            *x = v3(a2 * uu / P, b2 * vv / Q, c2 * ww / R);
+            return;
+        }
+        double PQ = P * Q, PR = P * R, QR = Q * R, PQR = P * Q * R;
+        t -= f / (2.0 * (PQR * (QR + PR + PQ) - a2u2 * QR * (Q + R) - b2v2 * PR * (P + R) - c2w2 * PQ * (P + Q)));
+    }
+}
+
+/* calcTangentPoint's residuals at r with plane offset d1: in the plane vs.x + vs4 = 0, on
+ * the surface, on its own tangent plane n.x + d1 = 0 (n = 2 r / a^2), and p on it. Returns
+ * their sum of squares. */
+static double tangent_residuals(vec3 r, double d1, vec3 p, const double a[3], vec3 vs, double vs4, double ee[4])
+{
+    vec3 nr;
+    for (int i = 0; i < 3; i++) nr.v[i] = 2.0 * r.v[i] / (a[i] * a[i]);
+    ee[0] = dot(vs, r) + vs4;
+    ee[1] = -1.0;
+    for (int i = 0; i < 3; i++) ee[1] += (r.v[i] / a[i]) * (r.v[i] / a[i]);
+    ee[2] = dot(nr, r) + d1;
+    ee[3] = dot(nr, p) + d1;
+    return ee[0] * ee[0] + ee[1] * ee[1] + ee[2] * ee[2] + ee[3] * ee[3];
+}
+
+/* The inverse of the 4 x 4 matrix A (Gauss-Jordan, partial pivoting; Mtx::Invert). */
+static void invert4(double A[4][4], double inv[4][4])
+{
+    double M[4][8];
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 4; j++) M[i][j] = A[i][j], M[i][4 + j] = i == j;
+    for (int c = 0; c < 4; c++) {
+        int p = c;
+        for (int r = c + 1; r < 4; r++)
+            if (fabs(M[r][c]) > fabs(M[p][c])) p = r;
+        if (p != c)
+            for (int j = 0; j < 8; j++) { double s = M[c][j]; M[c][j] = M[p][j]; M[p][j] = s; }
+        double d = M[c][c];
+        for (int j = 0; j < 8; j++) M[c][j] /= d;
+        for (int r = 0; r < 4; r++) {
+            if (r == c) continue;
+            double f = M[r][c];
+            for (int j = 0; j < 8; j++) M[r][j] -= f * M[c][j];
+        }
+    }
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 4; j++) inv[i][j] = M[i][4 + j];
+}
+
+/* calcTangentPoint: moves *r (from c1) to the tangent point of p in the plane (vs, vs4):
+ * OpenSim's damped Gauss-Newton on the four residuals (at most 50 outer steps; the damping
+ * alpha grows 4x until a step helps, the step then doubles while it helps, and its last
+ * doubling is undone). An end on the surface (|pe| < 1e-4) is its own tangent point. */
+static void ellipsoid_tangent_point(double pe, vec3 *r1, vec3 p, const double a[3], vec3 vs, double vs4)
+{
+    if (fabs(pe) < 0.0001) { *r1 = p; return; }
+    vec3 r = *r1, pm = unit_or_zero(p);
+    double nr[3], ee[4], alpha = 0.01;
+    for (int i = 0; i < 3; i++) nr[i] = 2.0 * r.v[i] / (a[i] * a[i]);
+    double d1 = -(nr[0] * r.v[0] + nr[1] * r.v[1] + nr[2] * r.v[2]);
+    double ssqo = tangent_residuals(r, d1, p, a, vs, vs4, ee), ssq = ssqo;
+    for (int nit = 0; ssq > ELL_TINY && nit < 50; nit++) {
+        double J[4][4], JJ[4][4], inv[4][4], diag[4], v[4], vt[4] = {0, 0, 0, 0};
+        for (int i = 0; i < 3; i++) {
+            double a2 = a[i] * a[i];
+            J[i][0] = vs.v[i];
+            J[i][1] = 2.0 * r.v[i] / a2;
+            J[i][2] = 2.0 * (2.0 * r.v[i]) / a2;
+            J[i][3] = 2.0 * p.v[i] / a2;
+        }
+        J[3][0] = 0.0, J[3][1] = 0.0, J[3][2] = 1.0, J[3][3] = 1.0;
+        double pcos = dot(unit_or_zero(sub(p, r)), pm), dd = pcos > 0.1 ? 1.0 - pow(pcos, 100) : 1.0;
+        for (int i = 0; i < 4; i++) {
+            v[i] = 0.0;
+            for (int j = 0; j < 4; j++) v[i] -= J[i][j] * ee[j];
+        }
+        for (int i = 0; i < 4; i++)
+            for (int j = 0; j < 4; j++) {
+                JJ[i][j] = 0.0;
+                for (int k = 0; k < 4; k++) JJ[i][j] += J[i][k] * J[j][k];
+            }
+        for (int i = 0; i < 4; i++) diag[i] = JJ[i][i];
+        for (int nit2 = 0; ssq >= ssqo && nit2 < 1000; nit2++) {
+            for (int i = 0; i < 4; i++) JJ[i][i] = diag[i] * (1.0 + alpha);
+            invert4(JJ, inv);
+            for (int i = 0; i < 4; i++) {
+                vt[i] = 0.0;
+                for (int j = 0; j < 4; j++) vt[i] += dd * inv[i][j] * v[j] / 16.0;
+            }
+            for (int i = 0; i < 3; i++) r.v[i] += vt[i];
+            d1 += vt[3];
+            ssqo = ssq;
+            ssq = tangent_residuals(r, d1, p, a, vs, vs4, ee);
+            alpha *= 4.0;
+        }
+        alpha /= 8.0;
+        double fakt = 0.5;
+        for (int nit2 = 0; ssq <= ssqo && nit2 < 1000; nit2++) {
+            fakt *= 2.0;
+            for (int i = 0; i < 3; i++) r.v[i] += vt[i] * fakt;
+            d1 += vt[3] * fakt;
+            ssqo = ssq;
+            ssq = tangent_residuals(r, d1, p, a, vs, vs4, ee);
+        }
+        for (int i = 0; i < 3; i++) r.v[i] -= vt[i] * fakt;
+        d1 -= vt[3] * fakt;
+        ssq = tangent_residuals(r, d1, p, a, vs, vs4, ee);
+        ssqo = ssq;
+    }
+    *r1 = r;
+}
+
+/* CalcDistanceOnEllipsoid (scaled units; factor the scale): the polyline from r1 to r2
+ * over the surface in the plane (vs, vs4), the long way round when far_side. Returns its
+ * length; *npts its point count, *w1 and *w2 its second and second-to-last points. */
+static double ellipsoid_surface_path(vec3 r1, vec3 r2, const double a[3], vec3 vs, double vs4, int far_side,
+                                     double factor, int *npts, vec3 *w1, vec3 *w2)
+{
+    double len = norm(sub(r1, r2)) / factor;
+    *npts = 2;
+    *w1 = r2;
+    *w2 = r1;
+    if (len < ELL_SEGMENT) return len * factor;
+    int nseg = (int)(len / ELL_SEGMENT);
+    if (nseg > ELL_MAX_SEGMENTS) nseg = ELL_MAX_SEGMENTS;
+    int imax = 0;
+    for (int i = 1; i < 3; i++)
+        if (fabs(vs.v[i]) > fabs(vs.v[imax])) imax = i;
+    vec3 a0 = v3(0, 0, 0);
+    a0.v[imax] = -vs4 / vs.v[imax];
+    vec3 ar1 = unit_or_zero(sub(r1, a0)), ar2 = unit_or_zero(sub(r2, a0));
+    double phi0 = safe_acos(dot(ar1, ar2));
+    double dphi = far_side ? -(2 * M_PI - phi0) / (double)nseg : phi0 / (double)nseg;
+    vec3 vsz = unit_or_zero(cross(ar1, ar2)), vsy = cross(vsz, ar1), f2, prev = r1;
+    for (int j = 0; j < 3; j++) f2.v[j] = a0.v[j] / a[j];
+    double L = 0.0, cc = dot(f2, f2) - 1.0;
+    for (int i = 0; i < nseg - 1; i++) {
+        double phi = (i + 1) * dphi;
+        vec3 r = add(mul(ar1, cos(phi)), mul(vsy, sin(phi))), f1;
+        for (int j = 0; j < 3; j++) f1.v[j] = r.v[j] / a[j];
+        double aa = dot(f1, f1), bb = 2.0 * dot(f1, f2);
+        double mu3 = (-bb + sqrt(bb * bb - 4.0 * aa * cc)) / (2.0 * aa);
+        vec3 s = add(a0, mul(r, mu3));
+        if (i == 0) *w1 = s;
+        *w2 = s;
+        L += norm(sub(s, prev));
+        prev = s;
+    }
+    *npts = nseg + 1;
+    return L + norm(sub(r2, prev));
+}
+
+static wrap_result ellipsoid_wrap_line(const gs_wrap_object *w, int method, vec3 P1, vec3 P2)
+{
+    wrap_result res;
+    memset(&res, 0, sizeof res);
+    const double *dims = w->radii;
+    double factor = 3.0 / (dims[0] + dims[1] + dims[2]), a[3];
+    for (int i = 0; i < 3; i++) a[i] = dims[i] * factor;
+    vec3 p1 = mul(P1, factor), p2 = mul(P2, factor);
+    double p1e = -1.0, p2e = -1.0;
+    for (int i = 0; i < 3; i++) {
+        p1e += (p1.v[i] / a[i]) * (p1.v[i] / a[i]);
+        p2e += (p2.v[i] / a[i]) * (p2.v[i] / a[i]);
+    }
+    res.code = NO_WRAP;
+    if (p1e < -ELL_INSIDE || p2e < -ELL_INSIDE) { res.code = INSIDE_RADIUS; return res; }
+    vec3 p1p2 = sub(p1, p2);
+    if (fabs(dot(unit_or_zero(p1), unit_or_zero(p2)) - 1.0) < ELL_COLLINEAR) return res;
+    vec3 f1, f2;
+    for (int i = 0; i < 3; i++) f1.v[i] = p1p2.v[i] / a[i], f2.v[i] = p2.v[i] / a[i];
+    double aa = dot(f1, f1), bb = 2.0 * dot(f1, f2), cc = dot(f2, f2) - 1.0, disc = bb * bb - 4.0 * aa * cc;
+    if (disc < 0.0) return res;
+    double l1 = (-bb + sqrt(disc)) / (2.0 * aa), l2 = (-bb - sqrt(disc)) / (2.0 * aa);
+    if (!(0.0 < l1 && l1 < 1.0) || !(0.0 < l2 && l2 < 1.0)) return res;
+    vec3 r1 = add(p2, mul(p1p2, l1)), r2 = add(p2, mul(p1p2, l2)), r1r2 = sub(r2, r1);
+    /* the wrap plane's surface point c1 */
+    vec3 dir = unit_or_zero(p1p2);
+    int best = 0;
+    for (int i = 1; i < 3; i++)
+        if (fabs(dir.v[i]) > fabs(dir.v[best])) best = i;
+    double mub = fabs(dir.v[best]), t = (0.0 - r1.v[best]) / r1r2.v[best], fan_weight = -INFINITY;
+    vec3 sv_axial = add(r1, mul(r1r2, t)), c1_axial = sv_axial;
+    ellipsoid_closest(a, dims, sv_axial, best, &c1_axial);
+    vec3 c1 = c1_axial, sv = sv_axial;
+    if (method == GS_WRAP_HYBRID || method == GS_WRAP_AXIAL) {
+        if (method == GS_WRAP_HYBRID && mub > MU_BLEND_MIN) {
+            double s = 1.0;
+            if (t < 0.0 || t > 1.0) s = 0.0;
+            else if (t < SV_BOUNDARY_BLEND) s = t / SV_BOUNDARY_BLEND;
+            else if (t > 1.0 - SV_BOUNDARY_BLEND) s = (1.0 - t) / SV_BOUNDARY_BLEND;
+            if (s < 1.0) mub = MU_BLEND_MIN + s * (mub - MU_BLEND_MIN);
+        }
+        if (method == GS_WRAP_HYBRID && mub < MU_BLEND_MAX) {
+            vec3 mid = add(r1, mul(r1r2, 0.5)), sum = v3(0, 0, 0), c = c1_axial, c_fan = c1_axial;
+            for (int i = 1; i < NUM_FAN_SAMPLES - 1; i++) {
+                vec3 s = add(r1, mul(r1r2, (double)i / NUM_FAN_SAMPLES));
+                ellipsoid_closest(a, dims, s, -1, &c);
+                sum = add(sum, unit_or_zero(sub(c, s)));
+            }
+            vec3 toward = add(mid, unit_or_zero(sum));
+            if (mub <= MU_BLEND_MIN) {
+                ellipsoid_closest(a, dims, toward, -1, &c1);
+                sv = mid;
+                fan_weight = 1.0;
+            } else {
+                double tt = (mub - MU_BLEND_MIN) / (MU_BLEND_MAX - MU_BLEND_MIN), omt = 1.0 - tt;
+                ellipsoid_closest(a, dims, toward, -1, &c_fan);
+                vec3 blend = add(mul(c1_axial, tt), mul(c_fan, omt));
+                sv = add(mul(sv_axial, tt), mul(mid, omt));
+                ellipsoid_closest(a, dims, blend, -1, &c1);
+                fan_weight = omt;
+            }
+        }
+    } else {
+        sv = add(r1, mul(sub(r2, r1), 0.5));
+        ellipsoid_closest(a, dims, sv, -1, &c1);
+    }
+    if (method != GS_WRAP_AXIAL || (t > 0.0 && t < 1.0)) r1 = r2 = c1;
+    /* Quadrant: c1 mirrored to the active side. OpenSim's fallback weight for a c1 the fan
+     * did not set (its EQUAL_WITHIN_ERROR(fanWeight, -Infinity)) is never taken: -inf - -inf
+     * is NaN; so only a fan-weighted c1 is pulled back. */
+    int axis = w->wrap_axis, sign = w->wrap_sign;
+    if (sign != 0 && dsign(c1.v[axis]) != sign) {
+        double orig = c1.v[axis];
+        c1.v[axis] = -c1.v[axis];
+        r1 = r2 = c1;
+        if (fan_weight > 1.0) fan_weight = 1.0;
+        if (fan_weight > 0.0) {
+            double bisection = (orig + c1.v[axis]) / 2.0;
+            c1.v[axis] = c1.v[axis] + fan_weight * (bisection - c1.v[axis]);
+            vec3 tc1 = c1;
+            ellipsoid_closest(a, dims, tc1, -1, &c1);
+        }
+    }
+    vec3 vs = unit_or_zero(cross(p1p2, sub(p1, c1)));
+    double vs4 = -dot(vs, c1);
+    ellipsoid_tangent_point(p1e, &r1, p1, a, vs, vs4);
+    ellipsoid_tangent_point(p2e, &r2, p2, a, vs, vs4);
+    int npts, far_side = 0;
+    vec3 w1, w2;
+    double L = ellipsoid_surface_path(r1, r2, a, vs, vs4, far_side, factor, &npts, &w1, &w2);
+    if (sign != 0 && npts > 2) {
+        vec3 r1p1 = unit_or_zero(sub(p1, r1)), r1w1 = unit_or_zero(sub(w1, r1));
+        vec3 r2p2 = unit_or_zero(sub(p2, r2)), r2w2 = unit_or_zero(sub(w2, r2));
+        if (dot(r1p1, r1w1) > 0.0 || dot(r2p2, r2w2) > 0.0)
+            L = ellipsoid_surface_path(r1, r2, a, vs, vs4, far_side = 1, factor, &npts, &w1, &w2);
+    }
+    res.code = MANDATORY_WRAP;
+    res.length = L / factor;
+    for (int i = 0; i < 3; i++) res.r1.v[i] = r1.v[i] / factor, res.r2.v[i] = r2.v[i] / factor;
+    return res;
+}
+
 /* Ground position of body b's local point, and back (wrap objects are on bodies). */
 static vec3 to_ground(const gs_kin *k, int b, vec3 local)
 {
@@ -448,7 +817,7 @@ static vec3 to_body(const gs_kin *k, int b, vec3 ground)
 
 /* wrapPathSegment: the segment from node a to node b over wrap object w, in w's frame. */
 static wrap_result wrap_segment(const gs_kin *k, const gs_path_node *a, const gs_path_node *b,
-                                const gs_wrap_object *w, int adjust)
+                                const gs_wrap_object *w, int method, int adjust)
 {
     vec3 p[2], ends[2] = {v3(a->pos[0], a->pos[1], a->pos[2]), v3(b->pos[0], b->pos[1], b->pos[2])};
     for (int i = 0; i < 2; i++) {
@@ -458,6 +827,7 @@ static wrap_result wrap_segment(const gs_kin *k, const gs_path_node *a, const gs
     }
     if (w->type == GS_WRAP_SPHERE) return sphere_wrap_line(w, p[0], p[1]);
     if (w->type == GS_WRAP_TORUS) return torus_wrap_line(w, p[0], p[1], adjust);
+    if (w->type == GS_WRAP_ELLIPSOID) return ellipsoid_wrap_line(w, method, p[0], p[1]);
     return wrap_line(w, p[0], p[1], adjust);
 }
 
@@ -559,7 +929,7 @@ static int apply_wrap(const gs_model *m, const gs_kin *k, const gs_muscle *mu, i
     for (int a = start; a < end; a++) {
         int oa = node_object(m, &nodes[a]), ob = node_object(m, &nodes[a + 1]);
         if (oa >= 0 && ob >= 0 && oa == ob) continue;
-        wrap_result r = wrap_segment(k, &nodes[a], &nodes[a + 1], obj, !single);
+        wrap_result r = wrap_segment(k, &nodes[a], &nodes[a + 1], obj, w->method, !single);
         code = r.code;
         if (code == MANDATORY_WRAP) {
             best = r;

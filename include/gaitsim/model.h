@@ -175,11 +175,12 @@ typedef struct {
  * WrapCylinder (a cylinder of `radius` and `length` along the z axis of its own frame),
  * WrapSphere (`radius`, centred on its frame's origin; length 0) and WrapTorus (a tube of
  * `radius`, OpenSim's inner_radius, round a ring of `ring_radius`, its outer_radius, in the
- * frame's z = 0 plane about its origin) are supported, placed in
+ * frame's z = 0 plane about its origin) and WrapEllipsoid (semi-axes `radii` along its
+ * frame's x, y, z, centred on its origin) are supported, placed in
  * the body by x_body = R x_obj + p (R from xyz_body_rotation, a body-fixed X-Y-Z
  * sequence). quadrant "+x", "-y", ... restricts wrapping to one side: wrap_axis 0..2 and
  * wrap_sign +-1; "all" is wrap_sign 0. */
-typedef enum { GS_WRAP_CYLINDER, GS_WRAP_SPHERE, GS_WRAP_TORUS } gs_wrap_type;
+typedef enum { GS_WRAP_CYLINDER, GS_WRAP_SPHERE, GS_WRAP_TORUS, GS_WRAP_ELLIPSOID } gs_wrap_type;
 
 typedef struct {
     char name[GS_NAME_MAX];
@@ -188,15 +189,20 @@ typedef struct {
     double R[9], p[3];
     double radius, length; /* m */
     double ring_radius;    /* WrapTorus: the ring's radius (m); 0 for the others */
+    double radii[3];       /* WrapEllipsoid: its semi-axes along x, y, z (m); 0 for the others */
     int wrap_axis, wrap_sign;
     int active;
 } gs_wrap_object;
 
 #define GS_PATH_MAX_WRAPS 8 /* PathWraps on one path */
 
+typedef enum { GS_WRAP_HYBRID, GS_WRAP_MIDPOINT, GS_WRAP_AXIAL } gs_wrap_method;
+
 typedef struct {
     int object;     /* index into model->wrap_objects */
     int start, end; /* range of path points (1-based, inclusive); < 1: the path's first / last */
+    int method;     /* PathWrap method: GS_WRAP_HYBRID (OpenSim's default), _MIDPOINT or _AXIAL;
+                     * only WrapEllipsoid uses it */
 } gs_path_wrap;
 
 /* A CoordinateCouplerConstraint: coordinate `dependent` = scale_factor * fn(q[independent]),
