@@ -49,8 +49,8 @@ static gs_model *load_capturing(const char *path, char *out, size_t outsz, char 
 #define CYLINDER(quadrant)                                                                                    \
     "<WrapObjectSet><objects><WrapCylinder name=\"c\"><xyz_body_rotation>0 0 0.5</xyz_body_rotation>"        \
     "<translation>-0.05 -0.1 0.07</translation><quadrant>" quadrant "</quadrant><radius>0.04</radius>"        \
-    "<length>0.2</length></WrapCylinder><WrapEllipsoid name=\"s\"><dimensions>0.01 0.02 0.03</dimensions>"     \
-    "</WrapEllipsoid></objects>"
+    "<length>0.2</length></WrapCylinder><WrapSphereObst name=\"s\"><radius>0.02</radius>"                     \
+    "</WrapSphereObst></objects>"
 #define COUPLER(independent)                                                                                  \
     "<ConstraintSet><objects><CoordinateCouplerConstraint name=\"k\"><coupled_coordinates_function>"         \
     "<LinearFunction><coefficients>0.5 0.1</coefficients></LinearFunction></coupled_coordinates_function>"    \
@@ -85,7 +85,7 @@ TEST(wrap_cylinders_and_couplers)
         CHECK(h->nwrap == 1 && m->path_wraps[h->wrap_begin].start == 1 && m->path_wraps[h->wrap_begin].end == 2,
               "hamstrings_r wraps over c in points 1..2");
         CHECK(strstr(warnings, "WrapCylinder") && strstr(warnings, "hamstrings_r"),
-              "the WrapEllipsoid path wrap is reported as ignored: \"%s\"", warnings);
+              "the WrapSphereObst path wrap is reported as ignored: \"%s\"", warnings);
         CHECK(m->ncoupler == 1, "one coupler");
         gs_kin *k = gs_kin_create(m);
         double *q = calloc((size_t)m->ncoord, sizeof *q);
@@ -112,15 +112,26 @@ TEST(wrap_cylinders_and_couplers)
     const char *two_independent[] = {CONSTRAINTS, COUPLER("knee_angle_r hip_flexion_r")};
     const char *bad_torus[] = {PELVIS_WRAPS, "<WrapObjectSet><objects><WrapTorus name=\"t\"><inner_radius>0.05"
                                "</inner_radius><outer_radius>0.02</outer_radius></WrapTorus></objects>"};
+#define ELLIPSOID(dimensions) \
+    "<WrapObjectSet><objects><WrapEllipsoid name=\"e\"><dimensions>" dimensions "</dimensions></WrapEllipsoid></objects>"
+    const char *zero_radius[] = {PELVIS_WRAPS, ELLIPSOID("0.01 0 0.03")};
+    const char *two_radii[] = {PELVIS_WRAPS, ELLIPSOID("0.01 0.02")};
+    const char *no_radii[] = {PELVIS_WRAPS, "<WrapObjectSet><objects><WrapEllipsoid name=\"e\"/></objects>"};
+    const char *bad_method[] = {HAMSTRINGS_WRAPS, "<PathWrapSet><objects><PathWrap><wrap_object>c</wrap_object>"
+                                "<method>spiral</method></PathWrap></objects>"};
+    const char *method_edit[] = {PELVIS_WRAPS, CYLINDER("all"), bad_method[0], bad_method[1]};
     struct { const char *name, *const *edit; int n; const char *expect; } bad[] = {
         {"bad_torus", bad_torus, 1, "outer_radius > inner_radius expected"},
+        {"ellipsoid_zero_radius", zero_radius, 1, "WrapEllipsoid \"e\": three dimensions (radii) > 0 expected"},
+        {"ellipsoid_two_radii", two_radii, 1, "<dimensions>"},
+        {"ellipsoid_no_radii", no_radii, 1, "<dimensions> expected in <WrapEllipsoid>"},
         {"bad_quadrant", bad_quadrant, 1, "quadrant \"w\""},
         {"unknown_wrap_object", unknown_object, 1, "unknown wrap object \"nowhere\""},
         {"coupler_two_inputs", two_independent, 1, "one independent coordinate expected"},
+        {"bad_wrap_method", method_edit, 2, "PathWrap method \"spiral\" (expected hybrid, midpoint or axial)"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
-        const char *edit[2] = {bad[i].edit[0], bad[i].edit[1]};
-        const char *p2 = mutated_n(bad[i].name, edit, 1);
+        const char *p2 = mutated_n(bad[i].name, bad[i].edit, bad[i].n);
         CHECK(p2 != NULL, "%s: could not make the bad file", bad[i].name);
         if (!p2) continue;
         gs_model *b = gs_model_load(p2, NULL, err, sizeof err);
@@ -154,6 +165,39 @@ TEST(wrap_torus_loads_with_nothing_ignored)
               "the torus as written (%d objects, %d path wraps)", m->nwrapobj, m->npathwrap);
         CHECK(!strstr(warnings, "ignored"), "no warning: \"%s\"", warnings);
         CHECK(m->muscles[gs_model_muscle(m, "hamstrings_r")].nwrap == 1, "hamstrings_r wraps over the torus");
+    }
+    gs_model_free(m);
+    remove(path);
+}
+
+/* A WrapEllipsoid and a path wrap over it (method midpoint) load with nothing ignored, its
+ * radii, pose and quadrant as written. */
+TEST(wrap_ellipsoid_loads_with_nothing_ignored)
+{
+    const char *edit[] = {PELVIS_WRAPS,
+                          "<WrapObjectSet><objects><WrapEllipsoid name=\"e\"><xyz_body_rotation>0.1 0 0</xyz_body_rotation>"
+                          "<translation>-0.05 -0.1 0.07</translation><dimensions>0.01 0.02 0.03</dimensions>"
+                          "<quadrant>-z</quadrant></WrapEllipsoid></objects>",
+                          HAMSTRINGS_WRAPS,
+                          "<PathWrapSet><objects><PathWrap name=\"w\"><wrap_object>e</wrap_object><method>midpoint</method>"
+                          "</PathWrap></objects>"};
+    const char *path = mutated_n("ellipsoid", edit, 2);
+    CHECK(path != NULL, "could not make the ellipsoid model");
+    if (!path) return;
+    char warnings[4096], err[512];
+    gs_model *m = load_capturing(path, warnings, sizeof warnings, err, sizeof err);
+    CHECK(m != NULL, "%s", err);
+    if (m) {
+        const gs_wrap_object *w = &m->wrap_objects[0];
+        CHECK(m->nwrapobj == 1 && m->npathwrap == 1 && w->type == GS_WRAP_ELLIPSOID && w->radii[0] == 0.01 &&
+                  w->radii[1] == 0.02 && w->radii[2] == 0.03 && w->wrap_axis == 2 && w->wrap_sign == -1 &&
+                  w->p[0] == -0.05 && w->body == gs_model_body(m, "pelvis"),
+              "the ellipsoid as written (%d objects, %d path wraps)", m->nwrapobj, m->npathwrap);
+        CHECK_NEAR(w->R[4], cos(0.1), 1e-15, "xyz_body_rotation");
+        CHECK(!strstr(warnings, "ignored"), "no warning: \"%s\"", warnings);
+        const gs_muscle *h = &m->muscles[gs_model_muscle(m, "hamstrings_r")];
+        CHECK(h->nwrap == 1 && m->path_wraps[h->wrap_begin].method == GS_WRAP_MIDPOINT,
+              "hamstrings_r wraps over the ellipsoid by the midpoint method");
     }
     gs_model_free(m);
     remove(path);
@@ -484,6 +528,7 @@ int main(void)
     RUN(other_joint_types_follow_opensim);
     RUN(wrap_cylinders_and_couplers);
     RUN(wrap_torus_loads_with_nothing_ignored);
+    RUN(wrap_ellipsoid_loads_with_nothing_ignored);
     RUN(rajagopal_loads_with_nothing_ignored);
     return TEST_SUMMARY();
 }
