@@ -6,7 +6,8 @@
  * GeometryPath: PathPoint, ConditionalPathPoint, MovingPathPoint; CoordinateActuator),
  * ContactGeometrySet (ContactSphere) and MarkerSet (markers named after end-effectors).
  * Display and analysis elements are skipped; other forces and joints are errors; path
- * wrapping and constraints are warnings (their effect is lost). Every error names the
+ * wrapping over unsupported wrap objects and constraints other than couplers are warnings
+ * (their effect is lost). Every error names the
  * file, the line and what was expected. */
 #include "gaitsim/model.h"
 #include "mat3.h"
@@ -842,7 +843,8 @@ static void read_path_wraps(build *B, const xmlNode *gp, gs_muscle *mu)
         if (get_vec(&B->L, w, "range", range, 2, 0) < 0) return;
         char method[32];
         text_of(w, "method", method, sizeof method);
-        int meth = !method[0] || !strcasecmp(method, "hybrid") ? GS_WRAP_HYBRID
+        /* PathWrap::extendConnectToModel: "Unassigned" is hybrid, anything unknown an error */
+        int meth = !method[0] || !strcasecmp(method, "hybrid") || !strcmp(method, "Unassigned") ? GS_WRAP_HYBRID
                    : !strcasecmp(method, "midpoint")           ? GS_WRAP_MIDPOINT
                    : !strcasecmp(method, "axial")              ? GS_WRAP_AXIAL
                                                                : -1;

@@ -173,7 +173,7 @@ typedef struct {
 
 /* Path wrapping (OpenSim's WrapObject subclasses on a body, and a path's PathWrap).
  * WrapCylinder (a cylinder of `radius` and `length` along the z axis of its own frame),
- * WrapSphere (`radius`, centred on its frame's origin; length 0) and WrapTorus (a tube of
+ * WrapSphere (`radius`, centred on its frame's origin; length 0), WrapTorus (a tube of
  * `radius`, OpenSim's inner_radius, round a ring of `ring_radius`, its outer_radius, in the
  * frame's z = 0 plane about its origin) and WrapEllipsoid (semi-axes `radii` along its
  * frame's x, y, z, centred on its origin) are supported, placed in
