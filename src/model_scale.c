@@ -47,6 +47,8 @@ void gs_model_scale(gs_model *m, double s, double k)
         scale3(m->wrap_objects[i].p, s);
         m->wrap_objects[i].radius *= s;
         m->wrap_objects[i].length *= s;
+        m->wrap_objects[i].ring_radius *= s;
+        scale3(m->wrap_objects[i].radii, s); /* WrapEllipsoid::extendScale, one factor for all axes */
     }
     for (int e = 0; e < GS_EE_COUNT; e++) scale3(m->end_effectors[e].location, s);
     m->total_mass *= k;

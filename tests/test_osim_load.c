@@ -198,6 +198,14 @@ TEST(wrap_ellipsoid_loads_with_nothing_ignored)
         const gs_muscle *h = &m->muscles[gs_model_muscle(m, "hamstrings_r")];
         CHECK(h->nwrap == 1 && m->path_wraps[h->wrap_begin].method == GS_WRAP_MIDPOINT,
               "hamstrings_r wraps over the ellipsoid by the midpoint method");
+        gs_load_options opt = {.scale = 1, .height = 1.712, .mass = 65.4};
+        gs_model *b = gs_model_load(path, &opt, err, sizeof err);
+        CHECK(b != NULL, "%s", err);
+        if (b)
+            for (int i = 0; i < 3; i++)
+                CHECK_NEAR(b->wrap_objects[0].radii[i], w->radii[i] * 1.712 / 1.80, 1e-15,
+                           "the radii scale with the subject's height");
+        gs_model_free(b);
     }
     gs_model_free(m);
     remove(path);
