@@ -9,22 +9,24 @@
 #             episodes the controller learnt to catch up a lagging mass centre but overshot
 #             beyond 8 s, where it had never been (docs/training.md)
 #   ACT, STIF0-3, ACT-random: Table 3's objectives fine-tuned from standard (10 s episodes,
-#             8 x 1000, lr 2e-4), with r_A and r_S scaled onto this model by the rule below.
-#             ACT and ACT-random: weights 0.7, 0.3, 0 (the paper: 0.9, 0.1, 0; with its
-#             weights ACT lowered sum a^2 by 3 % in 72 updates: docs/task.md). STIF0-3:
-#             weights 0.7, 0, 0.3 (the paper: 0.9, 0.05, 0.05; with r_A in, all four lost
-#             stiffness and no order appeared), r_S on the stiffness averaged over 0.5 s.
+#             8 x 1000, lr 2e-4), with r_A and r_S scaled onto this model by the rule below,
+#             in two stages (push, then polish: below). The push: ACT and ACT-random weights
+#             0.7, 0.3, 0 (the paper: 0.9, 0.1, 0; with its weights and no push ACT lowered
+#             sum a^2 by 3 % in 72 updates: docs/task.md); STIF weights 0.7, 0, 0.3 (the
+#             paper: 0.9, 0.05, 0.05; with r_A in, all four lost stiffness and no order
+#             appeared), r_S on the stiffness averaged over 0.5 s.
 # The scaling rule (docs/task.md, "Learnable forms of r_A and r_S"), from a flat-ground
 # evaluation of the standard controller (10 trials x 20 s):
 #   activation_scale = the standard's mean sum_i a_i^2, so r_A = exp(-1) at the standard;
 #   stiffness_scale  = 8.0 / the standard's mean stiffness per joint (N m/deg), so the
 #                      standard's hip, knee and ankle count as the paper's ACT knee, 8.0;
-#   stiffness_window = 0.5 s; stiffness_tolerance = 12, and 24 for STIF0 (its target, 0,
-#                      is 8 units away: with 12, r_S = 0.04 at the standard and did not move).
+#   stiffness_window = 0.5 s; stiffness_tolerance = 12 (STIF0 starts from STIF1, 5 units
+#                      from its target 0: r_S = 0.6 there; from the standard, 8 units away,
+#                      it was 0.04 and did not move).
 # Every stage resumes where it stopped (gaitsim-train --resume) when rerun, and prints its
 # wall time. Usage: scripts/train_study.sh [MODEL] [RUN_DIR]; environment THREADS (all
 # cores), STAGE1_UPDATES (700), STAGE2_UPDATES (1242), STAGE3_UPDATES (73), STANDARD_UPDATES (135),
-# FINE_TUNE_UPDATES (one count for all six; by default each its shipped count below).
+# FINE_TUNE_UPDATES (one count for every fine-tuning stage; by default the shipped counts below).
 set -e
 MODEL=${1:-planar18}
 RUN=${2:-runs/study_$MODEL}
@@ -75,30 +77,43 @@ echo "== scaling rule: activation_scale $ACT_SCALE (the standard's sum a^2), sti
     "(8 N m/deg over its hip, knee, ankle stiffness $2, $3, $4 N m/deg)"
 SCALES="--activation-scale $ACT_SCALE --stiffness-scale $STIFF_SCALE --stiffness-window 0.5"
 
-# The shipped fine-tuned controllers are the checkpoints of these updates. Of each run's
-# checkpoints (every 10 updates), screened on 4 flat trials x 20 s at gaitsim-eval --seed 777
-# (unlike the tables' seeds), those that survived all 4 and tracked within 0.02 of the
-# standard's r_track in the same screen are eligible, and the one that went furthest toward
-# its objective is shipped (STIF: the smallest mean distance of the scaled hip, knee and
-# ankle stiffness from the target); where none tracked that well (ACT, ACT-random), the
-# best-tracking one (data/controllers/README.md has the screen).
-shipped_updates() {
-    case $1 in ACT) echo 130 ;; STIF0) echo 190 ;; STIF1) echo 120 ;; STIF2) echo 110 ;; STIF3) echo 20 ;;
-        ACT-random) echo 140 ;; esac
+# Fine-tuning is a push toward the objective (weights 0.7 on r_track, 0.3 on the objective's
+# reward), then for ACT, ACT-random and STIF1 a polish with the tracking weight raised again
+# (0.85-0.9), which won back the tracking the push had cost while the objective held (ACT
+# went on lowering its activations). STIF0 is pushed from the polished STIF1, already the
+# least stiff: from the standard, r_S toward 0 lowered the hip stiffness too slowly to pass
+# STIF1's. STIF2 and STIF3 are pushes alone: polishing STIF3's stiffer checkpoints (updates
+# 50 and 80 of its push, weights 0.9, 0, 0.1) did not bring its tracking above 0.93. Every
+# stage's checkpoints (every 10 updates) were screened on 4 flat trials x 20 s at
+# gaitsim-eval --seed 777 (unlike the tables' seeds), and those that survived all 4 and
+# tracked within 0.02 of the standard again on 20 trials at the same seed. Eligible are the
+# ones that survived all 20 and tracked within 0.02 of the standard's 20, and the shipped one
+# is, for STIF0-3, the nearest its target (the mean distance of the scaled hip, knee and ankle
+# stiffness), for ACT and ACT-random, the best-tracking one that has sum a^2 at least 25 %
+# and the thigh and shank coactivation below the standard's (data/controllers/README.md has
+# the screen). FINE_TUNE_UPDATES, when set, is one update count for every stage.
+# fine_tune NAME FROM UPDATES SEED OBJECTIVE KEYS...
+fine_tune() {
+    name=$1 from=$2 updates=${FINE_TUNE_UPDATES:-$3} seed=$4 objective=$5; shift 5
+    train "$name" "$updates" --objective "$objective" "$@" $SCALES --init "$from" --reference-obs 1 --episode-s 10 \
+        --envs 8 --steps-per-env 1000 --lr 2e-4 --checkpoint-every 10 --seed "$seed"
 }
-fine_tune_seed() {
-    case $1 in ACT) echo 21 ;; STIF0) echo 31 ;; STIF1) echo 32 ;; STIF2) echo 33 ;; STIF3) echo 34 ;;
-        ACT-random) echo 26 ;; esac
-}
+STD=$RUN/standard/checkpoint.bin
+PUSH_STIF="--weights 0.7,0,0.3 --stiffness-tolerance 12"
+fine_tune ACT_push "$STD" 130 21 ACT --weights 0.7,0.3,0
+fine_tune ACT "$RUN/ACT_push/checkpoint.bin" 190 51 ACT --weights 0.9,0.1,0
+fine_tune ACT-random_push "$STD" 140 26 ACT-random --weights 0.7,0.3,0
+fine_tune ACT-random "$RUN/ACT-random_push/checkpoint.bin" 100 52 ACT-random --weights 0.9,0.1,0
+fine_tune STIF1_push "$STD" 120 32 STIF1 $PUSH_STIF
+# STIF0 starts from the polished STIF1 at update 100; the shipped STIF1 is its update 110
+POLISH_STIF1="--weights 0.85,0,0.15 --stiffness-tolerance 12"
+fine_tune STIF1 "$RUN/STIF1_push/checkpoint.bin" 100 53 STIF1 $POLISH_STIF1
+[ -f "$RUN/STIF1_u100.bin" ] || cp "$RUN/STIF1/checkpoint.bin" "$RUN/STIF1_u100.bin"
+fine_tune STIF0 "$RUN/STIF1_u100.bin" 260 57 STIF0 $PUSH_STIF
+fine_tune STIF1 "$RUN/STIF1_push/checkpoint.bin" 110 53 STIF1 $POLISH_STIF1
+fine_tune STIF2 "$STD" 110 33 STIF2 $PUSH_STIF
+fine_tune STIF3 "$STD" 10 34 STIF3 $PUSH_STIF
 for o in ACT STIF0 STIF1 STIF2 STIF3 ACT-random; do
-    case $o in
-        ACT*) objective_keys="--weights 0.7,0.3,0" ;;
-        STIF0) objective_keys="--weights 0.7,0,0.3 --stiffness-tolerance 24" ;;
-        *) objective_keys="--weights 0.7,0,0.3 --stiffness-tolerance 12" ;;
-    esac
-    train "$o" "${FINE_TUNE_UPDATES:-$(shipped_updates "$o")}" --objective "$o" $objective_keys $SCALES \
-        --init "$RUN/standard/checkpoint.bin" --reference-obs 1 --episode-s 10 --envs 8 --steps-per-env 1000 \
-        --lr 2e-4 --checkpoint-every 5 --seed "$(fine_tune_seed "$o")"
     cp "$RUN/$o/checkpoint.bin" "$RUN/controllers/${MODEL}_$o.ckpt"
 done
 echo "train_study.sh: the seven controllers are in $RUN/controllers/"
