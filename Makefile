@@ -15,10 +15,11 @@
 
 # PORTABLE=1: a library and tools for any x86-64 CPU from x86-64-v2 on (SSE4.2, POPCNT),
 # in build-portable/, with the hot kernels also compiled for AVX2+FMA and chosen at start
-# by __builtin_cpu_supports (src/cpu.h): the NN products and activations (nn_gemm.c and
-# nn_act.c built once per instruction set, src/nn_variant.h, src/nn_dispatch.c) and the
-# Thelen muscle batch (target attributes in muscle_thelen.c). Same bits as the native
-# build on a CPU with FMA. The default build is -march=native: fastest where it is built.
+# by __builtin_cpu_supports (src/base/cpu.h): the NN products and activations (nn_gemm.c and
+# nn_act.c built once per instruction set, src/learn/nn_variant.h, src/learn/nn_dispatch.c)
+# and the Thelen muscle batch (target attributes in src/muscle/muscle_thelen.c). Same bits
+# as the native build on a CPU with FMA. The default build is -march=native: fastest where
+# it is built.
 # make install installs the build it is given: `make PORTABLE=1 install` for other machines.
 PORTABLE ?= 0
 BUILD   := $(if $(filter 1,$(PORTABLE)),build-portable,build)
@@ -45,19 +46,31 @@ SANITIZE ?=
 CFLAGS  ?= -g
 CFLAGS  += $(OPT) $(if $(SANITIZE),-fsanitize=$(SANITIZE) -fno-omit-frame-pointer -fno-sanitize-recover=all)
 CFLAGS  += -std=c11 -D_GNU_SOURCE $(ARCH) -fno-math-errno -pthread -MMD -MP $(WARN) \
-           -Iinclude -I$(BUILD)/gen $(shell pkg-config --cflags $(PKGS) 2>/dev/null) $(MPI_CFLAGS)
+           -Iinclude -Isrc -I$(BUILD)/gen $(shell pkg-config --cflags $(PKGS) 2>/dev/null) $(MPI_CFLAGS)
 LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) $(SUNDIALS_LIBS) $(MPI_LIBS) -lm -lpthread
 
-LIB_SRC   := $(filter-out src/dist_$(if $(filter 1,$(MPI)),serial,mpi).c,$(wildcard src/*.c))
+# The library's sources, one folder per layer (README.md, Layout): src/base/ (files, JSON,
+# random numbers, statistics, threads, the job), src/model/ (the .osim model, kinematics,
+# muscle paths), src/physics/ (the ODE simulation, terrain), src/muscle/ (muscle models and
+# their integration, the musculoskeletal step), src/learn/ (networks, PPO, checkpoints),
+# src/task/ (the gait task, measures, the bindings' gym), src/train/, src/eval/, src/stream/.
+# Private headers live beside their files and are included by their path under src/
+# (#include "physics/sim_internal.h", -Isrc), from any folder; public ones are
+# include/gaitsim/*.h. Objects mirror the folders (build/obj/physics/sim_step.o); base
+# names must be unique across folders all the same (one archive member per name).
+LIB_SRC   := $(filter-out src/base/dist_$(if $(filter 1,$(MPI)),serial,mpi).c,$(wildcard src/*/*.c))
+ifneq ($(words $(notdir $(LIB_SRC))),$(words $(sort $(notdir $(LIB_SRC)))))
+$(error two files in src/*/ share a name: $(sort $(notdir $(LIB_SRC))))
+endif
 LIB_OBJ   := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
 # A portable build: nn_gemm and nn_act twice (baseline, avx2) and nn_dispatch; else no
 # nn_dispatch.
-NN_KERNELS := nn_gemm nn_act
+NN_KERNELS := learn/nn_gemm learn/nn_act
 ifeq ($(PORTABLE),1)
 LIB_OBJ   := $(filter-out $(NN_KERNELS:%=$(BUILD)/obj/%.o),$(LIB_OBJ)) \
              $(foreach k,$(NN_KERNELS),$(BUILD)/obj/$(k)_baseline.o $(BUILD)/obj/$(k)_avx2.o)
 else
-LIB_OBJ   := $(filter-out $(BUILD)/obj/nn_dispatch.o,$(LIB_OBJ))
+LIB_OBJ   := $(filter-out $(BUILD)/obj/learn/nn_dispatch.o,$(LIB_OBJ))
 endif
 TOOL_SRC  := $(wildcard tools/*.c)
 TOOLS     := $(TOOL_SRC:tools/%.c=$(BUILD)/%)
@@ -166,14 +179,14 @@ $(BUILD)/obj/%.o: src/%.c $(BUILD)/cflags | $(LCM_H) $(BUILD)/gen/gs_datadir.h
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $(PIC) -c $< -o $@
 
-# The two variants of a portable build's NN kernels (src/nn_variant.h).
-$(BUILD)/obj/%_baseline.o: src/%.c src/nn_variant.h $(BUILD)/cflags | $(LCM_H)
+# The two variants of a portable build's NN kernels (src/learn/nn_variant.h).
+$(BUILD)/obj/%_baseline.o: src/%.c src/learn/nn_variant.h $(BUILD)/cflags | $(LCM_H)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(PIC) -include src/nn_variant.h -DGS_NN_VARIANT=baseline -c $< -o $@
+	$(CC) $(CFLAGS) $(PIC) -include learn/nn_variant.h -DGS_NN_VARIANT=baseline -c $< -o $@
 
-$(BUILD)/obj/%_avx2.o: src/%.c src/nn_variant.h $(BUILD)/cflags | $(LCM_H)
+$(BUILD)/obj/%_avx2.o: src/%.c src/learn/nn_variant.h $(BUILD)/cflags | $(LCM_H)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) $(PIC) -mavx2 -mfma -include src/nn_variant.h -DGS_NN_VARIANT=avx2 -c $< -o $@
+	$(CC) $(CFLAGS) $(PIC) -mavx2 -mfma -include learn/nn_variant.h -DGS_NN_VARIANT=avx2 -c $< -o $@
 
 $(BUILD)/gen/gaitsim_%.c $(BUILD)/gen/gaitsim_%.h: lcm/%.lcm
 	@mkdir -p $(@D)
@@ -193,13 +206,13 @@ $(BUILD)/tests/%: tests/%.c tests/gs_test.h $(LIB)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $< -o $@ $(LIB) $(LDLIBS)
 
-$(NN_LEVEL_TESTS): $(BUILD)/tests/test_nn_gemm_%: tests/test_nn_gemm.c src/nn_gemm.c src/nn_act.c src/nn_mlp.c src/nn_simd.h \
+$(NN_LEVEL_TESTS): $(BUILD)/tests/test_nn_gemm_%: tests/test_nn_gemm.c src/learn/nn_gemm.c src/learn/nn_act.c src/learn/nn_mlp.c src/learn/nn_simd.h \
                    tests/gs_test.h $(LIB)
 	@mkdir -p $(@D)
 	$(CC) $(filter-out $(OPT) -MMD -MP,$(CFLAGS)) -$* $(filter %.c,$^) -o $@ $(LIB) $(LDLIBS)
 
 # test_ode_rand links libode before libgaitsim.so, so that libode's dRandInt wins and the
-# library takes its locked way (src/sim_build.c); the other tests link the archive.
+# library takes its locked way (src/physics/sim_build.c); the other tests link the archive.
 $(BUILD)/tests/test_ode_rand: tests/test_ode_rand.c tests/gs_test.h $(SHLIB)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) $< -o $@ -Wl,--no-as-needed -lode -Wl,--as-needed -L$(BUILD) -lgaitsim -Wl,-rpath,$(abspath $(BUILD)) $(LDLIBS)
@@ -265,7 +278,7 @@ uninstall:
 
 FORCE:
 
--include $(wildcard $(BUILD)/obj/*.d $(BUILD)/*.d $(BUILD)/tests/*.d $(BUILD)/bench/*.d)
+-include $(wildcard $(BUILD)/obj/*.d $(BUILD)/obj/*/*.d $(BUILD)/*.d $(BUILD)/tests/*.d $(BUILD)/bench/*.d)
 
 # libFuzzer targets of the loaders (fuzz/fuzz_*.c), built with clang in build-fuzz/ with
 # -fsanitize=fuzzer,address,undefined and run FUZZ_SECONDS each (scripts/fuzz.sh, seeded

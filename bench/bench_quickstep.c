@@ -1,5 +1,5 @@
 /* bench_quickstep: dWorldQuickStep's two ways to keep each sim's random row shuffles its
- * own (src/sim_build.c), as throughput of fullbody92 skeletons (no muscles) stepped by 1
+ * own (src/physics/sim_build.c), as throughput of fullbody92 skeletons (no muscles) stepped by 1
  * and 2 threads, one sim each, at the default 5 sweeps a step (libode 0.16 then draws no
  * random numbers) and at 20 (it shuffles at sweeps 8 and 16). The Makefile builds this
  * twice: bench_quickstep links the archive (libgaitsim's dRandInt is bound: no lock), and

@@ -1,6 +1,6 @@
 /* fuzz_checkpoint: a checkpoint as gaitsim-eval reads it (gs_checkpoint_load_policy) and
  * its training configuration as --resume reads it (gs_checkpoint_read_config). The two
- * CRCs of the header (bytes 24-31: of the payload, of the first 28 bytes; src/checkpoint.c)
+ * CRCs of the header (bytes 24-31: of the payload, of the first 28 bytes; src/learn/checkpoint.c)
  * are recomputed first, so that the mutations reach the code behind the checksums; the
  * checksum test itself is the fuzz suite's (tests/test_fuzz.c). */
 #include "fuzz.h"

@@ -216,7 +216,7 @@ static void mutate_binary(gs_rng *r, bytes *d, size_t from, char *what, size_t w
 }
 
 /* Checkpoint mutants keep valid checksums half of the time (header of 32 bytes: CRC of
- * the payload at 24, of the first 28 bytes at 28; src/checkpoint.c). */
+ * the payload at 24, of the first 28 bytes at 28; src/learn/checkpoint.c). */
 static void mutate_checkpoint(gs_rng *r, bytes *d, char *what, size_t wsz)
 {
     int resign = gs_rng_below(r, 2);

@@ -1,7 +1,7 @@
 /* test_ode_rand.c: gaitsim's dRandInt and ODE's own, in a program linked the other way
  * round: libode before libgaitsim.so (the Makefile's rule for this test), so libode's
  * dRandInt is the one its quickstep calls and gaitsim takes the locked way
- * (src/sim_build.c).
+ * (src/physics/sim_build.c).
  *   - Outside a step gaitsim's dRandInt (found in libgaitsim.so with dlsym) draws exactly
  *     what libode's does, on ODE's one seed: 100,000 draws over ranges 0 to 2^31 - 1 and
  *     negative n, each from the same seed, give the same value and leave the same seed.

@@ -2,7 +2,7 @@
 # test_symbols: libgaitsim.so exports only its public API: every exported gs_* function or
 # variable is declared in a public header (include/gaitsim/*.h), and nothing else is
 # exported but the generated LCM types (gaitsim_*, __gaitsim_*) and dRandInt
-# (src/sim_build.c). Run from the repository root (make test sets GAITSIM_BUILD).
+# (src/physics/sim_build.c). Run from the repository root (make test sets GAITSIM_BUILD).
 BUILD=${GAITSIM_BUILD:-build}
 so=$BUILD/libgaitsim.so
 if [ ! -e "$so" ]; then echo "SKIP exported_symbols: no $so"; exit 0; fi

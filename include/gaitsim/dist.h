@@ -3,7 +3,7 @@
  * Started by mpirun or srun, a tool is one rank of an MPI job; started alone it is the
  * only process, and MPI is neither initialised nor asked anything. The job knows which
  * case it is from the launcher's environment (OMPI_COMM_WORLD_SIZE, PMIX_RANK, PMI_SIZE).
- * A build without MPI (make MPI=0) links src/dist_serial.c instead of src/dist_mpi.c: it
+ * A build without MPI (make MPI=0) links src/base/dist_serial.c instead of src/base/dist_mpi.c: it
  * runs alone, and refuses to start as one of several ranks.
  *
  * Only the calling (main) thread talks to the other ranks. Every exchange waits at most

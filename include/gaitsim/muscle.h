@@ -186,7 +186,7 @@ typedef struct {
     gs_muscle_solver linear_solver; /* default GS_MUSCLE_SOLVER_BLOCK (both layouts; BAND means
                                        SUNDIALS' band LU, or dense LU per muscle) */
     int library_vector_ops;   /* 1: the SUNDIALS library's serial vector operations; 0
-                                 (default): gaitsim's compiled ones (src/cvode_block.c) */
+                                 (default): gaitsim's compiled ones (src/muscle/cvode_block.c) */
     int wrms_norm_over_all;   /* 1: CVODE's error norm is the WRMS over all 2n states (one
                                  muscle may then miss the tolerance by sqrt(n)); 0 (default):
                                  the largest WRMS of one muscle's 2 states */

@@ -10,7 +10,7 @@
  * (their effect is lost). Every error names the
  * file, the line and what was expected. */
 #include "gaitsim/model.h"
-#include "mat3.h"
+#include "base/mat3.h"
 
 #include <libxml/parser.h>
 #include <libxml/tree.h>

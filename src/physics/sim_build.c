@@ -1,7 +1,7 @@
 /* sim_build.c: the ODE world of a model (bodies merged across welds, joints, collision
  * spheres), reset to a pose, and freed. See gaitsim/sim.h for the layout. */
-#include "sim_internal.h"
-#include "mat3.h"
+#include "physics/sim_internal.h"
+#include "base/mat3.h"
 
 #include <dlfcn.h>
 #include <math.h>

@@ -1,7 +1,7 @@
 /* gym_render.c: a side-view stick figure of an environment (include/gaitsim/gym.h):
  * ground axes x (forward, to the right) and y (up), z dropped; the camera follows the
  * pelvis at a fixed scale, so the ground's stripes show the walk's speed. */
-#include "gym_internal.h"
+#include "task/gym_internal.h"
 
 #include <math.h>
 #include <stdlib.h>

@@ -2,7 +2,7 @@
  * once per physics step (see include/gaitsim/msk.h for the scheme). */
 #include "gaitsim/msk.h"
 #include "gaitsim/stiffness.h"
-#include "mat3.h"
+#include "base/mat3.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -9,8 +9,8 @@
  * force of the same step; bounce is 0 (feet do not bounce). ODE's friction is a
  * pyramid, so its first direction is set along the sliding velocity: a sliding contact
  * then feels exactly mu N opposite to its slip; a sticking one uses world X. */
-#include "sim_internal.h"
-#include "mat3.h"
+#include "physics/sim_internal.h"
+#include "base/mat3.h"
 
 #include <math.h>
 #include <string.h>

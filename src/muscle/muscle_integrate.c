@@ -16,7 +16,7 @@
  * right-hand side (two extra muscle evaluations per block). The Newton systems go to a
  * block-diagonal SUNMatrix and a SUNLinearSolver that inverts each 2x2 block (or to
  * SUNDIALS' band / dense LU), the state vector's operations are compiled loops (Debian's
- * SUNDIALS is built without optimisation; src/cvode_block.c), and the BANDED layout's
+ * SUNDIALS is built without optimisation; src/muscle/cvode_block.c), and the BANDED layout's
  * error norm is the largest WRMS norm of one muscle, so that every muscle meets the
  * tolerance on its own. By default CVODE keeps its history across physics steps (a stop
  * time at each step's end) and restarts only at excitation changes or outside state
@@ -36,7 +36,7 @@
 #include <sunlinsol/sunlinsol_band.h>
 #include <sunlinsol/sunlinsol_dense.h>
 
-#include "cvode_block.h"
+#include "muscle/cvode_block.h"
 #include <sunmatrix/sunmatrix_band.h>
 #include <sunmatrix/sunmatrix_dense.h>
 

@@ -3,7 +3,7 @@
 #include "gaitsim/atomic_file.h"
 #include "gaitsim/checkpoint.h"
 #include "gaitsim/train.h"
-#include "train_internal.h"
+#include "train/train_internal.h"
 
 #include <errno.h>
 #include <fcntl.h>

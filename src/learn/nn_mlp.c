@@ -2,7 +2,7 @@
  * are nn_act.c's. */
 #pragma GCC optimize("O3", "no-trapping-math", "fp-contract=off") /* FMAs written out (nn_simd.h) */
 #include "gaitsim/nn.h"
-#include "nn_simd.h"
+#include "learn/nn_simd.h"
 
 #include <math.h>
 #include <stdint.h>

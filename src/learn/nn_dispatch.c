@@ -3,7 +3,7 @@
  * AVX2+FMA one where the CPU has both (cpu.h), else the baseline. Both compute the same
  * bits as a native build on the same CPU (the FMAs are written out, nn_simd.h). */
 #include "gaitsim/nn.h"
-#include "cpu.h"
+#include "base/cpu.h"
 
 #define NN_VARIANT_DECLARE(v)                                                                  \
     int nn_##v##_gs_gemm_ex(gs_pool *pool, int m, int n, int k, const float *a, long a_rs,      \

@@ -1,6 +1,6 @@
 /* gym.c: the gait task for bindings: settings from task keys, N environments, reset and
  * step on a thread pool (include/gaitsim/gym.h). */
-#include "gym_internal.h"
+#include "task/gym_internal.h"
 
 #include <stdarg.h>
 #include <stdio.h>

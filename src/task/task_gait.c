@@ -3,7 +3,7 @@
 #include "gaitsim/task_gait.h"
 #include "gaitsim/rng.h"
 #include "gaitsim/stream_sim.h"
-#include "mat3.h"
+#include "base/mat3.h"
 
 #include <math.h>
 #include <stdio.h>

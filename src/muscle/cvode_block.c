@@ -1,6 +1,6 @@
 /* cvode_block.c: block-diagonal SUNMatrix and SUNLinearSolver (2x2 blocks), and compiled
  * serial vector operations for CVODE; see cvode_block.h. */
-#include "cvode_block.h"
+#include "muscle/cvode_block.h"
 
 #include <math.h>
 #include <stdlib.h>

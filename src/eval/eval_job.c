@@ -1,6 +1,6 @@
 /* eval_job.c: an experiment's trials sent from the ranks of a job to rank 0, which alone
  * reports and writes (docs/cluster.md). */
-#include "eval_internal.h"
+#include "eval/eval_internal.h"
 
 #include <stdint.h>
 #include <stdlib.h>

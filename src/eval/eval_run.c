@@ -4,7 +4,7 @@
 #include "gaitsim/atomic_file.h"
 #include "gaitsim/stream.h"
 #include "gaitsim/threadpool.h"
-#include "eval_internal.h"
+#include "eval/eval_internal.h"
 
 #include <math.h>
 #include <stdlib.h>

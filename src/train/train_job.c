@@ -5,7 +5,7 @@
  * (gs_ppo_share_pack). Rank 0 learns on all of them and sends every rank a control word
  * (int32) and the new parameters and observation statistics (gs_ppo_state_pack); at the
  * start it sends the full state instead, so that only rank 0 reads the run folder. */
-#include "train_internal.h"
+#include "train/train_internal.h"
 
 #include <stdint.h>
 #include <stdio.h>

@@ -6,8 +6,8 @@
  * FunctionBased mobilizer that OpenSim's CustomJoint builds) and p_FM = sum f_k a_k over
  * the translation axes, expressed in F. The child body is then X_GB = X_GF X_FM X_BM^-1. */
 #include "gaitsim/kinematics.h"
-#include "path_internal.h"
-#include "mat3.h"
+#include "model/path_internal.h"
+#include "base/mat3.h"
 
 #include <stdlib.h>
 #include <string.h>

@@ -3,7 +3,7 @@
  * is, so that they compute the same bits as when they lived there. */
 #pragma GCC optimize("O3", "no-trapping-math", "fp-contract=off") /* FMAs written out (nn_simd.h) */
 #include "gaitsim/nn.h"
-#include "nn_simd.h"
+#include "learn/nn_simd.h"
 
 #include <math.h>
 #include <string.h>

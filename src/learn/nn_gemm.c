@@ -8,7 +8,7 @@
  * ascending inside a block) whatever the shapes of the other operands, so the result is
  * bitwise reproducible. */
 #include "gaitsim/nn.h"
-#include "nn_simd.h"
+#include "learn/nn_simd.h"
 
 #include <stdlib.h>
 #include <math.h>

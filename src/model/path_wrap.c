@@ -22,8 +22,8 @@
  * calcLengthAfterPathComputation, the segment directions of the moment arms) still uses
  * the cached ground position. On Rajagopal 2016's gastrocnemii that is worth up to 5 mm
  * of length; gaitsim keeps the same cache (wrap_cache). */
-#include "path_internal.h"
-#include "mat3.h"
+#include "model/path_internal.h"
+#include "base/mat3.h"
 
 #include <math.h>
 #include <string.h>

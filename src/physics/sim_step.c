@@ -1,7 +1,7 @@
 /* sim_step.c: external loads, the fixed time step, the planar projection and the
  * checks that end a run cleanly when the state goes non-finite or explodes. */
-#include "sim_internal.h"
-#include "mat3.h"
+#include "physics/sim_internal.h"
+#include "base/mat3.h"
 
 #include <math.h>
 #include <string.h>

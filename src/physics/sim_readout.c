@@ -1,8 +1,8 @@
 /* sim_readout.c: coordinates and speeds from the ODE bodies, with the forward
  * kinematics' conventions (gaitsim/model.h: R_FM = R(a1,f1) R(a2,f2) R(a3,f3),
  * p_FM = sum f_i a_i), and the per-coordinate axes that loads and motors use. */
-#include "sim_internal.h"
-#include "mat3.h"
+#include "physics/sim_internal.h"
+#include "base/mat3.h"
 
 #include <math.h>
 #include <string.h>

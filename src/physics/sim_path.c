@@ -26,9 +26,9 @@
  * Q_dep dq_dep/dq_ind (the virtual work of the constrained motion). Its weight is applied
  * where the coupler puts it (sim_driven_gravity); only its inertia stays lumped at the
  * default pose (Rajagopal's patellae: 0.0862 kg each). */
-#include "sim_internal.h"
+#include "physics/sim_internal.h"
 #include "gaitsim/kinematics.h"
-#include "mat3.h"
+#include "base/mat3.h"
 
 #include <math.h>
 #include <string.h>

@@ -1,6 +1,6 @@
 /* gym_policy.c: a checkpoint's controller for bindings (include/gaitsim/gym.h). */
 #include "gaitsim/checkpoint.h"
-#include "gym_internal.h"
+#include "task/gym_internal.h"
 
 #include <stdarg.h>
 #include <stdio.h>

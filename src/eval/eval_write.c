@@ -3,7 +3,7 @@
  * (include/gaitsim/eval.h, docs/evaluation.md). */
 #include "gaitsim/atomic_file.h"
 #include "gaitsim/json.h"
-#include "eval_internal.h"
+#include "eval/eval_internal.h"
 
 #include <math.h>
 #include <stddef.h>

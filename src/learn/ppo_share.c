@@ -1,5 +1,5 @@
 /* ppo_share.c: a process's share of a rollout, and the learner's state, as bytes
- * (gaitsim/ppo.h; the exchange itself is gs_train's, src/train_job.c).
+ * (gaitsim/ppo.h; the exchange itself is gs_train's, src/train/train_job.c).
  *
  * A share of environments [first, first + count) is, in this order: for each sample
  * (t, e) in t-major order its normalised observation, action, log-probability, value and

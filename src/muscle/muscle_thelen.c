@@ -747,7 +747,7 @@ typedef void block_fn(const gs_thelen_batch *b, int i0, const double *restrict a
 /* A portable build carries the two block functions again for AVX2+FMA, chosen at start
  * where the CPU has both (cpu.h). */
 #ifdef GS_PORTABLE
-#include "cpu.h"
+#include "base/cpu.h"
 
 #define BATCH_AVX2 __attribute__((target("avx2,fma,prefer-vector-width=256")))
 

@@ -10,8 +10,8 @@
  * coordinates a muscle crosses (gs_muscle.crossed_*) can have a non-zero moment arm: a
  * coordinate that moves every point of the path moves it rigidly. */
 #include "gaitsim/kinematics.h"
-#include "mat3.h"
-#include "path_internal.h"
+#include "base/mat3.h"
+#include "model/path_internal.h"
 
 #include <math.h>
 #include <stdint.h>
