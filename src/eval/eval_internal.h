@@ -45,10 +45,10 @@ struct gs_experiment {
 };
 
 /* Trial i's indices: controller c, condition j, trial k. */
-void gs_experiment_indices(const gs_experiment *x, int i, int *c, int *j, int *k);
+void gsi_experiment_indices(const gs_experiment *x, int i, int *c, int *j, int *k);
 /* The rank that runs trial i. */
-int gs_experiment_rank_of(const gs_experiment *x, int i);
+int gsi_experiment_rank_of(const gs_experiment *x, int i);
 /* Every rank's trials to rank 0 (after its own ran). 0, or -1 with a message. */
-int gs_experiment_gather(gs_experiment *x, char *err, size_t errsz);
+int gsi_experiment_gather(gs_experiment *x, char *err, size_t errsz);
 
 #endif

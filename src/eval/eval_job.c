@@ -41,7 +41,7 @@ static int trials_unpack(gs_experiment *x, int r, const unsigned char *b, size_t
         if (n < head) return -1;
         memcpy(&i, b, sizeof i);
         memcpy(&failed, b + sizeof i, sizeof failed);
-        if (i < 0 || i >= x->total || gs_experiment_rank_of(x, i) != r) return -1;
+        if (i < 0 || i >= x->total || gsi_experiment_rank_of(x, i) != r) return -1;
         memcpy(x->errs[i], b + 2 * sizeof i, sizeof x->errs[i]);
         x->errs[i][sizeof x->errs[i] - 1] = 0;
         b += head;
@@ -59,7 +59,7 @@ static int trials_unpack(gs_experiment *x, int r, const unsigned char *b, size_t
 }
 
 /* Every rank's trials to rank 0: their sizes, then the trials. 0, or -1 with a message. */
-int gs_experiment_gather(gs_experiment *x, char *err, size_t errsz)
+int gsi_experiment_gather(gs_experiment *x, char *err, size_t errsz)
 {
     gs_dist *job = x->dist;
     int R = gs_dist_size(job), me = gs_dist_rank(job);

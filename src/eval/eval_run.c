@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-void gs_experiment_indices(const gs_experiment *x, int i, int *c, int *j, int *k)
+void gsi_experiment_indices(const gs_experiment *x, int i, int *c, int *j, int *k)
 {
     const gs_experiment_settings *s = x->s;
     *k = i % s->trials;
@@ -24,7 +24,7 @@ static int recorded_trial(const gs_experiment_settings *s)
 }
 
 /* Rank r's trials: i mod R = r, but the recorded trial is rank 0's (its tables stay there). */
-int gs_experiment_rank_of(const gs_experiment *x, int i)
+int gsi_experiment_rank_of(const gs_experiment *x, int i)
 {
     return i == recorded_trial(x->s) ? 0 : i % gs_dist_size(x->dist);
 }
@@ -91,7 +91,7 @@ gs_experiment *gs_experiment_open(const gs_experiment_settings *s, gs_dist *d, c
         goto fail;
     }
     for (int i = 0; i < x->total; i++)
-        if (gs_experiment_rank_of(x, i) == gs_dist_rank(d)) x->mine[x->nmine++] = i;
+        if (gsi_experiment_rank_of(x, i) == gs_dist_rank(d)) x->mine[x->nmine++] = i;
     for (int j = 0; j < s->ncond; j++) {
         cond_name(s->cond[j], x->cond_text[j], sizeof x->cond_text[j]);
         x->cond_names[j] = x->cond_text[j];
@@ -146,7 +146,7 @@ static void stream_trial(gs_experiment *x, int i, int ok)
     const gs_experiment_settings *s = x->s;
     if (!x->lcm) return;
     int c, j, k;
-    gs_experiment_indices(x, i, &c, &j, &k);
+    gsi_experiment_indices(x, i, &c, &j, &k);
     const gs_trial_result *r = &x->res[i];
     x->cell_done[c * s->ncond + j]++;
     x->cell_survived[c * s->ncond + j] += ok && r->survived;
@@ -178,7 +178,7 @@ static void trial_job(void *ctx, int n)
     gs_experiment *x = ctx;
     const gs_experiment_settings *s = x->s;
     int i = x->mine[n], c, j, k;
-    gs_experiment_indices(x, i, &c, &j, &k);
+    gsi_experiment_indices(x, i, &c, &j, &k);
     gs_trial_spec spec = {
         .model = x->m, .ref = x->ref, .policy = &x->pol[c], .scenario = s->scenario,
         .condition = s->cond[j], .duration = s->duration, .seed = gs_eval_trial_seed(s->seed, j, k),
@@ -211,7 +211,7 @@ int gs_experiment_run(gs_experiment *x, char *err, size_t errsz)
     clock_gettime(CLOCK_MONOTONIC, &x->t0);
     gs_pool_run(pool, x->nmine, trial_job, x);
     gs_pool_free(pool);
-    int rc = gs_dist_size(x->dist) == 1 ? 0 : gs_experiment_gather(x, err, errsz);
+    int rc = gs_dist_size(x->dist) == 1 ? 0 : gsi_experiment_gather(x, err, errsz);
     x->wall_s = seconds_since(&x->t0);
     return rc;
 }

@@ -56,7 +56,7 @@ static int write_trials_csv(const gs_experiment *x, char *err, size_t errsz)
         if (x->failed[i]) continue;
         const gs_trial_result *r = &x->res[i];
         int c, j, k;
-        gs_experiment_indices(x, i, &c, &j, &k);
+        gsi_experiment_indices(x, i, &c, &j, &k);
         fprintf(f, "%s,%s,%d,%llu,%d", o->ctrl_name[c], x->cond_text[j], k, (unsigned long long)r->seed, r->survived);
         csv_number(f, r->fall_time);
         fprintf(f, ",%s", gs_fall_cause_name(r->cause));

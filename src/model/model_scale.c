@@ -12,7 +12,7 @@ static void scale3(double v[3], double s)
     v[0] *= s; v[1] *= s; v[2] *= s;
 }
 
-void gs_model_scale(gs_model *m, double s, double k)
+void gsi_model_scale(gs_model *m, double s, double k)
 {
     for (int b = 0; b < m->nbody; b++) {
         gs_body *body = &m->bodies[b];

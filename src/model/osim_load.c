@@ -1298,7 +1298,7 @@ static void finish_model(gs_model *m)
     find_crossed_coords(m);
 }
 
-void gs_model_scale(gs_model *m, double length_scale, double mass_scale);
+void gsi_model_scale(gs_model *m, double length_scale, double mass_scale);
 
 static gs_model *load_doc(xmlDoc *doc, const char *path, const gs_load_options *opt, char *err, size_t errsz);
 
@@ -1384,7 +1384,7 @@ static gs_model *load_doc(xmlDoc *doc, const char *path, const gs_load_options *
             gs_model_free(m);
             return NULL;
         }
-        gs_model_scale(m, length_scale, mass_scale);
+        gsi_model_scale(m, length_scale, mass_scale);
     }
     return m;
 }

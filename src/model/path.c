@@ -58,7 +58,7 @@ static double muscle_length(const gs_model *m, gs_kin *k, int mus)
     }
     if (mu->nwrap) {
         gs_path_node nodes[PATH_MAX_NODES];
-        int n = gs_path_wrapped_nodes(m, k, mus, nodes, &L);
+        int n = gsi_path_wrapped_nodes(m, k, mus, nodes, &L);
         int room = mu->npoint + 2 * mu->nwrap;
         k->wrap_node_count[mus] = n < room ? n : room;
         memcpy(&k->wrap_nodes[k->wrap_node_begin[mus]], nodes, (size_t)k->wrap_node_count[mus] * sizeof *nodes);

@@ -24,6 +24,6 @@ typedef struct gs_path_node {
 /* The current path of muscle mus (which has path wraps) at the pose of k, after the
  * active flags and positions of its points are set: writes the nodes and returns their
  * count; *length is the path length (straight segments plus the surface lengths). */
-int gs_path_wrapped_nodes(const gs_model *m, const gs_kin *k, int mus, gs_path_node *nodes, double *length);
+int gsi_path_wrapped_nodes(const gs_model *m, const gs_kin *k, int mus, gs_path_node *nodes, double *length);
 
 #endif

@@ -953,7 +953,7 @@ static int apply_wrap(const gs_model *m, const gs_kin *k, const gs_muscle *mu, i
     return code;
 }
 
-int gs_path_wrapped_nodes(const gs_model *m, const gs_kin *k, int mus, gs_path_node *nodes, double *length)
+int gsi_path_wrapped_nodes(const gs_model *m, const gs_kin *k, int mus, gs_path_node *nodes, double *length)
 {
     const gs_muscle *mu = &m->muscles[mus];
     int n = 0;

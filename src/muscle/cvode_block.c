@@ -15,7 +15,7 @@ typedef struct {
 
 static block_matrix *bm(SUNMatrix A) { return A->content; }
 
-double *gs_cvb_matrix_block(SUNMatrix A, int k) { return bm(A)->b + 4 * k; }
+double *gsi_cvb_matrix_block(SUNMatrix A, int k) { return bm(A)->b + 4 * k; }
 
 static SUNMatrix_ID matrix_getid(SUNMatrix A) { return SUNMATRIX_CUSTOM; }
 
@@ -28,7 +28,7 @@ static void matrix_destroy(SUNMatrix A)
     SUNMatFreeEmpty(A);
 }
 
-static SUNMatrix matrix_clone(SUNMatrix A) { return gs_cvb_matrix_create(bm(A)->nblocks, A->sunctx); }
+static SUNMatrix matrix_clone(SUNMatrix A) { return gsi_cvb_matrix_create(bm(A)->nblocks, A->sunctx); }
 
 static int matrix_zero(SUNMatrix A)
 {
@@ -71,7 +71,7 @@ static int matrix_space(SUNMatrix A, long *lenrw, long *leniw)
     return 0;
 }
 
-SUNMatrix gs_cvb_matrix_create(int nblocks, SUNContext ctx)
+SUNMatrix gsi_cvb_matrix_create(int nblocks, SUNContext ctx)
 {
     SUNMatrix A = SUNMatNewEmpty(ctx);
     block_matrix *c = A ? calloc(1, sizeof *c) : NULL;
@@ -153,7 +153,7 @@ static int solver_free(SUNLinearSolver LS)
     return SUNLS_SUCCESS;
 }
 
-SUNLinearSolver gs_cvb_solver_create(int nblocks, SUNContext ctx)
+SUNLinearSolver gsi_cvb_solver_create(int nblocks, SUNContext ctx)
 {
     SUNLinearSolver LS = SUNLinSolNewEmpty(ctx);
     block_solver *s = LS ? calloc(1, sizeof *s) : NULL;
@@ -329,7 +329,7 @@ static int v_scaleaddmulti(int nv, double *a, N_Vector x, N_Vector *Y, N_Vector 
     return 0;
 }
 
-void gs_cvb_vector_ops(N_Vector v, int compiled, int per_block_norm)
+void gsi_cvb_vector_ops(N_Vector v, int compiled, int per_block_norm)
 {
     N_Vector_Ops o = v->ops;
     if (per_block_norm) o->nvwrmsnorm = v_wrmsnorm_per_block;

@@ -18,18 +18,18 @@
 #include <sundials/sundials_matrix.h>
 
 /* Block-diagonal matrix of nblocks 2x2 blocks; NULL when out of memory. */
-SUNMatrix gs_cvb_matrix_create(int nblocks, SUNContext ctx);
+SUNMatrix gsi_cvb_matrix_create(int nblocks, SUNContext ctx);
 
 /* The 4 entries (row major) of block k of a gs_cvb matrix. */
-double *gs_cvb_matrix_block(SUNMatrix A, int k);
+double *gsi_cvb_matrix_block(SUNMatrix A, int k);
 
 /* Direct solver for a gs_cvb matrix: setup inverts each block (a singular block is a
  * recoverable failure, so that CVODE retries with a smaller step). NULL when out of memory. */
-SUNLinearSolver gs_cvb_solver_create(int nblocks, SUNContext ctx);
+SUNLinearSolver gsi_cvb_solver_create(int nblocks, SUNContext ctx);
 
 /* Operations of the serial vector v (and of every later clone of it, which inherits
  * them): compiled = 1 replaces the ones CVODE uses by compiled loops; per_block_norm = 1
  * makes the WRMS norm the largest WRMS norm of one consecutive pair of entries. */
-void gs_cvb_vector_ops(N_Vector v, int compiled, int per_block_norm);
+void gsi_cvb_vector_ops(N_Vector v, int compiled, int per_block_norm);
 
 #endif

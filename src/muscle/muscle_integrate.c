@@ -215,7 +215,7 @@ static int jac_block_fn(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix A, voi
     muscle_system *s = user;
     const double *x = N_VGetArrayPointer(y), *f = N_VGetArrayPointer(fy);
     for (int k = 0; k < s->count; k++) {
-        double J[2][2], *b = gs_cvb_matrix_block(A, k);
+        double J[2][2], *b = gsi_cvb_matrix_block(A, k);
         if (muscle_jacobian(s->g, s->first + k, t, x + 2 * k, f + 2 * k, J)) return 1;
         b[0] = J[0][0];
         b[1] = J[0][1];
@@ -243,7 +243,7 @@ static int system_create(struct gs_muscles *g, muscle_system *s, int first, int 
     s->fresh = 1;
     s->y = N_VMake_Serial(N, g->y + 2 * first, g->ctx);
     int banded = g->opt.layout == GS_MUSCLE_LAYOUT_BANDED;
-    if (s->y) gs_cvb_vector_ops(s->y, !g->opt.library_vector_ops, banded && !g->opt.wrms_norm_over_all);
+    if (s->y) gsi_cvb_vector_ops(s->y, !g->opt.library_vector_ops, banded && !g->opt.wrms_norm_over_all);
     N_Vector atol = s->y ? N_VClone(s->y) : NULL;
     s->cvode = CVodeCreate(CV_BDF, g->ctx);
     if (!s->y || !atol || !s->cvode) {
@@ -257,10 +257,10 @@ static int system_create(struct gs_muscles *g, muscle_system *s, int first, int 
         at[2 * k + 1] = g->opt.atol_fiber_length;
     }
     int block = g->opt.linear_solver == GS_MUSCLE_SOLVER_BLOCK;
-    if (block) s->A = gs_cvb_matrix_create(count, g->ctx);
+    if (block) s->A = gsi_cvb_matrix_create(count, g->ctx);
     else s->A = banded ? SUNBandMatrix(N, 1, 1, g->ctx) : SUNDenseMatrix(N, N, g->ctx);
     if (!s->A) s->LS = NULL;
-    else if (block) s->LS = gs_cvb_solver_create(count, g->ctx);
+    else if (block) s->LS = gsi_cvb_solver_create(count, g->ctx);
     else s->LS = banded ? SUNLinSol_Band(s->y, s->A, g->ctx) : SUNLinSol_Dense(s->y, s->A, g->ctx);
     int flag = s->LS ? CVodeInit(s->cvode, rhs_fn, 0.0, s->y) : -1;
     if (flag == CV_SUCCESS) flag = CVodeSVtolerances(s->cvode, g->opt.rtol, atol);

@@ -100,7 +100,7 @@ int dRandInt(int n)
     return (int)(((uint64_t)*st * (uint64_t)(n > 0 ? n : 0)) >> 32);
 }
 
-void sim_rand_begin(gs_sim *s)
+void gsi_sim_rand_begin(gs_sim *s)
 {
     if (rand_interposed) {
         rand_state = &s->rand_state;
@@ -112,8 +112,8 @@ void sim_rand_begin(gs_sim *s)
     dRandSetSeed(s->rand_state);
 }
 
-/* Safe to call without sim_rand_begin (ODE's failed checks end every step with it). */
-void sim_rand_end(void)
+/* Safe to call without gsi_sim_rand_begin (ODE's failed checks end every step with it). */
+void gsi_sim_rand_end(void)
 {
     rand_state = NULL;
     if (!rand_locked) return;
@@ -123,22 +123,22 @@ void sim_rand_end(void)
     pthread_mutex_unlock(&seed_lock);
 }
 
-int sim_rand_interposed(void)
+int gsi_sim_rand_interposed(void)
 {
-    sim_thread_ready();
+    gsi_sim_thread_ready();
     return rand_interposed;
 }
 
 /* ---- ODE's fatal errors ----
  * ODE reports a failed internal check (dIASSERT, dAASSERT: a NaN quaternion in
  * dNormalize4, say) through its debug or error handler and aborts the process when the
- * handler returns. While a step is guarded (sim_guard_begin) the handlers jump back to
+ * handler returns. While a step is guarded (gsi_sim_guard_begin) the handlers jump back to
  * gs_sim_step instead, which ends the run as GS_SIM_NONFINITE; the first few messages
  * are printed. Outside a guard (never in gaitsim's own calls) ODE's abort stands. */
 static _Thread_local jmp_buf *ode_guard;
 
-void sim_guard_begin(jmp_buf *guard) { ode_guard = guard; }
-void sim_guard_end(void) { ode_guard = NULL; }
+void gsi_sim_guard_begin(jmp_buf *guard) { ode_guard = guard; }
+void gsi_sim_guard_end(void) { ode_guard = NULL; }
 
 static void ode_fatal(int num, const char *msg, va_list ap)
 {
@@ -166,7 +166,7 @@ static void attach_threading(gs_sim *s)
     dWorldSetStepThreadingImplementation(s->world, dThreadingImplementationGetFunctions(s->threading), s->threading);
 }
 
-void sim_replace_threading(gs_sim *s)
+void gsi_sim_replace_threading(gs_sim *s)
 {
     dWorldSetStepThreadingImplementation(s->world, NULL, NULL);
     pthread_mutex_lock(&retired_lock);
@@ -196,7 +196,7 @@ static void ode_init(void)
 
 /* ODE 0.16: dInitODE2 once per process, dAllocateODEDataForThread in every thread that
  * calls ODE (odeinit.h). Cheap after the first call in a thread. */
-void sim_thread_ready(void)
+void gsi_sim_thread_ready(void)
 {
     pthread_once(&ode_once, ode_init);
     if (!ode_thread_ready) {
@@ -243,7 +243,7 @@ static int classify_joint(const gs_model *m, int j, const gs_sim_options *o, sim
         if (m->coords[c].locked) continue;
         nunlocked++;
         single = c;
-        ndependent += sim_coupler_of(m, c) >= 0;
+        ndependent += gsi_sim_coupler_of(m, c) >= 0;
     }
     if (ndependent > 0) {
         if (ndependent != nunlocked || J->parent < 0) {
@@ -524,9 +524,9 @@ static int check_planar(const gs_sim *s, int j, char *err, size_t errsz)
 {
     const sim_joint *sj = &s->joints[j];
     double RGF[9], pGF[3], RGM[9], pGM[3], W[9], theta[3];
-    sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
-    for (int k = 0; k < 3; k++) theta[k] = sim_slot_value(s, j, k, s->q);
-    sim_slot_axes_world(s, j, RGF, theta, W);
+    gsi_sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
+    for (int k = 0; k < 3; k++) theta[k] = gsi_sim_slot_value(s, j, k, s->q);
+    gsi_sim_slot_axes_world(s, j, RGF, theta, W);
     double zaxis = fabs(W[6 + sj->rot_slot]);
     double zoff = dBodyGetPosition(s->groups[sj->child_group].body)[2];
     int ok = fabs(zaxis - 1.0) < 1e-9 && fabs(zoff) < 1e-9;
@@ -562,7 +562,7 @@ static void mark_planar_groups(gs_sim *s)
 gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_options *o,
                       char *err, size_t errsz)
 {
-    sim_thread_ready();
+    gsi_sim_thread_ready();
     gs_sim *s = calloc(1, sizeof *s);
     if (!s) { snprintf(err, errsz, "out of memory"); return NULL; }
     s->m = m;
@@ -625,7 +625,7 @@ gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_optio
     /* body frames relative to their group's root, at the default pose */
     gs_model_default_q(m, s->q_default);
     for (int j = 0; j < nb; j++)
-        if (s->joints[j].kind == SIM_HINGE || s->joints[j].kind == SIM_PLANAR) sim_hinge_constants(s, j);
+        if (s->joints[j].kind == SIM_HINGE || s->joints[j].kind == SIM_PLANAR) gsi_sim_hinge_constants(s, j);
     gs_kin_forward(m, s->kin, s->q_default);
     for (int b = 0; b < nb; b++) {
         const gs_pose *B = &s->kin->body[b], *Rt = &s->kin->body[s->groups[s->body_group[b]].root];
@@ -655,7 +655,7 @@ gs_sim *gs_sim_create(const gs_model *m, const gs_terrain *t, const gs_sim_optio
         else { dBodySetMass(s->groups[g].body, &mass); moving++; }
     }
     s->iterative = s->opt.solver_iterations > 0 && moving > s->opt.direct_max_bodies;
-    for (int j = 0; j < nb; j++) sim_joint_constants(s, j);
+    for (int j = 0; j < nb; j++) gsi_sim_joint_constants(s, j);
 
     /* collision spheres: the model's (feet), then segments of the other bodies */
     for (int i = 0; i < m->nsphere; i++) has_sphere[m->spheres[i].body] = 1;
@@ -707,7 +707,7 @@ fail:
 void gs_sim_free(gs_sim *s)
 {
     if (!s) return;
-    sim_thread_ready();
+    gsi_sim_thread_ready();
     if (s->contact_group) dJointGroupDestroy(s->contact_group);
     if (s->space) dSpaceDestroy(s->space); /* destroys its geoms */
     if (s->world) {
@@ -764,11 +764,11 @@ static void reset_joint(gs_sim *s, int j)
 {
     sim_joint *sj = &s->joints[j];
     double RGF[9], pGF[3], RGM[9], pGM[3];
-    for (int k = 0; k < 3; k++) sj->theta[k] = sim_slot_value(s, j, k, s->q);
+    for (int k = 0; k < 3; k++) sj->theta[k] = gsi_sim_slot_value(s, j, k, s->q);
     if (sj->kind == SIM_HINGE) {
         double W[9], lo, hi;
-        sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
-        sim_slot_axes_world(s, j, RGF, sj->theta, W);
+        gsi_sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
+        gsi_sim_slot_axes_world(s, j, RGF, sj->theta, W);
         int k = sj->rot_slot;
         dJointSetHingeAnchor(sj->joint, pGM[0], pGM[1], pGM[2]);
         dJointSetHingeAxis(sj->joint, W[k], W[3 + k], W[6 + k]);
@@ -785,14 +785,14 @@ static void reset_joint(gs_sim *s, int j)
     } else if (sj->kind == SIM_PATH) {
         sj->path_q = s->q[sj->path_coord];
     } else if (sj->kind == SIM_BALL) {
-        sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
+        gsi_sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
         dJointSetBallAnchor(sj->joint, pGM[0], pGM[1], pGM[2]);
     } else if (sj->kind == SIM_PLANAR) {
         /* the body turns about world z only: its orientation is R(w, theta) R_base */
         double W[9], w[3], Rm[9], Rcur[9], Rbase[9];
         dMatrix3 Ro;
-        sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
-        sim_slot_axes_world(s, j, RGF, sj->theta, W);
+        gsi_sim_joint_frames(s, j, RGF, pGF, RGM, pGM);
+        gsi_sim_slot_axes_world(s, j, RGF, sj->theta, W);
         int k = sj->rot_slot;
         w[0] = W[k]; w[1] = W[3 + k]; w[2] = W[6 + k];
         gs_m3_axis_angle(w, -sj->theta[k], Rm);
@@ -806,7 +806,7 @@ static void reset_joint(gs_sim *s, int j)
 gs_sim_status gs_sim_reset(gs_sim *s, const double *q, const double *qdot)
 {
     const gs_model *m = s->m;
-    sim_thread_ready();
+    gsi_sim_thread_ready();
     s->status = GS_SIM_OK;
     for (int c = 0; c < m->ncoord; c++) {
         int locked = m->coords[c].locked;
@@ -841,6 +841,6 @@ gs_sim_status gs_sim_reset(gs_sim *s, const double *q, const double *qdot)
     s->time = 0.0;
     s->rand_state = SIM_RAND_SEED;
     s->readout_valid = 0;
-    sim_readout(s);
+    gsi_sim_readout(s);
     return s->status;
 }

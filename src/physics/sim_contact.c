@@ -36,7 +36,7 @@ static double sphere_depth(const gs_terrain *t, const double c[3], double r, dou
     return r - dist;
 }
 
-void sim_collide(gs_sim *s)
+void gsi_sim_collide(gs_sim *s)
 {
     const gs_terrain *t = &s->terrain;
     double h = s->opt.dt, k = s->opt.contact_stiffness, c = s->opt.contact_damping;
@@ -94,7 +94,7 @@ void sim_collide(gs_sim *s)
 /* After the step: force of each contact on its body (feedback f1), summed per foot; the
  * centre of pressure is the normal-force-weighted mean of the contact points (exact on
  * flat ground, where the points lie in the plane). */
-void sim_contact_forces(gs_sim *s)
+void gsi_sim_contact_forces(gs_sim *s)
 {
     double cop[GS_FOOT_COUNT][3] = { { 0 } };
     for (int f = 0; f < GS_FOOT_COUNT; f++) {

@@ -119,40 +119,40 @@ struct gs_sim {
 };
 
 /* sim_build.c */
-void sim_thread_ready(void);
-void sim_rand_begin(gs_sim *s); /* dRandInt draws from s's generator in this thread... */
-void sim_rand_end(void);        /* ...until this */
-int sim_rand_interposed(void);  /* 1: ODE's quickstep uses our dRandInt */
-void sim_guard_begin(jmp_buf *guard); /* ODE's fatal checks longjmp to guard in this thread... */
-void sim_guard_end(void);             /* ...until this */
-void sim_replace_threading(gs_sim *s);  /* after a failed check: a new one; the old is kept */
+void gsi_sim_thread_ready(void);
+void gsi_sim_rand_begin(gs_sim *s); /* dRandInt draws from s's generator in this thread... */
+void gsi_sim_rand_end(void);        /* ...until this */
+int gsi_sim_rand_interposed(void);  /* 1: ODE's quickstep uses our dRandInt */
+void gsi_sim_guard_begin(jmp_buf *guard); /* ODE's fatal checks longjmp to guard in this thread... */
+void gsi_sim_guard_end(void);             /* ...until this */
+void gsi_sim_replace_threading(gs_sim *s);  /* after a failed check: a new one; the old is kept */
 
 /* sim_readout.c */
-void sim_readout(gs_sim *s);                    /* q, qdot and joint axes from the bodies */
-void sim_joint_frames(const gs_sim *s, int j, double RGF[9], double pGF[3], double RGM[9], double pGM[3]);
-void sim_hinge_constants(gs_sim *s, int j);     /* A_fix, B_fix, axis_F of a hinge or planar joint */
-void sim_joint_constants(gs_sim *s, int j);     /* F_R, F_p, M_R, M_p (after the groups' masses) */
-void sim_slot_axes_world(const gs_sim *s, int j, const double RGF[9], const double theta[3], double W[9]);
-double sim_slot_value(const gs_sim *s, int j, int slot, const double *q);
-void sim_apply_coord_forces(gs_sim *s);
-void sim_update_motors(gs_sim *s);
+void gsi_sim_readout(gs_sim *s);                    /* q, qdot and joint axes from the bodies */
+void gsi_sim_joint_frames(const gs_sim *s, int j, double RGF[9], double pGF[3], double RGM[9], double pGM[3]);
+void gsi_sim_hinge_constants(gs_sim *s, int j);     /* A_fix, B_fix, axis_F of a hinge or planar joint */
+void gsi_sim_joint_constants(gs_sim *s, int j);     /* F_R, F_p, M_R, M_p (after the groups' masses) */
+void gsi_sim_slot_axes_world(const gs_sim *s, int j, const double RGF[9], const double theta[3], double W[9]);
+double gsi_sim_slot_value(const gs_sim *s, int j, int slot, const double *q);
+void gsi_sim_apply_coord_forces(gs_sim *s);
+void gsi_sim_update_motors(gs_sim *s);
 
 /* sim_path.c */
-int sim_coupler_of(const gs_model *m, int c);  /* coupler whose dependent coordinate is c, or -1 */
-void sim_path_readout(gs_sim *s, int j);       /* q, qdot, partials of a SIM_PATH joint */
-void sim_coupled_readout(gs_sim *s);           /* dependent coordinates and speeds from theirs */
-void sim_update_paths(gs_sim *s);              /* before a step: hinges on the screw axes, stops */
-void sim_project_paths(gs_sim *s);             /* after a step: subtrees back onto the paths */
-void sim_path_coord_force(gs_sim *s, int j, double tau);
-void sim_driven_load(gs_sim *s, int b, const double *force, const double *point, const double *torque);
-void sim_driven_pose(const gs_sim *s, int b, gs_pose *pose);
-void sim_driven_velocity(const gs_sim *s, int b, const double point[3], double v[3]);
-void sim_driven_gravity(gs_sim *s);            /* before a step: weights where the bodies are */
-double sim_driven_energy(const gs_sim *s);     /* their potential energy's correction (J) */
+int gsi_sim_coupler_of(const gs_model *m, int c);  /* coupler whose dependent coordinate is c, or -1 */
+void gsi_sim_path_readout(gs_sim *s, int j);       /* q, qdot, partials of a SIM_PATH joint */
+void gsi_sim_coupled_readout(gs_sim *s);           /* dependent coordinates and speeds from theirs */
+void gsi_sim_update_paths(gs_sim *s);              /* before a step: hinges on the screw axes, stops */
+void gsi_sim_project_paths(gs_sim *s);             /* after a step: subtrees back onto the paths */
+void gsi_sim_path_coord_force(gs_sim *s, int j, double tau);
+void gsi_sim_driven_load(gs_sim *s, int b, const double *force, const double *point, const double *torque);
+void gsi_sim_driven_pose(const gs_sim *s, int b, gs_pose *pose);
+void gsi_sim_driven_velocity(const gs_sim *s, int b, const double point[3], double v[3]);
+void gsi_sim_driven_gravity(gs_sim *s);            /* before a step: weights where the bodies are */
+double gsi_sim_driven_energy(const gs_sim *s);     /* their potential energy's correction (J) */
 
 /* sim_contact.c */
-void sim_collide(gs_sim *s);
-void sim_contact_forces(gs_sim *s);
+void gsi_sim_collide(gs_sim *s);
+void gsi_sim_contact_forces(gs_sim *s);
 
 /* small helpers on ODE's 3x4 matrices */
 static inline void sim_rot_from_ode(const dReal *Ro, double R[9])

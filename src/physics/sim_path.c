@@ -5,7 +5,7 @@
  * rotations and two translations, splines of the knee angle). The child moves on a
  * one-parameter path X_FM(q). At every step the joint is an ODE hinge about the path's
  * instantaneous screw axis (the line through w x v0 / |w|^2 along w, w and v0 the partial
- * velocities of the joint, sim_update_paths); after the step the child and every body
+ * velocities of the joint, gsi_sim_update_paths); after the step the child and every body
  * below it are moved rigidly back onto the path at the q the step reached (q from the
  * child's rotation, by Newton's method on the rotation error). Velocities are left to
  * ODE: the next step's hinge, on the new axis, removes the relative motion off the path
@@ -22,9 +22,9 @@
  * and inertia lumped there at the default pose, sim_build.c), its pose comes from the
  * coupler, and a load on it acts on the parent's ODE body plus, through the work it does
  * on the dependent coordinate, as the generalised force Q_dep = f . dx/dq_dep + T . w_dep
- * on it, which sim_apply_coord_forces passes to the independent coordinate as
+ * on it, which gsi_sim_apply_coord_forces passes to the independent coordinate as
  * Q_dep dq_dep/dq_ind (the virtual work of the constrained motion). Its weight is applied
- * where the coupler puts it (sim_driven_gravity); only its inertia stays lumped at the
+ * where the coupler puts it (gsi_sim_driven_gravity); only its inertia stays lumped at the
  * default pose (Rajagopal's patellae: 0.0862 kg each). */
 #include "physics/sim_internal.h"
 #include "gaitsim/kinematics.h"
@@ -35,7 +35,7 @@
 
 #define PATH_NEWTON_MAX 8 /* Newton steps for q from the child's rotation */
 
-int sim_coupler_of(const gs_model *m, int c)
+int gsi_sim_coupler_of(const gs_model *m, int c)
 {
     for (int i = 0; i < m->ncoupler; i++)
         if (m->couplers[i].dependent == c) return i;
@@ -61,7 +61,7 @@ static void joint_partial(const gs_sim *s, int j, const gs_pose *P, const gs_pos
 
 /* ---- coupled joints ---- */
 
-void sim_driven_pose(const gs_sim *s, int b, gs_pose *pose)
+void gsi_sim_driven_pose(const gs_sim *s, int b, gs_pose *pose)
 {
     gs_pose P;
     gs_sim_body_pose(s, s->m->bodies[b].parent, &P);
@@ -100,7 +100,7 @@ static void add_velocity(const gs_sim *s, int c, const double w[3], const double
     for (int i = 0; i < 3; i++) pa->out[i] += (wx[i] + v0[i]) * s->qdot[c];
 }
 
-void sim_driven_velocity(const gs_sim *s, int b, const double point[3], double v[3])
+void gsi_sim_driven_velocity(const gs_sim *s, int b, const double point[3], double v[3])
 {
     dVector3 r;
     dBodyGetPointVel(s->groups[s->body_group[b]].body, point[0], point[1], point[2], r);
@@ -122,7 +122,7 @@ static void add_load(const gs_sim *s, int c, const double w[3], const double v0[
     pa->out[c] += Q;
 }
 
-void sim_driven_load(gs_sim *s, int b, const double *force, const double *point, const double *torque)
+void gsi_sim_driven_load(gs_sim *s, int b, const double *force, const double *point, const double *torque)
 {
     struct point_arg pa = { point, force, torque, s->coord_force };
     each_coupled(s, b, add_load, &pa);
@@ -150,7 +150,7 @@ static void driven_com(const gs_sim *s, int b, double lumped[3], double now[3])
 /* The weight of a driven body acts where the body is: ODE's gravity on the lumped mass is
  * cancelled and m g applied at the current mass centre (which also loads the coupled
  * coordinates). Only the driven body's inertia stays lumped at the default pose. */
-void sim_driven_gravity(gs_sim *s)
+void gsi_sim_driven_gravity(gs_sim *s)
 {
     const gs_model *m = s->m;
     for (int b = 0; b < m->nbody; b++) {
@@ -164,7 +164,7 @@ void sim_driven_gravity(gs_sim *s)
 }
 
 /* Potential energy of the driven bodies where they are, less where ODE carries them (J). */
-double sim_driven_energy(const gs_sim *s)
+double gsi_sim_driven_energy(const gs_sim *s)
 {
     const gs_model *m = s->m;
     double e = 0.0;
@@ -177,7 +177,7 @@ double sim_driven_energy(const gs_sim *s)
     return e;
 }
 
-void sim_coupled_readout(gs_sim *s)
+void gsi_sim_coupled_readout(gs_sim *s)
 {
     const gs_model *m = s->m;
     gs_coupler_apply(m, s->q);
@@ -187,7 +187,7 @@ void sim_coupled_readout(gs_sim *s)
 
 /* ---- path joints ---- */
 
-void sim_path_readout(gs_sim *s, int j)
+void gsi_sim_path_readout(gs_sim *s, int j)
 {
     sim_joint *sj = &s->joints[j];
     int c = sj->path_coord;
@@ -203,7 +203,7 @@ void sim_path_readout(gs_sim *s, int j)
 }
 
 /* The torque tau w / |w|^2 on the child, its opposite on the parent: power tau qdot. */
-void sim_path_coord_force(gs_sim *s, int j, double tau)
+void gsi_sim_path_coord_force(gs_sim *s, int j, double tau)
 {
     const sim_joint *sj = &s->joints[j];
     double k = tau / gs_v3_dot(sj->path_w, sj->path_w);
@@ -214,7 +214,7 @@ void sim_path_coord_force(gs_sim *s, int j, double tau)
 
 /* The hinge for the coming step: on the screw axis of the path's twist (w, v0) at the
  * last readout, with its stops where the coordinate's range is. */
-void sim_update_paths(gs_sim *s)
+void gsi_sim_update_paths(gs_sim *s)
 {
     for (int j = 0; j < s->m->njoint; j++) {
         const sim_joint *sj = &s->joints[j];
@@ -301,7 +301,7 @@ static void project_path(gs_sim *s, int j)
     sj->path_q = qc;
 }
 
-void sim_project_paths(gs_sim *s)
+void gsi_sim_project_paths(gs_sim *s)
 {
     for (int j = 0; j < s->m->njoint; j++)
         if (s->joints[j].kind == SIM_PATH) project_path(s, j);

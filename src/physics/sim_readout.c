@@ -9,7 +9,7 @@
 
 void gs_sim_body_pose(const gs_sim *s, int b, gs_pose *pose)
 {
-    if (s->body_driven[b]) { sim_driven_pose(s, b, pose); return; }
+    if (s->body_driven[b]) { gsi_sim_driven_pose(s, b, pose); return; }
     dBodyID body = s->groups[s->body_group[b]].body;
     double Ro[9];
     sim_rot_from_ode(dBodyGetRotation(body), Ro);
@@ -21,7 +21,7 @@ void gs_sim_body_pose(const gs_sim *s, int b, gs_pose *pose)
 
 void gs_sim_point_velocity(const gs_sim *s, int b, const double point[3], double v[3])
 {
-    if (s->body_driven[b]) { sim_driven_velocity(s, b, point, v); return; }
+    if (s->body_driven[b]) { gsi_sim_driven_velocity(s, b, point, v); return; }
     dVector3 r;
     dBodyGetPointVel(s->groups[s->body_group[b]].body, point[0], point[1], point[2], r);
     for (int i = 0; i < 3; i++) v[i] = r[i];
@@ -29,7 +29,7 @@ void gs_sim_point_velocity(const gs_sim *s, int b, const double point[3], double
 
 /* Frames F and M of joint j in ground from the poses of the ODE bodies they ride on
  * (rotation R, row-major, and position p of the parent's, NULL for ground, and the
- * child's), with the joint's frames fixed in those bodies (sim_joint_constants). */
+ * child's), with the joint's frames fixed in those bodies (gsi_sim_joint_constants). */
 static void joint_frames(const gs_sim *s, int j, const double *Rp, const double *pp, const double *Rc,
                          const double *pc, double RGF[9], double pGF[3], double RGM[9], double pGM[3])
 {
@@ -49,7 +49,7 @@ static void joint_frames(const gs_sim *s, int j, const double *Rp, const double 
 }
 
 /* Frames F (in the parent) and M (in the child) of joint j, in ground. */
-void sim_joint_frames(const gs_sim *s, int j, double RGF[9], double pGF[3], double RGM[9], double pGM[3])
+void gsi_sim_joint_frames(const gs_sim *s, int j, double RGF[9], double pGF[3], double RGM[9], double pGM[3])
 {
     const sim_joint *sj = &s->joints[j];
     double Rp[9], pp[3], Rc[9], pc[3];
@@ -67,7 +67,7 @@ void sim_joint_frames(const gs_sim *s, int j, double RGF[9], double pGF[3], doub
 
 /* Frames F and M of joint j fixed in the ODE bodies of its parent and child (which carry
  * the model bodies at body_R, body_p). */
-void sim_joint_constants(gs_sim *s, int j)
+void gsi_sim_joint_constants(gs_sim *s, int j)
 {
     const gs_joint *J = &s->m->joints[j];
     sim_joint *sj = &s->joints[j];
@@ -84,7 +84,7 @@ void sim_joint_constants(gs_sim *s, int j)
 /* Hinge and planar joints: the constant rotations before (A) and after (B) the driven
  * slot i, so that R_FM = A R(a_i, theta_i) B, and A a_i (the axis in F). Locked and
  * coordinate-free slots keep their values (locked coordinates stay at their defaults). */
-void sim_hinge_constants(gs_sim *s, int j)
+void gsi_sim_hinge_constants(gs_sim *s, int j)
 {
     const gs_joint *J = &s->m->joints[j];
     sim_joint *sj = &s->joints[j];
@@ -94,20 +94,20 @@ void sim_hinge_constants(gs_sim *s, int j)
     gs_m3_identity(sj->B_fix);
     for (int k = 0; k < 3; k++) {
         if (k == i) continue;
-        gs_m3_axis_angle(J->axes[k].axis, sim_slot_value(s, j, k, s->q_default), Rk);
+        gs_m3_axis_angle(J->axes[k].axis, gsi_sim_slot_value(s, j, k, s->q_default), Rk);
         if (k < i) gs_m3_mul(sj->A_fix, Rk, sj->A_fix); else gs_m3_mul(sj->B_fix, Rk, sj->B_fix);
     }
     gs_m3_apply(sj->A_fix, J->axes[i].axis, sj->axis_F);
 }
 
-double sim_slot_value(const gs_sim *s, int j, int slot, const double *q)
+double gsi_sim_slot_value(const gs_sim *s, int j, int slot, const double *q)
 {
     const gs_transform_axis *ax = &s->m->joints[j].axes[slot];
     return gs_function_value(&ax->fn, ax->coord >= 0 ? q[ax->coord] : 0.0);
 }
 
 /* Column k of W: rotation slot k's axis in ground, R_GF R(a1,t1)..R(a_k-1,t_k-1) a_k. */
-void sim_slot_axes_world(const gs_sim *s, int j, const double RGF[9], const double theta[3], double W[9])
+void gsi_sim_slot_axes_world(const gs_sim *s, int j, const double RGF[9], const double theta[3], double W[9])
 {
     const gs_joint *J = &s->m->joints[j];
     double A[9], Rk[9], w[3];
@@ -120,7 +120,7 @@ void sim_slot_axes_world(const gs_sim *s, int j, const double RGF[9], const doub
     }
 }
 
-/* The same columns as sim_slot_axes_world when R_FM is known: w_1 = R_GF a_1,
+/* The same columns as gsi_sim_slot_axes_world when R_FM is known: w_1 = R_GF a_1,
  * w_2 = R_GF R(a_1, t_1) a_2 (Rodrigues), and w_3 = R_GF R_FM a_3, since R(a_3, t_3)
  * leaves a_3 where it is: one sine and cosine instead of three rotations. */
 static void slot_axes_from_frames(const gs_joint *J, const double RGF[9], const double RFM[9], double t1, double W[9])
@@ -326,7 +326,7 @@ static void readout_joint(gs_sim *s, int j)
     }
 }
 
-void sim_readout(gs_sim *s)
+void gsi_sim_readout(gs_sim *s)
 {
     if (s->readout_valid) return;
     for (int g = 0; g < s->ngroup; g++) {
@@ -335,16 +335,16 @@ void sim_readout(gs_sim *s)
     }
     for (int j = 0; j < s->m->njoint; j++) {
         sim_joint_kind kind = s->joints[j].kind;
-        if (kind == SIM_PATH) sim_path_readout(s, j);
+        if (kind == SIM_PATH) gsi_sim_path_readout(s, j);
         else if (kind != SIM_MERGED && kind != SIM_FIXED && kind != SIM_COUPLED) readout_joint(s, j);
     }
-    if (s->m->ncoupler) sim_coupled_readout(s);
+    if (s->m->ncoupler) gsi_sim_coupled_readout(s);
     s->readout_valid = 1;
 }
 
 void gs_sim_state(gs_sim *s, double *q, double *qdot)
 {
-    sim_readout(s);
+    gsi_sim_readout(s);
     if (q) memcpy(q, s->q, (size_t)s->m->ncoord * sizeof *q);
     if (qdot) memcpy(qdot, s->qdot, (size_t)s->m->ncoord * sizeof *qdot);
 }
@@ -353,7 +353,7 @@ void gs_sim_state(gs_sim *s, double *q, double *qdot)
  * (tau / f'(q)) d_k, d_k the dual of the slot axes, on the child and its opposite on the
  * parent, so that its power is tau qdot_c; a translational one the force (tau / f') d_k
  * at the origin of M. */
-void sim_apply_coord_forces(gs_sim *s)
+void gsi_sim_apply_coord_forces(gs_sim *s)
 {
     const gs_model *m = s->m;
     for (int i = 0; i < m->ncoupler; i++) { /* Q_independent += Q_dependent d(dependent)/d(independent) */
@@ -368,7 +368,7 @@ void sim_apply_coord_forces(gs_sim *s)
         int j = m->coords[c].joint;
         const sim_joint *sj = &s->joints[j];
         if (sj->kind == SIM_MERGED || sj->kind == SIM_FIXED || sj->kind == SIM_COUPLED) continue;
-        if (sj->kind == SIM_PATH) { sim_path_coord_force(s, j, tau); continue; }
+        if (sj->kind == SIM_PATH) { gsi_sim_path_coord_force(s, j, tau); continue; }
         int slot = -1;
         for (int k = 0; k < 6 && slot < 0; k++)
             if (sj->slot_coord[k] == c && (k < 3 || m->coords[c].motion == GS_COORD_TRANSLATIONAL)) slot = k;
@@ -395,7 +395,7 @@ void sim_apply_coord_forces(gs_sim *s)
  * only for the axes whose angle is at or beyond a stop at the start of the step (no
  * motor force is set), so a motor with every angle strictly inside its stops is
  * disabled for the step instead: the same dynamics, without the joint's cost. */
-void sim_update_motors(gs_sim *s)
+void gsi_sim_update_motors(gs_sim *s)
 {
     for (int j = 0; j < s->m->njoint; j++) {
         const sim_joint *sj = &s->joints[j];

@@ -13,14 +13,14 @@ void gs_sim_add_force(gs_sim *s, int b, const double force[3], const double poin
     if (!finite3(force) || !finite3(point)) { s->status = GS_SIM_NONFINITE; return; }
     dBodyAddForceAtPos(s->groups[s->body_group[b]].body, force[0], force[1], force[2],
                        point[0], point[1], point[2]);
-    if (s->body_driven[b]) sim_driven_load(s, b, force, point, NULL);
+    if (s->body_driven[b]) gsi_sim_driven_load(s, b, force, point, NULL);
 }
 
 void gs_sim_add_torque(gs_sim *s, int b, const double torque[3])
 {
     if (!finite3(torque)) { s->status = GS_SIM_NONFINITE; return; }
     dBodyAddTorque(s->groups[s->body_group[b]].body, torque[0], torque[1], torque[2]);
-    if (s->body_driven[b]) sim_driven_load(s, b, NULL, NULL, torque);
+    if (s->body_driven[b]) gsi_sim_driven_load(s, b, NULL, NULL, torque);
 }
 
 void gs_sim_add_coord_force(gs_sim *s, int c, double tau)
@@ -173,14 +173,14 @@ static gs_sim_status check_state(const gs_sim *s)
 
 /* A failed ODE check inside the step (sim_build.c's handlers) lands here. The step was
  * left midway: ODE's working memory is released and the world gets a fresh threading
- * implementation (sim_replace_threading), so that the next step after a reset starts
+ * implementation (gsi_sim_replace_threading), so that the next step after a reset starts
  * from a clean context. */
 static gs_sim_status ode_check_failed(gs_sim *s)
 {
-    sim_guard_end();
-    sim_rand_end();
+    gsi_sim_guard_end();
+    gsi_sim_rand_end();
     dWorldCleanupWorkingMemory(s->world);
-    sim_replace_threading(s);
+    gsi_sim_replace_threading(s);
     dJointGroupEmpty(s->contact_group);
     s->readout_valid = 0;
     s->status = GS_SIM_NONFINITE;
@@ -190,33 +190,33 @@ static gs_sim_status ode_check_failed(gs_sim *s)
 gs_sim_status gs_sim_step(gs_sim *s)
 {
     if (s->status != GS_SIM_OK) return s->status;
-    sim_thread_ready();
+    gsi_sim_thread_ready();
     if (!state_finite(s)) return s->status = GS_SIM_NONFINITE;
     jmp_buf guard;
     if (setjmp(guard)) return ode_check_failed(s);
-    sim_guard_begin(&guard);
-    sim_readout(s);
-    sim_collide(s);
-    if (s->m->ncoupler) sim_driven_gravity(s);
-    sim_apply_coord_forces(s);
-    sim_update_motors(s);
-    sim_update_paths(s);
+    gsi_sim_guard_begin(&guard);
+    gsi_sim_readout(s);
+    gsi_sim_collide(s);
+    if (s->m->ncoupler) gsi_sim_driven_gravity(s);
+    gsi_sim_apply_coord_forces(s);
+    gsi_sim_update_motors(s);
+    gsi_sim_update_paths(s);
     if (s->iterative) {
         warm_start_apply(s);
-        sim_rand_begin(s);
+        gsi_sim_rand_begin(s);
         dWorldQuickStep(s->world, s->opt.dt);
-        sim_rand_end();
+        gsi_sim_rand_end();
         warm_start_update(s);
     } else {
         dWorldStep(s->world, s->opt.dt);
     }
     project_planar(s);
-    sim_project_paths(s);
+    gsi_sim_project_paths(s);
     s->readout_valid = 0;
-    if (s->m->ncoupler) sim_readout(s); /* driven bodies are posed from the coordinates */
+    if (s->m->ncoupler) gsi_sim_readout(s); /* driven bodies are posed from the coordinates */
     s->time += s->opt.dt;
-    sim_contact_forces(s);
-    sim_guard_end();
+    gsi_sim_contact_forces(s);
+    gsi_sim_guard_end();
     s->status = check_state(s);
     return s->status;
 }
@@ -244,7 +244,7 @@ double gs_sim_energy(const gs_sim *s)
         e += 0.5 * mass.mass * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + 0.5 * gs_v3_dot(wl, Iwl);
         e -= mass.mass * (g[0] * p[0] + g[1] * p[1] + g[2] * p[2]);
     }
-    return s->m->ncoupler ? e + sim_driven_energy(s) : e;
+    return s->m->ncoupler ? e + gsi_sim_driven_energy(s) : e;
 }
 
 const char *gs_sim_solver(const gs_sim *s) { return s->iterative ? "dWorldQuickStep" : "dWorldStep"; }

@@ -20,7 +20,7 @@ static const char *const TASK_KEYS[] = {
 #define SEEDED_STREAM 0x5eedULL /* the stream of a reset given seed s: gs_rng_seed(s, this) */
 #define ENV_STREAM 1000ULL      /* environment i's first stream: the trainer's (ppo.c) */
 
-int gs_gym_fail(gs_gym *g, const char *fmt, ...)
+int gsi_gym_fail(gs_gym *g, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
@@ -239,7 +239,7 @@ static void run(gs_gym *g, void (*fn)(void *, int), batch *b)
 int gs_gym_reset(gs_gym *g, const uint64_t *seeds, const unsigned char *mask, float *obs)
 {
     if (!g) return -1;
-    if (!obs) return gs_gym_fail(g, "reset: obs is NULL");
+    if (!obs) return gsi_gym_fail(g, "reset: obs is NULL");
     batch b = {.g = g, .seeds = seeds, .mask = mask, .obs = obs};
     run(g, reset_one, &b);
     g->error[0] = 0;
@@ -251,12 +251,12 @@ int gs_gym_step(gs_gym *g, const float *actions, float *obs, float *rewards, uns
 {
     if (!g) return -1;
     if (!actions || !obs || !rewards || !terminated || !truncated)
-        return gs_gym_fail(g, "step: actions, obs, rewards, terminated and truncated are required (NULL given)");
+        return gsi_gym_fail(g, "step: actions, obs, rewards, terminated and truncated are required (NULL given)");
     for (int i = 0; i < g->n; i++) {
         if (!g->slot[i].started)
-            return gs_gym_fail(g, "step: environment %d was never reset: call reset first", i);
+            return gsi_gym_fail(g, "step: environment %d was never reset: call reset first", i);
         if (g->slot[i].done && !g->autoreset)
-            return gs_gym_fail(g, "step: the episode of environment %d has ended (terminated or truncated): "
+            return gsi_gym_fail(g, "step: the episode of environment %d has ended (terminated or truncated): "
                                "call reset before stepping again", i);
     }
     batch b = {.g = g, .actions = actions, .obs = obs, .rewards = rewards, .terminated = terminated,

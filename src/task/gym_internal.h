@@ -28,6 +28,6 @@ struct gs_gym {
 };
 
 /* Writes the reason of a failure on g; returns -1. */
-int gs_gym_fail(gs_gym *g, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+int gsi_gym_fail(gs_gym *g, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 #endif

@@ -96,13 +96,13 @@ static void draw_body(canvas *c, const gs_model *m, const gs_pose *pose, int b, 
 int gs_gym_render(gs_gym *g, int i, int width, int height, unsigned char *rgb)
 {
     if (!g) return -1;
-    if (i < 0 || i >= g->n) return gs_gym_fail(g, "render: no environment %d (0 to %d)", i, g->n - 1);
+    if (i < 0 || i >= g->n) return gsi_gym_fail(g, "render: no environment %d (0 to %d)", i, g->n - 1);
     if (width < 16 || height < 16 || width > 4096 || height > 4096 || !rgb)
-        return gs_gym_fail(g, "render: image of %d x %d pixels (16 to 4096 each, and a buffer) asked", width, height);
+        return gsi_gym_fail(g, "render: image of %d x %d pixels (16 to 4096 each, and a buffer) asked", width, height);
     const gs_model *m = g->model;
     gs_sim *sim = gs_msk_sim(gs_gait_msk(g->slot[i].env));
     gs_pose *pose = malloc((size_t)m->nbody * sizeof *pose + 1);
-    if (!pose) return gs_gym_fail(g, "render: out of memory");
+    if (!pose) return gsi_gym_fail(g, "render: out of memory");
     for (int b = 0; b < m->nbody; b++) gs_sim_body_pose(sim, b, &pose[b]);
     canvas c = {.rgb = rgb, .w = width, .h = height, .cx = pose[0].p[0], .scale = height / 2.2,
                 .y_row0 = height * 0.88};

@@ -29,19 +29,19 @@ struct gs_train {
 };
 
 /* Rank r's block of the environments: its first, and how many. */
-int gs_train_share_first(const gs_train *t, int r);
-int gs_train_share_count(const gs_train *t, int r);
+int gsi_train_share_first(const gs_train *t, int r);
+int gsi_train_share_count(const gs_train *t, int r);
 
 /* The buffers of the exchanges (once t->ppo exists); 0, or -1 out of memory. */
-int gs_train_job_alloc(gs_train *t, char *err, size_t errsz);
-void gs_train_job_free(gs_train *t);
+int gsi_train_job_alloc(gs_train *t, char *err, size_t errsz);
+void gsi_train_job_free(gs_train *t);
 /* After gs_ppo_collect: the gait stats of this rank's environments into t->env_gait, and
  * every rank's share to rank 0, which unpacks them; a stop asked on any rank sets
  * t->stopping on rank 0. */
-int gs_train_job_gather(gs_train *t, char *err, size_t errsz);
+int gsi_train_job_gather(gs_train *t, char *err, size_t errsz);
 /* A control word and rank 0's state (full: as a checkpoint holds it, at the start; else
  * what changes in an update) to every rank; the others unpack it. */
 enum { GS_TRAIN_GO = 0, GS_TRAIN_STOP = 1, GS_TRAIN_FAILED = 2 };
-int gs_train_job_bcast(gs_train *t, int full, int *control, char *err, size_t errsz);
+int gsi_train_job_bcast(gs_train *t, int full, int *control, char *err, size_t errsz);
 
 #endif

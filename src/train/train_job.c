@@ -14,12 +14,12 @@
 
 static size_t gait_bytes(const gs_train *t, int r)
 {
-    return t->model ? (size_t)gs_train_share_count(t, r) * sizeof(gs_gait_stats) : 0;
+    return t->model ? (size_t)gsi_train_share_count(t, r) * sizeof(gs_gait_stats) : 0;
 }
 
 static size_t state_bytes(const gs_train *t, int full) { return sizeof(int32_t) + gs_ppo_state_size(t->ppo, full); }
 
-int gs_train_job_alloc(gs_train *t, char *err, size_t errsz)
+int gsi_train_job_alloc(gs_train *t, char *err, size_t errsz)
 {
     int n = t->ppo->cfg.n_envs, mine = t->rank ? 1 : t->ranks;
     t->env_gait = calloc((size_t)n, sizeof *t->env_gait);
@@ -32,7 +32,7 @@ int gs_train_job_alloc(gs_train *t, char *err, size_t errsz)
         int r = t->rank ? t->rank : k;
         if (r == 0 && t->rank == 0) continue; /* rank 0's share is in place */
         t->share_cap[k] = sizeof(int32_t) + gait_bytes(t, r) +
-                          gs_ppo_share_cap(t->ppo, gs_train_share_first(t, r), gs_train_share_count(t, r));
+                          gs_ppo_share_cap(t->ppo, gsi_train_share_first(t, r), gsi_train_share_count(t, r));
         t->share[k] = malloc(t->share_cap[k]);
         if (!t->share[k]) goto oom;
     }
@@ -42,7 +42,7 @@ oom:
     return -1;
 }
 
-void gs_train_job_free(gs_train *t)
+void gsi_train_job_free(gs_train *t)
 {
     for (int k = 0; t->share && k < t->ranks; k++) free(t->share[k]);
     free(t->share);
@@ -54,7 +54,7 @@ void gs_train_job_free(gs_train *t)
 
 static int asked_to_stop(const gs_train *t) { return t->stop_flag && *t->stop_flag; }
 
-int gs_train_job_gather(gs_train *t, char *err, size_t errsz)
+int gsi_train_job_gather(gs_train *t, char *err, size_t errsz)
 {
     gs_ppo *p = t->ppo;
     for (int e = p->env_first; t->model && e < p->env_first + p->env_count; e++) {
@@ -78,7 +78,7 @@ int gs_train_job_gather(gs_train *t, char *err, size_t errsz)
     for (int r = 1; t->rank == 0 && r < t->ranks; r++) {
         const unsigned char *b = t->share[r];
         size_t len = t->share_len[r], head = sizeof(int32_t) + gait_bytes(t, r);
-        int first = gs_train_share_first(t, r), count = gs_train_share_count(t, r);
+        int first = gsi_train_share_first(t, r), count = gsi_train_share_count(t, r);
         int32_t stop = 0;
         if (len >= head) memcpy(&stop, b, sizeof stop);
         if (len < head || gs_ppo_share_unpack(p, first, count, b + head, len - head)) {
@@ -92,7 +92,7 @@ int gs_train_job_gather(gs_train *t, char *err, size_t errsz)
     return 0;
 }
 
-int gs_train_job_bcast(gs_train *t, int full, int *control, char *err, size_t errsz)
+int gsi_train_job_bcast(gs_train *t, int full, int *control, char *err, size_t errsz)
 {
     int32_t word = *control;
     memcpy(t->state, &word, sizeof word);

@@ -249,8 +249,8 @@ static int run_files(gs_train *t, int resume, char *err, size_t errsz)
     return open_progress(t, resume, err, errsz);
 }
 
-int gs_train_share_first(const gs_train *t, int r) { return gs_dist_first(t->s.ppo.n_envs, r, t->ranks); }
-int gs_train_share_count(const gs_train *t, int r) { return gs_train_share_first(t, r + 1) - gs_train_share_first(t, r); }
+int gsi_train_share_first(const gs_train *t, int r) { return gs_dist_first(t->s.ppo.n_envs, r, t->ranks); }
+int gsi_train_share_count(const gs_train *t, int r) { return gsi_train_share_first(t, r + 1) - gsi_train_share_first(t, r); }
 
 gs_train *gs_train_open(const gs_train_settings *s, const char *run_dir, int resume, char *err, size_t errsz)
 {
@@ -285,15 +285,15 @@ gs_train *gs_train_open_job(const gs_train_settings *s, const char *run_dir, int
     }
     t->s.ppo = head.cfg;
     if (load_task(t, err, errsz)) goto fail;
-    int first = gs_train_share_first(t, t->rank), count = gs_train_share_count(t, t->rank);
+    int first = gsi_train_share_first(t, t->rank), count = gsi_train_share_count(t, t->rank);
     gs_env **envs = make_envs(t, count, err, errsz);
     if (!envs) goto fail;
     t->ppo = gs_ppo_create_share(&head.cfg, envs, first, count, s->threads, err, errsz);
     free(envs);
-    if (!t->ppo || gs_train_job_alloc(t, err, errsz)) goto fail;
+    if (!t->ppo || gsi_train_job_alloc(t, err, errsz)) goto fail;
     int control = GS_TRAIN_GO;
     if (t->rank == 0 && run_files(t, resume, err, errsz)) control = GS_TRAIN_FAILED;
-    if (t->ranks > 1 && gs_train_job_bcast(t, 1, &control, err, errsz)) goto fail;
+    if (t->ranks > 1 && gsi_train_job_bcast(t, 1, &control, err, errsz)) goto fail;
     if (control == GS_TRAIN_FAILED) {
         if (t->rank) *err = 0;
         goto fail;
@@ -308,7 +308,7 @@ void gs_train_close(gs_train *t)
 {
     if (!t) return;
     if (t->csv_fd >= 0) close(t->csv_fd);
-    gs_train_job_free(t);
+    gsi_train_job_free(t);
     gs_ppo_free(t->ppo);
     gs_reference_free(t->ref);
     gs_model_free(t->model);
@@ -410,13 +410,13 @@ int gs_train_update(gs_train *t, gs_train_progress *out, char *err, size_t errsz
     memset(out, 0, sizeof *out);
     double t0 = gs_ppo_clock();
     gs_ppo_collect(p);
-    if (gs_train_job_gather(t, err, errsz)) return -1;
+    if (gsi_train_job_gather(t, err, errsz)) return -1;
     int control = GS_TRAIN_GO, rc = 0;
     if (t->rank == 0) rc = learn(t, &st, t0, &control, err, errsz);
     if (t->ranks > 1) {
         double t1 = gs_ppo_clock();
         char why[1024];
-        if (gs_train_job_bcast(t, 0, &control, why, sizeof why)) {
+        if (gsi_train_job_bcast(t, 0, &control, why, sizeof why)) {
             if (!rc) snprintf(err, errsz, "%s", why);
             return -1;
         }
