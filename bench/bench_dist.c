@@ -61,15 +61,16 @@ static int bench(gs_dist *d, const char *model_path)
     }
     int R = gs_dist_size(d), me = gs_dist_rank(d);
     int obs = gs_gait_obs_size(m), act = gs_gait_action_size(m);
-    gs_ppo *p = trainer(obs, act, gs_dist_first(ENVS, me, R), gs_dist_first(ENVS, me + 1, R) - gs_dist_first(ENVS, me, R));
+    int first = gs_dist_first(ENVS, me, R), count = gs_dist_first(ENVS, me + 1, R) - first;
+    gs_ppo *p = trainer(obs, act, first, count);
     if (!p) {
         gs_model_free(m);
         return -1;
     }
     /* every share as sent (no truncations), the gait stats of its environments ahead */
-    size_t share = gs_ppo_share_cap(p, p->env_first, p->env_count) -
-                   (size_t)STEPS * p->env_count * obs * sizeof(float) + sizeof(int) +
-                   (size_t)p->env_count * sizeof(gs_gait_stats);
+    size_t share = gs_ppo_share_cap(p, first, count) -
+                   (size_t)STEPS * count * obs * sizeof(float) + sizeof(int) +
+                   (size_t)count * sizeof(gs_gait_stats);
     size_t state = sizeof(int) + gs_ppo_state_size(p, 0), all = 0;
     void **recv = calloc((size_t)R, sizeof *recv);
     size_t *cap = calloc((size_t)R, sizeof *cap), *got = calloc((size_t)R, sizeof *got);
@@ -103,7 +104,7 @@ static int bench(gs_dist *d, const char *model_path)
         qsort(ta, REPEATS, sizeof *ta, cmp_double);
         printf("%-11s obs %3d act %3d params %6zu | share %5.2f MB (%.0f B/sample), to rank 0 %5.2f MB in %6.2f ms"
                " | state %4.2f MB to each rank in %5.2f ms | (batch %5.2f MB to each rank in %6.2f ms)\n",
-               m->name, obs, act, p->agent.n_params, share / 1e6, (double)share / ((double)p->env_count * STEPS),
+               m->name, obs, act, gs_ppo_agent(p)->n_params, share / 1e6, (double)share / ((double)count * STEPS),
                all / 1e6, 1e3 * tg[REPEATS / 2], state / 1e6, 1e3 * tb[REPEATS / 2], batch / 1e6, 1e3 * ta[REPEATS / 2]);
     }
     for (int r = 0; recv && r < R; r++) free(recv[r]);

@@ -4,6 +4,7 @@
 #include "gaitsim/atomic_file.h"
 #include "gaitsim/checkpoint.h"
 #include "gs_test.h"
+#include "learn/ppo_internal.h" /* white-box: the trainer's state (opaque to programs) */
 
 #include <signal.h>
 #include <stdlib.h>

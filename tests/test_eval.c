@@ -19,6 +19,7 @@
 #include "gs_test.h"
 #include "gaitsim_episode_event.h"
 #include "gaitsim_eval_progress.h"
+#include "learn/ppo_internal.h" /* white-box: the trainer's state (opaque to programs) */
 
 #include <lcm/eventlog.h>
 

@@ -3,6 +3,7 @@
  * from the thread count. */
 #include "gaitsim/ppo.h"
 #include "gs_test.h"
+#include "learn/ppo_internal.h" /* white-box: the trainer's state (opaque to programs) */
 
 #include <stdlib.h>
 #include <string.h>

@@ -6,6 +6,7 @@
 #include "gs_test.h"
 #include "gaitsim_sim_state.h"
 #include "gaitsim_train_progress.h"
+#include "learn/ppo_internal.h" /* white-box: the trainer's state (opaque to programs) */
 
 #include <lcm/eventlog.h>
 

@@ -252,6 +252,7 @@ int main(int argc, char **argv)
     gs_train *t = gs_train_open_job(&s, o.out, o.resume != NULL, d, err, sizeof err);
     if (!t) return fail(d, 1, err);
     const gs_ppo *p = gs_train_ppo(t);
+    const gs_ppo_config *pc = gs_ppo_settings(p);
     const gs_train_settings *rs = gs_train_settings_of(t);
     int gait = gs_train_model(t) != NULL;
 
@@ -264,7 +265,7 @@ int main(int argc, char **argv)
     gs_train_watch_stop(t, &stop_requested);
 
     /* rank 0 streams the progress; the rank that steps the environment --lcm-env names, its state */
-    int streams_env = o.lcm.env >= 0 && o.lcm.env < p->cfg.n_envs && p->envs[o.lcm.env];
+    int streams_env = gs_ppo_env(p, o.lcm.env) != NULL;
     gs_stream *lcm = rank == 0 || streams_env ? gs_stream_open_flags(&o.lcm, err, sizeof err) : NULL;
     if (o.lcm.enabled && !lcm && (rank == 0 || streams_env)) {
         fprintf(stderr, "gaitsim-train: %s\n", err);
@@ -277,17 +278,17 @@ int main(int argc, char **argv)
     enum { NREWARD = sizeof reward_names / sizeof reward_names[0] };
     if (lcm && gait) {
         gs_stream_describe_sim(lcm, gs_train_model(t), NREWARD, reward_names);
-        if (streams_env) gs_gait_set_stream(p->envs[o.lcm.env], lcm, o.lcm.env);
+        if (streams_env) gs_gait_set_stream(gs_ppo_env(p, o.lcm.env), lcm, o.lcm.env);
     }
     int tty = isatty(fileno(stderr)), columns = gs_term_columns(fileno(stderr));
     if (rank == 0 && gs_dist_launched(d))
         fprintf(stderr, "gaitsim-train: %d ranks x %d threads, %d envs\n", gs_dist_size(d), rs->threads,
-                p->cfg.n_envs);
+                pc->n_envs);
     if (rank == 0)
         fprintf(stderr, "gaitsim-train: %s%s%s%s%s, %d envs x %d steps, %d threads, updates %ld..%d -> %s\n",
                 rs->task, gait ? " " : "", gait ? rs->model : "", gait ? " objective " : "",
-                gait ? rs->gait.objective.name : "", p->cfg.n_envs, p->cfg.n_steps, rs->threads, p->update + 1,
-                p->cfg.total_updates, o.out);
+                gait ? rs->gait.objective.name : "", pc->n_envs, pc->n_steps, rs->threads,
+                gs_ppo_updates_done(p) + 1, pc->total_updates, o.out);
     int rc = 0;
     while (!gs_train_done(t) && !gs_train_stopping(t)) {
         gs_train_progress g;
@@ -297,7 +298,7 @@ int main(int argc, char **argv)
             break;
         }
         if (rank) continue;
-        show(&g, p->cfg.total_updates, gait, columns);
+        show(&g, pc->total_updates, gait, columns);
         const gs_gait_reward *r = &g.mean;
         double rewards[NREWARD] = {r->r_track, r->r_pos, r->r_vel, r->r_end, r->r_com, r->r_act, r->r_stiff, r->r_total};
         double losses[2] = {g.ppo.policy_loss, g.ppo.value_loss};
@@ -321,12 +322,13 @@ int main(int argc, char **argv)
     }
     if (rank == 0 && gs_train_stopping(t) && stop_requested)
         fprintf(stderr, "gaitsim-train: stopped by signal %d after update %ld; continue with --resume %s\n",
-                (int)stop_requested, p->update, o.out);
+                (int)stop_requested, gs_ppo_updates_done(p), o.out);
     else if (rank == 0 && gs_train_stopping(t))
         fprintf(stderr, "gaitsim-train: stopped after update %ld (another rank was signalled); continue with "
-                "--resume %s\n", p->update, o.out);
+                "--resume %s\n", gs_ppo_updates_done(p), o.out);
     else if (rank == 0)
-        fprintf(stderr, "gaitsim-train: done, %ld updates, checkpoint %s/checkpoint.bin\n", p->update, o.out);
+        fprintf(stderr, "gaitsim-train: done, %ld updates, checkpoint %s/checkpoint.bin\n",
+                gs_ppo_updates_done(p), o.out);
     gs_train_close(t);
     gs_stream_close(lcm);
     gs_dist_close(d);

@@ -89,46 +89,9 @@ typedef struct {
 /* Monotonic wall clock in seconds. */
 double gs_ppo_clock(void);
 
-typedef struct {
-    gs_ppo_config cfg;
-    int obs_size, action_size;
-    gs_env **envs;           /* (n_envs), owned; NULL outside this process's share */
-    int env_first, env_count;/* the share this process steps: environments [first, first + count) */
-    gs_pool *pool;
-    gs_agent agent;
-    gs_normaliser norm;      /* observation statistics used by the networks */
-    gs_normaliser *env_stats;/* (n_envs) gathered during one rollout */
-    gs_rng rng;              /* trainer stream: minibatch shuffles */
-    gs_rng *env_rng;         /* (n_envs) one stream per environment */
-    long update;             /* updates done */
-    long samples;            /* environment steps done */
-
-    /* Rollout, sample i = t * n_envs + e; S = n_steps * n_envs. */
-    float *obs_raw;          /* (n_envs x obs) current raw observations */
-    float *final_obs;        /* (n_envs x obs) scratch: the final observations of one step's truncations */
-    float *trunc_obs;        /* (S x obs) raw observation that ended truncated sample i, at row i */
-    float *pair_obs;         /* (2 x obs) scratch of gs_mlp_forward_rows */
-    float *obs;              /* (S x obs) normalised observations given to the networks */
-    float *act;              /* (S x action) sampled actions */
-    float *logp;             /* (S) their log-probability when sampled */
-    float *value;            /* (S) V(obs) when sampled */
-    float *reward;           /* (S) */
-    uint8_t *status;         /* (S) gs_step_status of the step */
-    float *boot;             /* (S) V(final obs) when truncated, else 0 */
-    float *adv, *ret;        /* (S) GAE advantages and value targets */
-    float *last_value;       /* (n_envs) V of the state after the last step */
-    double *ep_return;       /* (n_envs) return of the running episode */
-    double *ep_sum;          /* (n_envs) sum of returns of finished episodes this rollout */
-    int *ep_count;           /* (n_envs) episodes finished this rollout */
-
-    /* Learning scratch. */
-    int max_batch;           /* rows of the caches: max(minibatch, n_envs) */
-    gs_mlp_cache pi_cache, v_cache;
-    float *mb_obs, *mb_act, *mb_logp, *mb_adv, *mb_ret, *mb_val; /* minibatch gathers */
-    float *dmean;            /* (max_batch x action) */
-    float *dvalue;           /* (max_batch) */
-    int *perm;               /* (S) sample order */
-} gs_ppo;
+/* A PPO trainer: its environments, networks, rollout buffers and learning scratch
+ * (opaque; src/learn/ppo_internal.h). */
+typedef struct gs_ppo gs_ppo;
 
 /* Creates a trainer over n_envs environments (which it then owns, also on failure).
  * Returns NULL with a message when the configuration does not fit the environments. */
@@ -139,6 +102,17 @@ gs_ppo *gs_ppo_create(const gs_ppo_config *cfg, gs_env **envs, int n_threads, ch
 gs_ppo *gs_ppo_create_share(const gs_ppo_config *cfg, gs_env **envs, int first, int count, int n_threads,
                             char *err, size_t errsz);
 void gs_ppo_free(gs_ppo *p);
+
+/* The trainer's settings, sizes, counters, networks and environments. */
+const gs_ppo_config *gs_ppo_settings(const gs_ppo *p);
+int gs_ppo_obs_size(const gs_ppo *p);       /* floats per observation */
+int gs_ppo_action_size(const gs_ppo *p);    /* floats per action */
+long gs_ppo_updates_done(const gs_ppo *p);  /* updates done */
+long gs_ppo_samples_done(const gs_ppo *p);  /* environment steps done */
+gs_agent *gs_ppo_agent(gs_ppo *p);          /* the networks and their Adam moments */
+gs_normaliser *gs_ppo_normaliser(gs_ppo *p); /* the observation statistics the networks use */
+/* Environment e of settings->n_envs; NULL outside this process's share. */
+gs_env *gs_ppo_env(const gs_ppo *p, int e);
 /* One rollout and one learning phase. Returns 0, or -1 on NaN parameters. */
 int gs_ppo_update(gs_ppo *p, gs_ppo_stats *st);
 /* Step size at update u under the configured schedule. */

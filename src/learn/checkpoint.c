@@ -1,6 +1,7 @@
 /* checkpoint.c: binary checkpoints (see gaitsim/checkpoint.h and docs/learning.md). */
 #include "gaitsim/checkpoint.h"
 #include "gaitsim/atomic_file.h"
+#include "learn/ppo_internal.h"
 
 #include <errno.h>
 #include <math.h>

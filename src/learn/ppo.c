@@ -1,5 +1,5 @@
 /* ppo.c: configuration, trainer lifetime and the update loop (see gaitsim/ppo.h). */
-#include "gaitsim/ppo.h"
+#include "learn/ppo_internal.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -238,6 +238,19 @@ void gs_ppo_free(gs_ppo *p)
                     p->mb_adv,  p->mb_ret,    p->mb_val, p->dmean,  p->dvalue, p->perm};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++) free(bufs[i]);
     free(p);
+}
+
+const gs_ppo_config *gs_ppo_settings(const gs_ppo *p) { return &p->cfg; }
+int gs_ppo_obs_size(const gs_ppo *p) { return p->obs_size; }
+int gs_ppo_action_size(const gs_ppo *p) { return p->action_size; }
+long gs_ppo_updates_done(const gs_ppo *p) { return p->update; }
+long gs_ppo_samples_done(const gs_ppo *p) { return p->samples; }
+gs_agent *gs_ppo_agent(gs_ppo *p) { return &p->agent; }
+gs_normaliser *gs_ppo_normaliser(gs_ppo *p) { return &p->norm; }
+
+gs_env *gs_ppo_env(const gs_ppo *p, int e)
+{
+    return e >= 0 && e < p->cfg.n_envs && p->envs ? p->envs[e] : NULL;
 }
 
 double gs_ppo_clock(void)

@@ -5,7 +5,7 @@
  * writing only its own rows. A truncated episode's final observation is kept at its
  * sample's row; finishing the rollout values them in the batches of the whole rollout's
  * steps, whichever process stepped them. */
-#include "gaitsim/ppo.h"
+#include "learn/ppo_internal.h"
 
 #include <math.h>
 #include <string.h>

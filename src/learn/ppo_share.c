@@ -6,7 +6,7 @@
  * reward (floats) and status (byte); each environment's last value, episode sums and
  * counts, observation statistics and random stream; then the final observation of each
  * truncated sample, in sample order. */
-#include "gaitsim/ppo.h"
+#include "learn/ppo_internal.h"
 
 #include <string.h>
 

@@ -1,6 +1,6 @@
 /* ppo_update.c: GAE advantages, the clipped PPO loss and its gradient, the epoch loop, and
  * an update: the rollout (ppo_rollout.c), then the advantages and the learning. */
-#include "gaitsim/ppo.h"
+#include "learn/ppo_internal.h"
 
 #include <math.h>
 #include <string.h>

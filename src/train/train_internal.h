@@ -4,6 +4,7 @@
 #define GAITSIM_TRAIN_INTERNAL_H
 
 #include "gaitsim/train.h"
+#include "learn/ppo_internal.h"
 
 #include <limits.h>
 
