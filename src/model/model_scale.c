@@ -5,7 +5,7 @@
  * translational coordinate (the pelvis) still moves one metre per metre. Muscle optimal
  * fiber and tendon slack lengths scale with the path (OpenSim's ScaleTool keeps their
  * ratio to the path length). */
-#include "gaitsim/model.h"
+#include "model/model_scale.h"
 
 static void scale3(double v[3], double s)
 {

@@ -11,6 +11,7 @@
  * file, the line and what was expected. */
 #include "gaitsim/model.h"
 #include "base/mat3.h"
+#include "model/model_scale.h"
 
 #include <libxml/parser.h>
 #include <libxml/tree.h>
@@ -1297,8 +1298,6 @@ static void finish_model(gs_model *m)
         }
     find_crossed_coords(m);
 }
-
-void gsi_model_scale(gs_model *m, double length_scale, double mass_scale);
 
 static gs_model *load_doc(xmlDoc *doc, const char *path, const gs_load_options *opt, char *err, size_t errsz);
 
