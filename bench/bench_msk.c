@@ -3,7 +3,7 @@
  * the same on OpenSim's gait2392 with the pelvis fixed (to compare one-to-one with
  * OpenSim's forward simulation of that model: about 0.3x real time on a machine like
  * this), and planar18. Then, pelvis fixed, gait10dof18musc with its 18 Millard muscles
- * against planar18 with the same muscles as Thelen's (issue 15), and Rajagopal 2016 (80
+ * against planar18 with the same muscles as Thelen's, and Rajagopal 2016 (80
  * Millard muscles over 40 wrap cylinders, walker knees, patellae by their couplers; read
  * from ../shared/opensim, skipped when absent). Real-time factor (median of 5 runs) and
  * where the time goes.
