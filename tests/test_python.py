@@ -127,6 +127,10 @@ def test_make_and_make_vec():
     obs, rew, term, trunc, info = vec.step(vec.action_space.sample())
     check(rew.shape == (3,) and info["r_track"].shape == (3,) and info["fall_cause"].shape == (3,), "vector infos")
     vec.close()
+    # without `import gaitsim`: Gymnasium's "module:id" form imports the package first
+    r = subprocess.run([sys.executable, "-c", "import gymnasium as gym; e = gym.make('gaitsim:gaitsim/Planar18Walk-v0');"
+                        " print(e.observation_space.shape)"], capture_output=True, text=True, cwd=REPO)
+    check(r.returncode == 0 and r.stdout.strip() == "(27,)", f"gym.make('gaitsim:...'): {r.stdout} {r.stderr[-300:]}")
 
 
 def test_python_env_equals_c_env_over_200_steps():
