@@ -36,6 +36,7 @@
 #include "gaitsim/task_gait.h"
 #include "gaitsim/term.h"
 #include "gaitsim/terrain.h"
+#include "gaitsim/text.h"
 #include "gaitsim/threadpool.h"
 #include "gaitsim/train.h"
 

@@ -28,6 +28,7 @@
 #include "gaitsim/eval.h"
 #include "gaitsim/stats.h"
 #include "gaitsim/svg.h"
+#include "gaitsim/text.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -80,55 +81,15 @@ typedef struct {
     csv_row *row;
 } csv_file;
 
-static char *trim(char *s)
-{
-    while (isspace((unsigned char)*s)) s++;
-    char *e = s + strlen(s);
-    while (e > s && isspace((unsigned char)e[-1])) *--e = '\0';
-    return s;
-}
-
-static int count_fields(const char *line)
-{
-    int n = 1;
-    for (; *line; line++) n += *line == ',';
-    return n;
-}
-
-/* 1 when s is valid UTF-8 (names go into SVG and markdown unchanged). */
-static int valid_utf8(const char *s)
-{
-    for (const unsigned char *c = (const unsigned char *)s; *c;) {
-        int extra = *c < 0x80 ? 0 : (*c & 0xE0) == 0xC0 ? 1 : (*c & 0xF0) == 0xE0 ? 2 : (*c & 0xF8) == 0xF0 ? 3 : -1;
-        if (extra < 0) return 0;
-        c++;
-        for (int k = 0; k < extra; k++, c++)
-            if ((*c & 0xC0) != 0x80) return 0;
-    }
-    return 1;
-}
-
-static int skippable(const char *line)
-{
-    while (isspace((unsigned char)*line)) line++;
-    return *line == '\0' || *line == '#';
-}
-
 /* Splits a copy of line into r; the number of fields, or -1 when out of memory. */
 static int split_row(const char *line, int lineno, csv_row *r)
 {
-    int n = count_fields(line);
+    int n = gs_csv_count_fields(line);
     r->text = strdup(line);
     r->field = malloc(sizeof(char *) * (size_t)n);
     r->line = lineno;
     if (!r->text || !r->field) return -1;
-    char *s = r->text;
-    for (int k = 0; k < n; k++) {
-        char *comma = strchr(s, ',');
-        if (comma) *comma = '\0';
-        r->field[k] = trim(s);
-        s = comma ? comma + 1 : s;
-    }
+    gs_csv_split(r->text, r->field);
     return n;
 }
 
@@ -149,7 +110,7 @@ static void csv_free(csv_file *c)
 /* Adds one line: the header first, then rows of as many fields. 0, or -1 with a message. */
 static int csv_add_line(csv_file *c, const char *line, int lineno)
 {
-    if (!valid_utf8(line)) {
+    if (!gs_text_valid_utf8(line)) {
         complain("%s:%d: expected UTF-8 text", c->path, lineno);
         return -1;
     }
@@ -193,7 +154,7 @@ static int csv_read(const char *path, csv_file *c)
     while (rc == 0 && getline(&line, &cap, f) >= 0) {
         lineno++;
         line[strcspn(line, "\r\n")] = '\0';
-        if (!skippable(line)) rc = csv_add_line(c, line, lineno);
+        if (!gs_text_skippable(line)) rc = csv_add_line(c, line, lineno);
     }
     if (rc == 0 && ferror(f)) {
         complain("%s: read error: %s", path, strerror(errno));

@@ -1,6 +1,7 @@
 /* storage.c: OpenSim Storage (.mot/.sto) files, read and written (see storage.h). */
 #include "gaitsim/storage.h"
 #include "gaitsim/atomic_file.h"
+#include "gaitsim/text.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -171,14 +172,6 @@ static int next_line(line_reader *r)
     return 1;
 }
 
-static char *trim(char *s)
-{
-    while (isspace((unsigned char)*s)) s++;
-    char *e = s + strlen(s);
-    while (e > s && isspace((unsigned char)e[-1])) *--e = '\0';
-    return s;
-}
-
 /* Header keys that may also stand on the first line of a file without a name. */
 static int is_header_key(const char *key)
 {
@@ -209,7 +202,7 @@ static int header_line(line_reader *r, char *s, gs_table *t, char *err, size_t e
     char *eq = strchr(s, '=');
     if (!eq) return 0; /* free text */
     *eq = '\0';
-    char *key = trim(s), *value = trim(eq + 1);
+    char *key = gs_text_trim(s), *value = gs_text_trim(eq + 1);
     if (strcasecmp(key, "version") == 0) return header_count(r, "version", value, &r->version, err, errsz);
     if (strcasecmp(key, "nRows") == 0) {
         r->nrows_line = r->lineno;
@@ -265,7 +258,7 @@ static int read_labels(line_reader *r, gs_table *t, char *err, size_t errsz)
     char **labels = malloc((size_t)cap * sizeof *labels);
     if (!labels) goto oom;
     for (char *save = NULL, *tok = strtok_r(r->line, seps, &save); tok; tok = strtok_r(NULL, seps, &save)) {
-        tok = trim(tok);
+        tok = gs_text_trim(tok);
         if (!*tok) continue;
         if (n == cap) {
             char **grown = realloc(labels, (size_t)(cap *= 2) * sizeof *labels);
@@ -378,7 +371,7 @@ static int read_body(line_reader *r, gs_table *t, char *err, size_t errsz)
         return -1;
     }
     int done = 0;
-    char *first = trim(r->line);
+    char *first = gs_text_trim(r->line);
     if (strcmp(first, "endheader") == 0) {
         done = 1;
     } else {
@@ -386,7 +379,7 @@ static int read_body(line_reader *r, gs_table *t, char *err, size_t errsz)
         int keyed = 0;
         if (eq) {
             *eq = '\0';
-            keyed = is_header_key(trim(first));
+            keyed = is_header_key(gs_text_trim(first));
             *eq = '=';
         }
         if (keyed) {
@@ -402,7 +395,7 @@ static int read_body(line_reader *r, gs_table *t, char *err, size_t errsz)
                     r->path, r->lineno + 1);
             return -1;
         }
-        char *s = trim(r->line);
+        char *s = gs_text_trim(r->line);
         if (strcmp(s, "endheader") == 0) done = 1;
         else if (header_line(r, s, t, err, errsz)) return -1;
     }
@@ -414,13 +407,13 @@ static int read_body(line_reader *r, gs_table *t, char *err, size_t errsz)
                     r->path, r->lineno + 1);
             return -1;
         }
-    } while (!*trim(r->line));
+    } while (!*gs_text_trim(r->line));
     if (read_labels(r, t, err, errsz)) return -1;
 
     /* rows of numbers; blank lines are skipped */
     int cap = 0;
     while (next_line(r)) {
-        if (!*trim(r->line)) continue;
+        if (!*gs_text_trim(r->line)) continue;
         if (t->nrow == cap && grow_rows(t, &cap)) {
             set_err(err, errsz, "%s:%d: out of memory", r->path, r->lineno);
             return -1;

@@ -2,6 +2,7 @@
  * chi-squared tests, and its text and JSON reports (include/gaitsim/eval.h). */
 #include "gaitsim/eval.h"
 #include "gaitsim/json.h"
+#include "gaitsim/text.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -40,34 +41,6 @@ int gs_survival_table_create(gs_survival_table *t, int nctrl, const char *const 
 
 /* ---- reading a counts file ---- */
 
-static char *trim(char *s)
-{
-    while (isspace((unsigned char)*s)) s++;
-    char *e = s + strlen(s);
-    while (e > s && isspace((unsigned char)e[-1])) *--e = '\0';
-    return s;
-}
-
-static int count_fields(const char *line)
-{
-    int n = 1;
-    for (; *line; line++) n += *line == ',';
-    return n;
-}
-
-/* Splits line in place at its commas into count_fields(line) trimmed fields. */
-static void split_fields(char *line, char **field)
-{
-    int n = 0;
-    for (char *s = line;;) {
-        char *comma = strchr(s, ',');
-        if (comma) *comma = '\0';
-        field[n++] = trim(s);
-        if (!comma) return;
-        s = comma + 1;
-    }
-}
-
 /* A non-negative decimal integer of at most 9 digits, the whole of s. */
 static int parse_count(const char *s, long *out)
 {
@@ -84,20 +57,7 @@ static int parse_cell(char *cell, long *survived, long *trials)
     char *slash = strchr(cell, '/');
     if (!slash) return -1;
     *slash = '\0';
-    return parse_count(trim(cell), survived) == 0 && parse_count(trim(slash + 1), trials) == 0 ? 0 : -1;
-}
-
-/* 1 when s is valid UTF-8 (the reports pass names through unchanged). */
-static int valid_utf8(const char *s)
-{
-    for (const unsigned char *c = (const unsigned char *)s; *c;) {
-        int extra = *c < 0x80 ? 0 : (*c & 0xE0) == 0xC0 ? 1 : (*c & 0xF0) == 0xE0 ? 2 : (*c & 0xF8) == 0xF0 ? 3 : -1;
-        if (extra < 0) return 0;
-        c++;
-        for (int k = 0; k < extra; k++, c++)
-            if ((*c & 0xC0) != 0x80) return 0;
-    }
-    return 1;
+    return parse_count(gs_text_trim(cell), survived) == 0 && parse_count(gs_text_trim(slash + 1), trials) == 0 ? 0 : -1;
 }
 
 static int find_name(char *const *names, int n, const char *name)
@@ -105,12 +65,6 @@ static int find_name(char *const *names, int n, const char *name)
     for (int i = 0; i < n; i++)
         if (strcmp(names[i], name) == 0) return i;
     return -1;
-}
-
-static int skippable(const char *line)
-{
-    while (isspace((unsigned char)*line)) line++;
-    return *line == '\0' || *line == '#';
 }
 
 static int grow(void **p, size_t elem, int n)
@@ -210,21 +164,21 @@ int gs_survival_read(const char *path, gs_survival_table *t, char *err, size_t e
         lineno++;
         snprintf(where, sizeof where, "%s:%d", path, lineno);
         line[strcspn(line, "\r\n")] = '\0';
-        if (skippable(line)) continue;
-        if (!valid_utf8(line)) {
+        if (gs_text_skippable(line)) continue;
+        if (!gs_text_valid_utf8(line)) {
             snprintf(err, errsz, "%s: expected UTF-8 text", where);
             goto out;
         }
         free(copy);
         copy = strdup(line); /* the original, for messages */
-        int nfield = count_fields(line);
+        int nfield = gs_csv_count_fields(line);
         char **fresh = copy ? realloc(field, sizeof(char *) * (size_t)nfield) : NULL;
         if (!fresh) {
             snprintf(err, errsz, "%s: out of memory", where);
             goto out;
         }
         field = fresh;
-        split_fields(line, field);
+        gs_csv_split(line, field);
         if (have_header ? read_row(field, nfield, where, t, err, errsz)
                         : read_header(field, nfield, copy, where, t, err, errsz))
             goto out;
