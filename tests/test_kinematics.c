@@ -124,7 +124,7 @@ TEST(muscle_lengths_and_moment_arms_match_opensim)
         if (!m || !poses || !mus) return;
         gs_kin *k = gs_kin_create(m);
         double *q = calloc((size_t)m->ncoord, sizeof *q), worst_len = 0, worst_r = 0;
-        double multi_len = 0, multi_r = 0; /* muscles with two or more path wraps (models/README.md) */
+        double multi_len = 0, multi_r = 0; /* muscles with two or more path wraps, also reported apart */
         int nr = 0, nmulti = 0;
         char worst_where[160] = "";
         for (int r = 0; r < mus->nrow; r++) {
@@ -141,7 +141,7 @@ TEST(muscle_lengths_and_moment_arms_match_opensim)
             double e = fabs(k->mtu_length[i] - csv_num(mus, r, csv_col(mus, "mtu_length")));
             nmulti += multi;
             if (multi && e > multi_len) multi_len = e;
-            if (!multi && e > worst_len) worst_len = e;
+            if (e > worst_len) worst_len = e;
             for (int col = 0; col < mus->ncol; col++) {
                 if (strncmp(mus->head[col], "r_", 2)) continue;
                 int c = gs_model_coord(m, mus->head[col] + 2);
@@ -149,9 +149,8 @@ TEST(muscle_lengths_and_moment_arms_match_opensim)
                 if (c < 0) continue;
                 double er = fabs(k->moment_arm[(size_t)i * m->ncoord + c] - csv_num(mus, r, col));
                 nr++;
-                if (multi) {
-                    if (er > multi_r) multi_r = er;
-                } else if (er > worst_r) {
+                if (multi && er > multi_r) multi_r = er;
+                if (er > worst_r) {
                     worst_r = er;
                     snprintf(worst_where, sizeof worst_where, "pose %s %s about %s", mus->cell[r][0], mus->cell[r][1],
                              mus->head[col] + 2);
@@ -160,17 +159,11 @@ TEST(muscle_lengths_and_moment_arms_match_opensim)
         }
         printf("  %s: %d muscle rows, length worst error %.3g m; %d moment arms, worst error %.3g m (%s)\n",
                CASES[ci].model, mus->nrow, worst_len, nr, worst_r, worst_where);
+        if (nmulti)
+            printf("  of which %d rows of muscles with two path wraps: length worst error %.3g m, moment arm %.3g m\n",
+                   nmulti, multi_len, multi_r);
         CHECK(worst_len < 1e-6, "MTU lengths within 1e-6 m (worst %.3g)", worst_len);
         CHECK(worst_r < 1e-5, "moment arms within 1e-5 m (worst %.3g at %s)", worst_r, worst_where);
-        if (nmulti) {
-            /* Known gap (models/README.md): the gastrocnemii's two cylinders, with OpenSim's
-             * cached wrap point positions, are within about 1.2e-5 m (length) and 1.1e-4 m
-             * (moment arms) of OpenSim; the bound fails if that grows. */
-            printf("  %d rows of muscles with two path wraps: length worst error %.3g m, moment arm %.3g m\n", nmulti,
-                   multi_len, multi_r);
-            CHECK(multi_len < 2e-5 && multi_r < 2e-4, "two-wrap paths within their known gap (%.3g m, %.3g m)",
-                  multi_len, multi_r);
-        }
         free(q);
         gs_kin_free(k);
         gs_model_free(m);

@@ -111,6 +111,11 @@ static void muscle_length_gradient(const gs_model *m, const gs_kin *k, int mus, 
     memset(grad, 0, (size_t)m->ncoord * sizeof *grad);
     gs_path_node nodes[PATH_MAX_NODES];
     int n = path_nodes(m, k, mus, nodes);
+    /* Where OpenSim sees a wrap point away from where it is (path_internal.h), its segment
+     * directions no longer follow a rigid motion of the whole path, so every coordinate
+     * that moves one of the path's bodies can have a moment arm, as in OpenSim. */
+    int stale = 0;
+    for (int a = 0; a < n && !stale; a++) stale = memcmp(nodes[a].pos, nodes[a].seen, sizeof nodes[a].pos) != 0;
     for (int a = 0; a < n; a++) {
         const gs_path_point *p = nodes[a].point >= 0 ? &m->points[nodes[a].point] : NULL;
         /* segment directions from the positions as OpenSim sees them (path_internal.h),
@@ -120,6 +125,11 @@ static void muscle_length_gradient(const gs_model *m, const gs_kin *k, int mus, 
         for (int side = -1; side <= 1; side += 2) {
             int b = a + side;
             if (b < 0 || b >= n || on_surface(m, &nodes[a], &nodes[b])) continue;
+            /* OpenSim applies no force along a segment whose ends are on one body
+             * (GeometryPath::addInEquivalentForces). Where both ends are where OpenSim sees
+             * them the two forces cancel on the rigid body, and gaitsim keeps them (bit for
+             * bit as before); with a stale end they would leave a moment OpenSim does not. */
+            if (stale && nodes[a].body == nodes[b].body) continue;
             const double *o = nodes[b].seen;
             double d[3] = {seen[0] - o[0], seen[1] - o[1], seen[2] - o[2]};
             double len = sqrt(gs_v3_dot(d, d));
@@ -147,11 +157,6 @@ static void muscle_length_gradient(const gs_model *m, const gs_kin *k, int mus, 
             }
         }
     }
-    /* Where OpenSim sees a wrap point away from where it is (path_internal.h), its segment
-     * directions no longer follow a rigid motion of the whole path, so every coordinate
-     * that moves one of the path's bodies can have a moment arm, as in OpenSim. */
-    int stale = 0;
-    for (int a = 0; a < n && !stale; a++) stale = memcmp(nodes[a].pos, nodes[a].seen, sizeof nodes[a].pos) != 0;
     int ncheck = stale ? m->ncoord : mu->ncrossed;
     for (int ci = 0; ci < ncheck; ci++) {
         int c = stale ? ci : m->crossed_coords[mu->crossed_begin + ci];

@@ -152,12 +152,17 @@ static double spiral_path(double radius, vec3 p1, vec3 p2, int far_side, int adj
         length = sqrt(x * x + y * y);
         int nseg = (int)(length / SPIRAL_SEGMENT);
         if (!adjust || nseg < 2 || iterations >= MAX_TANGENCY_ITERATIONS) return length;
-        /* the helix points at 1/nseg from each end (_calc_spiral_wrap_point) */
+        /* The helix points at 1/nseg from each end (_make_spiral_path's CalcSpiralWrapPoint:
+         * the current r1 turned about the axis, plus the axial offset). OpenSim takes the
+         * second one after r1 has slid, so it starts from the slid r1 (uu is unchanged: r1
+         * slides along the axis) with this step's angle and axial offset. Taking it from
+         * the r1 before the slide instead ends the iteration elsewhere within the 0.1
+         * degree: on Rajagopal's gastrocnemii up to 1.15e-5 m of length from OpenSim. */
         vec3 ax = unit_or_zero(cross(uu, vv));
         double t = 1.0 / nseg;
         vec3 w1 = add(add(r1a, mul(rotate(uu, ax, sense * t * theta), radius)), mul(axial, t));
-        vec3 w2 = add(add(r1a, mul(rotate(uu, ax, sense * (1 - t) * theta), radius)), mul(axial, 1 - t));
         int moved = adjust_tangent_point(p1, r1, w1);
+        vec3 w2 = add(add(on_axis(*r1), mul(rotate(uu, ax, sense * (1 - t) * theta), radius)), mul(axial, 1 - t));
         moved |= adjust_tangent_point(p2, r2, w2);
         if (!moved) return length;
     }
