@@ -1,6 +1,7 @@
 /* test_nn_gemm.c: the product epilogue of gs_gemm_ex (bias, activation, activation
  * derivative) against a double-precision reference, its thread-count independence, and
- * the fused forward pass against the unfused one (same bits).
+ * the fused forward pass against the unfused one (same bits), and the product with B packed
+ * beforehand against the one that packs it (same bits).
  *
  * Bound: float32 dot products of k terms have error <= k u sum|terms| (Higham 2002, 3.1);
  * ELU and tanh have |f'| <= 1, so they do not enlarge it, and the ELU's own exp is
@@ -66,7 +67,7 @@ TEST(epilogue_matches_double_reference)
             for (int mode = 0; mode < 2; mode++) { /* 0: C = f(bias + AB); 1: C = AB f'(y) */
                 if (mode) fill(&r, y, (size_t)m * n, -0.9, 0.9); /* a range of outputs of all three */
                 for (int i = 0; i < m * n; i++) c[i] = 1e6f; /* must be overwritten */
-                gs_gemm_epilogue ep = {mode ? NULL : bias, 1, f, mode ? y : NULL};
+                gs_gemm_epilogue ep = {mode ? NULL : bias, 1, f, mode ? y : NULL, NULL};
                 CHECK(gs_gemm_ex(NULL, m, n, k, a, k, 1, b, n, 1, c, n, &ep) == 0, "product ran");
                 double worst = 0.0;
                 for (int i = 0; i < m; i++)
@@ -107,7 +108,7 @@ TEST(epilogue_is_bitwise_independent_of_threads)
         fill(&r, y, (size_t)m * n, -0.9, 0.9);
         fill(&r, bias, (size_t)n, -1, 1);
         for (int mode = 0; mode < 2; mode++) {
-            gs_gemm_epilogue ep = {mode ? NULL : bias, 1, GS_ACT_ELU, mode ? y : NULL};
+            gs_gemm_epilogue ep = {mode ? NULL : bias, 1, GS_ACT_ELU, mode ? y : NULL, NULL};
             gs_gemm_ex(NULL, m, n, k, a, k, 1, b, n, 1, c0, n, &ep);
             for (int t = 0; t < 2; t++) {
                 memset(c1, 0, sizeof(float) * m * n);
@@ -133,7 +134,7 @@ TEST(fused_forward_equals_product_then_activation)
     fill(&r, x, (size_t)B * nin, -2, 2);
     fill(&r, w, (size_t)nin * nout, -0.3, 0.3);
     fill(&r, bias, (size_t)nout, -1, 1);
-    gs_gemm_epilogue ep = {bias, 1, GS_ACT_ELU, NULL};
+    gs_gemm_epilogue ep = {bias, 1, GS_ACT_ELU, NULL, NULL};
     gs_gemm_ex(NULL, B, nout, nin, x, nin, 1, w, 1, nin, fused, nout, &ep);
     gs_linear_forward(NULL, split, x, w, bias, B, nin, nout);
     gs_activation_forward(GS_ACT_ELU, split, split, (size_t)B * nout);
@@ -141,10 +142,45 @@ TEST(fused_forward_equals_product_then_activation)
     free(x), free(w), free(bias), free(fused), free(split);
 }
 
+/* B packed beforehand (gs_gemm_pack_b) gives the bits of B packed by the product, serial
+ * and threaded, whatever orientation and path the shape takes: the shapes above, B as W^T
+ * (a layer's weights), and B over one k block and one column block. */
+TEST(packed_b_gives_the_same_bits)
+{
+    gs_rng r;
+    gs_rng_seed(&r, 14, 0);
+    gs_pool *pool = gs_pool_create(2);
+    CHECK(pool != NULL, "pool started");
+    const int more[][3] = {{8, 512, 30}, {8, 256, 512}, {8, 18, 256}, {2, 100, 90}, {300, 1100, 1030}};
+    for (int s = 0; s < N_SHAPES + 5 && pool; s++) {
+        const int *sh = s < N_SHAPES ? shapes[s] : more[s - N_SHAPES];
+        int m = sh[0], n = sh[1], k = sh[2];
+        float *a = malloc(sizeof(float) * m * k), *w = malloc(sizeof(float) * k * n);
+        float *packed = malloc(sizeof(float) * gs_gemm_packed_size(n, k)), *bias = malloc(sizeof(float) * n);
+        float *c0 = malloc(sizeof(float) * m * n), *c1 = malloc(sizeof(float) * m * n);
+        fill(&r, a, (size_t)m * k, -1, 1);
+        fill(&r, w, (size_t)k * n, -1, 1);
+        fill(&r, bias, (size_t)n, -1, 1);
+        gs_gemm_pack_b(n, k, w, 1, k, packed); /* B = W^T: B(p, j) = w[j * k + p] */
+        gs_gemm_epilogue plain = {bias, 1, GS_ACT_ELU, NULL, NULL}, pre = plain;
+        pre.b_packed = packed;
+        gs_gemm_ex(NULL, m, n, k, a, k, 1, w, 1, k, c0, n, &plain);
+        for (int t = 0; t < 2; t++) {
+            memset(c1, 0, sizeof(float) * m * n);
+            gs_gemm_ex(t ? pool : NULL, m, n, k, a, k, 1, w, 1, k, c1, n, &pre);
+            CHECK(!memcmp(c0, c1, sizeof(float) * m * n), "m=%d n=%d k=%d, %s: packed B differs", m, n, k,
+                  t ? "2 threads" : "serial");
+        }
+        free(a), free(w), free(packed), free(bias), free(c0), free(c1);
+    }
+    if (pool) gs_pool_free(pool);
+}
+
 int main(void)
 {
     RUN(epilogue_matches_double_reference);
     RUN(epilogue_is_bitwise_independent_of_threads);
     RUN(fused_forward_equals_product_then_activation);
+    RUN(packed_b_gives_the_same_bits);
     return TEST_SUMMARY();
 }

@@ -48,7 +48,14 @@ typedef struct {
     int set;             /* 1: overwrite C instead of adding to it */
     gs_activation act;   /* GS_ACT_IDENTITY: nothing after the product */
     const float *dact_y; /* NULL: forward activation; else the outputs whose derivative scales C */
+    const float *b_packed; /* NULL, or B as gs_gemm_pack_b laid it out: the blocked path reads
+                              it instead of packing B (same bits; for a B used many times) */
 } gs_gemm_epilogue;
+
+/* B (k x n, strides b_rs, b_cs) packed once for many products that read it through
+ * gs_gemm_epilogue.b_packed: gs_gemm_packed_size(n, k) floats into out. */
+size_t gs_gemm_packed_size(int n, int k);
+void gs_gemm_pack_b(int n, int k, const float *b, long b_rs, long b_cs, float *out);
 
 /* gs_gemm_pool with an epilogue (NULL: C += A B). Bitwise independent of the thread count. */
 int gs_gemm_ex(gs_pool *pool, int m, int n, int k, const float *a, long a_rs, long a_cs,
@@ -107,15 +114,26 @@ void gs_mlp_init(gs_mlp *m, gs_rng *rng, float out_gain);
 int gs_mlp_cache_create(gs_mlp_cache *c, const gs_mlp_arch *a, int max_batch);
 void gs_mlp_cache_free(gs_mlp_cache *c);
 
+/* A network's weights as gs_gemm_pack_b lays them out, for many forward passes of a few
+ * rows between two changes of the weights (a rollout's): the products then skip packing
+ * W, with the same bits. gs_mlp_pack after every change of the weights. */
+typedef struct {
+    float *w[GS_MLP_MAX_LAYERS];
+} gs_mlp_packed;
+int gs_mlp_packed_create(gs_mlp_packed *p, const gs_mlp_arch *a);
+void gs_mlp_packed_free(gs_mlp_packed *p);
+void gs_mlp_pack(const gs_mlp *m, gs_mlp_packed *p);
+
 /* Forward pass over B <= max_batch rows of x (B x sizes[0]); returns the output
  * (B x sizes[n_layers]), which lives in the cache. */
 const float *gs_mlp_forward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B);
 /* Rows [first, first + n) of a forward pass over B rows, bitwise as gs_mlp_forward over
  * all B rows gives them (a process that holds some of the rows, docs/cluster.md): x holds
  * the n rows; returns their output (n x sizes[n_layers]), in the cache, which must hold
- * n + 1 rows; pair is scratch of 2 x sizes[0]. */
-const float *gs_mlp_forward_rows(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B, int first, int n,
-                                 float *pair);
+ * n + 1 rows; pair is scratch of 2 x sizes[0]; wp is m's weights packed (gs_mlp_pack), or
+ * NULL. */
+const float *gs_mlp_forward_rows(const gs_mlp *m, const gs_mlp_packed *wp, gs_mlp_cache *c, const float *x, int B,
+                                 int first, int n, float *pair);
 /* Backward pass after gs_mlp_forward on the same x and B: adds the parameter gradients of
  * sum(dy * y) into m's gradient views; dx (B x sizes[0]) += the input gradient unless NULL. */
 void gs_mlp_backward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B, const float *dy,

@@ -16,6 +16,8 @@ NN_VARIANT_DECLARE(baseline)
 NN_VARIANT_DECLARE(avx2)
 const char *nn_baseline_gs_activation_name(gs_activation a);
 int nn_baseline_gs_activation_parse(const char *name, gs_activation *out);
+size_t nn_baseline_gs_gemm_packed_size(int n, int k);
+void nn_baseline_gs_gemm_pack_b(int n, int k, const float *b, long b_rs, long b_cs, float *out);
 
 static struct {
     int (*gemm_ex)(gs_pool *, int, int, int, const float *, long, long, const float *, long, long, float *, long,
@@ -49,6 +51,14 @@ int gs_gemm_pool(gs_pool *pool, int m, int n, int k, const float *a, long a_rs, 
                  long b_cs, float *c, long ldc)
 {
     return kernels.gemm_ex(pool, m, n, k, a, a_rs, a_cs, b, b_rs, b_cs, c, ldc, NULL);
+}
+
+/* The packed layout is the same in every variant (plain copies). */
+size_t gs_gemm_packed_size(int n, int k) { return nn_baseline_gs_gemm_packed_size(n, k); }
+
+void gs_gemm_pack_b(int n, int k, const float *b, long b_rs, long b_cs, float *out)
+{
+    nn_baseline_gs_gemm_pack_b(n, k, b, b_rs, b_cs, out);
 }
 
 void gs_activation_forward(gs_activation a, float *y, const float *x, size_t n) { kernels.forward(a, y, x, n); }

@@ -110,7 +110,24 @@ typedef struct {
     int set;
 } gemm_out;
 
-/* acc = sum over k of a[k] (MR) outer b[k] (NR); then the tile at kernel position
+/* acc rows 0..rows-1 += sum over k of a[k] (MR) outer b[k] (NR); rows is a constant at
+ * each call, so that the loop over them unrolls. */
+static inline __attribute__((always_inline)) void tile_product(int kc, const float *restrict a,
+                                                               const float *restrict b, v8f acc[MR][NR / 8], int rows)
+{
+    for (int k = 0; k < kc; k++) {
+        v8f b0 = *(const v8f *)(b + k * NR), b1 = *(const v8f *)(b + k * NR + 8);
+        for (int i = 0; i < rows; i++) {
+            float x = a[k * MR + i];
+            v8f ai = {x, x, x, x, x, x, x, x};
+            acc[i][0] = gs_fma8(ai, b0, acc[i][0]);
+            acc[i][1] = gs_fma8(ai, b1, acc[i][1]);
+        }
+    }
+}
+
+/* acc = sum over k of a[k] (MR) outer b[k] (NR), over the tile's mr rows only (a short
+ * tile: the last rows of A, a rollout's few environments); then the tile at kernel position
  * (i0, j0) becomes start + acc, where start is C, 0 or the bias (first k block of a set
  * product), and on the last k block the activation (or its derivative) is applied. */
 static void micro_kernel(int kc, const float *restrict a, const float *restrict b, const gemm_out *o,
@@ -125,14 +142,14 @@ static void micro_kernel(int kc, const float *restrict a, const float *restrict 
         __builtin_prefetch(row + (NR - 1) * o->cs, 1);
         if (last && o->y) __builtin_prefetch(o->y + (i0 + i) * o->rs + j0 * o->cs);
     }
-    for (int k = 0; k < kc; k++) {
-        v8f b0 = *(const v8f *)(b + k * NR), b1 = *(const v8f *)(b + k * NR + 8);
-        for (int i = 0; i < MR; i++) {
-            float x = a[k * MR + i];
-            v8f ai = {x, x, x, x, x, x, x, x};
-            acc[i][0] = gs_fma8(ai, b0, acc[i][0]);
-            acc[i][1] = gs_fma8(ai, b1, acc[i][1]);
-        }
+    _Static_assert(MR == 6, "one product per tile height");
+    switch (mr) {
+    case 1: tile_product(kc, a, b, acc, 1); break;
+    case 2: tile_product(kc, a, b, acc, 2); break;
+    case 3: tile_product(kc, a, b, acc, 3); break;
+    case 4: tile_product(kc, a, b, acc, 4); break;
+    case 5: tile_product(kc, a, b, acc, 5); break;
+    default: tile_product(kc, a, b, acc, MR); break;
     }
     const long rs = o->rs, cs = o->cs;
     float *restrict c = o->c + i0 * rs + j0 * cs;
@@ -280,16 +297,37 @@ static void transpose_problem(int *m, int *n, const float **a, long *a_rs, long 
     o->rs = 1, o->cs = ldc, o->bias_is = 1, o->bias_js = 0;
 }
 
+/* Where the packed panels of B's block (rows pc.., columns jc.. of nc) start in a B of k
+ * rows packed whole: after the earlier column blocks (k x NC each), then after the earlier
+ * k blocks of this one (KC x nc, padded to whole panels). */
+static long packed_block(int k, int jc, int pc, int nc) { return (long)jc * k + (long)pc * ((nc + NR - 1) / NR * NR); }
+
+size_t gs_gemm_packed_size(int n, int k) { return (size_t)k * (size_t)((n + NR - 1) / NR * NR); }
+
+void gs_gemm_pack_b(int n, int k, const float *b, long b_rs, long b_cs, float *out)
+{
+    for (int jc = 0; jc < n; jc += NC) {
+        int nc = n - jc < NC ? n - jc : NC;
+        for (int pc = 0; pc < k; pc += KC)
+            pack_b(k - pc < KC ? k - pc : KC, nc, b + (long)pc * b_rs + (long)jc * b_cs, b_rs, b_cs,
+                   out + packed_block(k, jc, pc, nc));
+    }
+}
+
 static int gemm_serial(int m, int n, int k, const float *a, long a_rs, long a_cs, const float *b, long b_rs,
                        long b_cs, float *c, long ldc, const gs_gemm_epilogue *ep)
 {
     if (m <= 0 || n <= 0) return 0;
     gemm_out o = epilogue_out(c, ldc, ep);
+    const float *b_packed = ep && k > 0 ? ep->b_packed : NULL;
     if (k <= 0) {
         if (!o.set && o.act == GS_ACT_IDENTITY) return 0;
         k = 0; /* still write the start value and the activation: one empty k block */
     }
-    if (padded(n, m) < padded(m, n)) transpose_problem(&m, &n, &a, &a_rs, &a_cs, &b, &b_rs, &b_cs, &o);
+    if (padded(n, m) < padded(m, n)) {
+        transpose_problem(&m, &n, &a, &a_rs, &a_cs, &b, &b_rs, &b_cs, &o);
+        b_packed = NULL; /* B is now the A operand */
+    }
     gemm_scratch *sc = scratch_get();
     if (!sc) return -1;
     for (int jc = 0; jc < n; jc += NC) {
@@ -297,13 +335,15 @@ static int gemm_serial(int m, int n, int k, const float *a, long a_rs, long a_cs
         for (int pc = 0; pc < k || pc == 0; pc += KC) {
             int kc = k - pc < KC ? k - pc : KC;
             int first = pc == 0, last = pc + KC >= k;
-            pack_b(kc, nc, b + (long)pc * b_rs + (long)jc * b_cs, b_rs, b_cs, sc->b);
+            const float *b_block = sc->b;
+            if (b_packed) b_block = b_packed + packed_block(k, jc, pc, nc);
+            else pack_b(kc, nc, b + (long)pc * b_rs + (long)jc * b_cs, b_rs, b_cs, sc->b);
             for (int ic = 0; ic < m; ic += MC) {
                 int mc = m - ic < MC ? m - ic : MC;
                 pack_a(mc, kc, a + (long)ic * a_rs + (long)pc * a_cs, a_rs, a_cs, sc->a);
                 for (int jr = 0; jr < nc; jr += NR) {
                     int nr = nc - jr < NR ? nc - jr : NR;
-                    const float *bp = sc->b + (long)jr * kc;
+                    const float *bp = b_block + (long)jr * kc;
                     for (int ir = 0; ir < mc; ir += MR) {
                         int mr = mc - ir < MR ? mc - ir : MR;
                         micro_kernel(kc, sc->a + (long)ir * kc, bp, &o, ic + ir, jc + jr, mr, nr, first, last);
@@ -431,6 +471,7 @@ static void gemm_part(void *ctx, int t)
         if (j->by_rows && ep.dact_y) ep.dact_y += (long)lo * j->ldc;
         if (!j->by_rows && ep.dact_y) ep.dact_y += lo;
         if (!j->by_rows && ep.bias) ep.bias += lo;
+        if (!j->by_rows) ep.b_packed = NULL; /* a slab of B's columns: packed blocks are whole */
         epp = &ep;
     }
     int rc;

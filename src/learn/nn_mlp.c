@@ -11,18 +11,18 @@
 #include <string.h>
 
 /* out (B x nout) = f(inp (B x nin) W^T + b), f applied to each tile of the product while
- * it is in cache: W^T(k, j) = w[j * nin + k]. */
-static void linear_act_forward(gs_pool *pool, float *out, const float *inp, const float *w, const float *b,
-                               int B, int nin, int nout, gs_activation f)
+ * it is in cache: W^T(k, j) = w[j * nin + k]; w_packed: W^T packed (gs_mlp_pack) or NULL. */
+static void linear_act_forward(gs_pool *pool, float *out, const float *inp, const float *w, const float *w_packed,
+                               const float *b, int B, int nin, int nout, gs_activation f)
 {
-    gs_gemm_epilogue ep = {b, 1, f, NULL};
+    gs_gemm_epilogue ep = {b, 1, f, NULL, w_packed};
     gs_gemm_ex(pool, B, nout, nin, inp, nin, 1, w, 1, nin, out, nout, &ep);
 }
 
 void gs_linear_forward(gs_pool *pool, float *out, const float *inp, const float *w, const float *b,
                        int B, int nin, int nout)
 {
-    linear_act_forward(pool, out, inp, w, b, B, nin, nout, GS_ACT_IDENTITY);
+    linear_act_forward(pool, out, inp, w, NULL, b, B, nin, nout, GS_ACT_IDENTITY);
 }
 
 /* dW (nout x nin) += dout^T (nout x B) inp (B x nin); db += column sums of dout. */
@@ -126,6 +126,32 @@ void gs_mlp_cache_free(gs_mlp_cache *c)
     memset(c, 0, sizeof *c);
 }
 
+int gs_mlp_packed_create(gs_mlp_packed *p, const gs_mlp_arch *a)
+{
+    memset(p, 0, sizeof *p);
+    for (int l = 0; l < a->n_layers; l++) {
+        p->w[l] = aligned_alloc(64, (gs_gemm_packed_size(a->sizes[l + 1], a->sizes[l]) * sizeof(float) + 63) / 64 * 64);
+        if (!p->w[l]) {
+            gs_mlp_packed_free(p);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+void gs_mlp_packed_free(gs_mlp_packed *p)
+{
+    for (int l = 0; l < GS_MLP_MAX_LAYERS; l++) free(p->w[l]);
+    memset(p, 0, sizeof *p);
+}
+
+/* Layer l's product's B operand is W^T (nin x nout): W^T(k, j) = w[j * nin + k]. */
+void gs_mlp_pack(const gs_mlp *m, gs_mlp_packed *p)
+{
+    const gs_mlp_arch *a = &m->arch;
+    for (int l = 0; l < a->n_layers; l++) gs_gemm_pack_b(a->sizes[l + 1], a->sizes[l], m->w[l], 1, a->sizes[l], p->w[l]);
+}
+
 /* Forward and backward run over blocks of ROWS_PER_PASS rows, every layer in turn, so a
  * block's activations are still in cache when the next layer (or the weight gradient)
  * reads them. Rows are independent in the forward pass; in the backward pass the weight
@@ -133,8 +159,9 @@ void gs_mlp_cache_free(gs_mlp_cache *c)
  * product's k block (512 in nn_gemm.c), so every sum is bitwise the one over all rows at once. */
 enum { ROWS_PER_PASS = 512 };
 
-/* One pass of `rows` rows of x, its outputs at row `at` of the cache. */
-static void forward_pass(const gs_mlp *m, gs_mlp_cache *c, const float *x, int rows, int at)
+/* One pass of `rows` rows of x, its outputs at row `at` of the cache; wp: the packed
+ * weights or NULL. */
+static void forward_pass(const gs_mlp *m, const gs_mlp_packed *wp, gs_mlp_cache *c, const float *x, int rows, int at)
 {
     const gs_mlp_arch *a = &m->arch;
     const float *in = x;
@@ -142,7 +169,7 @@ static void forward_pass(const gs_mlp *m, gs_mlp_cache *c, const float *x, int r
         int nout = a->sizes[l + 1];
         gs_activation f = l < a->n_layers - 1 ? a->hidden : GS_ACT_IDENTITY;
         float *out = c->out[l] + (size_t)at * nout;
-        linear_act_forward(c->pool, out, in, m->w[l], m->b[l], rows, a->sizes[l], nout, f);
+        linear_act_forward(c->pool, out, in, m->w[l], wp ? wp->w[l] : NULL, m->b[l], rows, a->sizes[l], nout, f);
         in = out;
     }
 }
@@ -150,15 +177,15 @@ static void forward_pass(const gs_mlp *m, gs_mlp_cache *c, const float *x, int r
 const float *gs_mlp_forward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B)
 {
     for (int r0 = 0; r0 < B; r0 += ROWS_PER_PASS)
-        forward_pass(m, c, x + (size_t)r0 * m->arch.sizes[0], B - r0 < ROWS_PER_PASS ? B - r0 : ROWS_PER_PASS, r0);
+        forward_pass(m, NULL, c, x + (size_t)r0 * m->arch.sizes[0], B - r0 < ROWS_PER_PASS ? B - r0 : ROWS_PER_PASS, r0);
     return c->out[m->arch.n_layers - 1];
 }
 
 /* A single row takes nn_gemm's thin path, several rows the blocked one, and the two sum
  * in other orders; so the rows are cut where gs_mlp_forward over all B rows cuts them, and
  * a row that is alone here but not there is computed beside a copy of itself. */
-const float *gs_mlp_forward_rows(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B, int first, int n,
-                                 float *pair)
+const float *gs_mlp_forward_rows(const gs_mlp *m, const gs_mlp_packed *wp, gs_mlp_cache *c, const float *x, int B,
+                                 int first, int n, float *pair)
 {
     int D = m->arch.sizes[0];
     for (int r = first; r < first + n;) {
@@ -170,9 +197,9 @@ const float *gs_mlp_forward_rows(const gs_mlp *m, gs_mlp_cache *c, const float *
         if (end - r == 1 && block_rows > 1) {
             memcpy(pair, in, (size_t)D * sizeof *pair);
             memcpy(pair + D, in, (size_t)D * sizeof *pair);
-            forward_pass(m, c, pair, 2, r - first);
+            forward_pass(m, wp, c, pair, 2, r - first);
         } else {
-            forward_pass(m, c, in, end - r, r - first);
+            forward_pass(m, wp, c, in, end - r, r - first);
         }
         r = end;
     }
@@ -193,7 +220,7 @@ void gs_mlp_backward(const gs_mlp *m, gs_mlp_cache *c, const float *x, int B, co
             if (l) {
                 /* gradient wrt the previous pre-activation: (d W) * f'(x), one pass */
                 float *din = c->dout[l - 1] + (size_t)r0 * nin;
-                gs_gemm_epilogue ep = {NULL, 1, a->hidden, in};
+                gs_gemm_epilogue ep = {NULL, 1, a->hidden, in, NULL};
                 gs_gemm_ex(c->pool, rows, nin, nout, d, nout, 1, m->w[l], nin, 1, din, nin, &ep);
                 d = din;
             } else if (dx) {

@@ -192,7 +192,8 @@ gs_ppo *gs_ppo_create_share(const gs_ppo_config *cfg, gs_env **envs, int first, 
         !p->mb_ret || !p->mb_val || !p->dmean || !p->dvalue || !p->perm)
         goto oom;
     if (gs_mlp_cache_create(&p->pi_cache, &p->agent.pi_arch, p->max_batch) ||
-        gs_mlp_cache_create(&p->v_cache, &p->agent.v_arch, p->max_batch))
+        gs_mlp_cache_create(&p->v_cache, &p->agent.v_arch, p->max_batch) ||
+        gs_mlp_packed_create(&p->pi_packed, &p->agent.pi_arch) || gs_mlp_packed_create(&p->v_packed, &p->agent.v_arch))
         goto oom;
     p->pool = gs_pool_create(n_threads);
     if (!p->pool) {
@@ -232,6 +233,8 @@ void gs_ppo_free(gs_ppo *p)
     gs_agent_free(&p->agent);
     gs_mlp_cache_free(&p->pi_cache);
     gs_mlp_cache_free(&p->v_cache);
+    gs_mlp_packed_free(&p->pi_packed);
+    gs_mlp_packed_free(&p->v_packed);
     void *bufs[] = {p->obs_raw, p->final_obs, p->trunc_obs, p->pair_obs, p->obs,    p->act,    p->logp,   p->value,
                     p->reward,  p->status,    p->boot,   p->adv,    p->ret,    p->last_value,
                     p->ep_return, p->ep_sum,  p->ep_count, p->mb_obs, p->mb_act, p->mb_logp,

@@ -41,6 +41,7 @@ struct gs_ppo {
     /* Learning scratch. */
     int max_batch;           /* rows of the caches: max(minibatch, n_envs) */
     gs_mlp_cache pi_cache, v_cache;
+    gs_mlp_packed pi_packed, v_packed; /* the networks' weights packed at a rollout's start */
     float *mb_obs, *mb_act, *mb_logp, *mb_adv, *mb_ret, *mb_val; /* minibatch gathers */
     float *dmean;            /* (max_batch x action) */
     float *dvalue;           /* (max_batch) */

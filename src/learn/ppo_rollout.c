@@ -65,13 +65,15 @@ void gs_ppo_collect(gs_ppo *p)
     gs_agent *ag = &p->agent;
     float std[A];
     for (int k = 0; k < A; k++) std[k] = expf(ag->log_std[k]);
+    gs_mlp_pack(&ag->pi, &p->pi_packed);
+    gs_mlp_pack(&ag->v, &p->v_packed);
     gs_pool_run(p->pool, n, start_env, p);
     for (int t = 0; t < T; t++) {
         size_t row = (size_t)t * N + first;
         float *obs = p->obs + row * D;
         gs_normaliser_apply(&p->norm, p->obs_raw + (size_t)first * D, obs, n);
-        const float *mean = gs_mlp_forward_rows(&ag->pi, &p->pi_cache, obs, N, first, n, p->pair_obs);
-        const float *v = gs_mlp_forward_rows(&ag->v, &p->v_cache, obs, N, first, n, p->pair_obs);
+        const float *mean = gs_mlp_forward_rows(&ag->pi, &p->pi_packed, &p->pi_cache, obs, N, first, n, p->pair_obs);
+        const float *v = gs_mlp_forward_rows(&ag->v, &p->v_packed, &p->v_cache, obs, N, first, n, p->pair_obs);
         memcpy(p->value + row, v, (size_t)n * sizeof *v);
         for (int k = 0; k < n; k++) {
             float *a = p->act + (row + k) * A;
@@ -83,7 +85,7 @@ void gs_ppo_collect(gs_ppo *p)
         gs_pool_run(p->pool, n, step_env, &job);
     }
     gs_normaliser_apply(&p->norm, p->obs_raw + (size_t)first * D, p->mb_obs, n);
-    const float *v = gs_mlp_forward_rows(&ag->v, &p->v_cache, p->mb_obs, N, first, n, p->pair_obs);
+    const float *v = gs_mlp_forward_rows(&ag->v, &p->v_packed, &p->v_cache, p->mb_obs, N, first, n, p->pair_obs);
     memcpy(p->last_value + first, v, (size_t)n * sizeof *v);
 }
 
