@@ -60,10 +60,10 @@ static void pack_a(int mc, int kc, const float *a, long rs, long cs, float *rest
             out += (long)kc * MR;
             continue;
         }
+        memset(out, 0, (size_t)kc * MR * sizeof *out); /* the padding, at once (not a few floats per k) */
         for (int k = 0; k < kc; k++) {
             const float *src = a + (long)i0 * rs + (long)k * cs;
             for (int i = 0; i < mr; i++) out[i] = src[(long)i * rs];
-            for (int i = mr; i < MR; i++) out[i] = 0.0f;
             out += MR;
         }
     }
@@ -86,10 +86,10 @@ static void pack_b(int kc, int nc, const float *b, long rs, long cs, float *rest
     }
     for (; j0 < nc; j0 += NR) {
         int nr = nc - j0 < NR ? nc - j0 : NR;
+        if (nr < NR) memset(out, 0, (size_t)kc * NR * sizeof *out); /* the padding, at once */
         for (int k = 0; k < kc; k++) {
             const float *src = b + (long)k * rs + (long)j0 * cs;
             for (int j = 0; j < nr; j++) out[j] = src[(long)j * cs];
-            for (int j = nr; j < NR; j++) out[j] = 0.0f;
             out += NR;
         }
     }
@@ -110,84 +110,146 @@ typedef struct {
     int set;
 } gemm_out;
 
-/* acc rows 0..rows-1 += sum over k of a[k] (MR) outer b[k] (NR); rows is a constant at
- * each call, so that the loop over them unrolls. */
+/* acc[i * panels + p] += sum over k of a[k * MR + i] times row k of panel p of B (at
+ * b + p * kc * NR), for rows i < rows; rows and panels are constants at each call, so that
+ * the loops unroll (rows x panels <= MR). */
 static inline __attribute__((always_inline)) void tile_product(int kc, const float *restrict a,
-                                                               const float *restrict b, v8f acc[MR][NR / 8], int rows)
+                                                               const float *restrict b, v8f acc[MR][NR / 8],
+                                                               int rows, int panels)
 {
     for (int k = 0; k < kc; k++) {
-        v8f b0 = *(const v8f *)(b + k * NR), b1 = *(const v8f *)(b + k * NR + 8);
+        v8f bk[MR][NR / 8];
+        for (int p = 0; p < panels; p++) {
+            bk[p][0] = *(const v8f *)(b + ((long)p * kc + k) * NR);
+            bk[p][1] = *(const v8f *)(b + ((long)p * kc + k) * NR + 8);
+        }
         for (int i = 0; i < rows; i++) {
             float x = a[k * MR + i];
             v8f ai = {x, x, x, x, x, x, x, x};
-            acc[i][0] = gs_fma8(ai, b0, acc[i][0]);
-            acc[i][1] = gs_fma8(ai, b1, acc[i][1]);
+            for (int p = 0; p < panels; p++) {
+                acc[i * panels + p][0] = gs_fma8(ai, bk[p][0], acc[i * panels + p][0]);
+                acc[i * panels + p][1] = gs_fma8(ai, bk[p][1], acc[i * panels + p][1]);
+            }
         }
     }
 }
 
-/* acc = sum over k of a[k] (MR) outer b[k] (NR), over the tile's mr rows only (a short
- * tile: the last rows of A, a rollout's few environments); then the tile at kernel position
- * (i0, j0) becomes start + acc, where start is C, 0 or the bias (first k block of a set
- * product), and on the last k block the activation (or its derivative) is applied. */
-static void micro_kernel(int kc, const float *restrict a, const float *restrict b, const gemm_out *o,
-                         long i0, long j0, int mr, int nr, int first, int last)
+/* Before a tile's products: its rows of C (and of y) start to arrive. */
+static void prefetch_tile(const gemm_out *o, long i0, long j0, int mr, int last)
 {
-    v8f acc[MR][NR / 8];
-    for (int i = 0; i < MR; i++)
-        for (int j = 0; j < NR / 8; j++) acc[i][j] = (v8f){0};
-    for (int i = 0; i < mr; i++) { /* the tile's rows of C (and of y) arrive while the products run */
+    for (int i = 0; i < mr; i++) {
         const float *row = o->c + (i0 + i) * o->rs + j0 * o->cs;
         __builtin_prefetch(row, 1);
         __builtin_prefetch(row + (NR - 1) * o->cs, 1);
         if (last && o->y) __builtin_prefetch(o->y + (i0 + i) * o->rs + j0 * o->cs);
     }
+}
+
+static void finish_tile_in_memory(v8f acc[MR][NR / 8], const gemm_out *o, long i0, long j0, int mr, int nr,
+                                  int first, int last);
+
+/* finish_tile's common case, the tile's rows whole in C: start + acc, then the ELU or its
+ * derivative, from the registers; rows is a constant at each call (as in tile_product). */
+static inline __attribute__((always_inline)) void finish_rows(v8f acc[MR][NR / 8], const gemm_out *o, long i0,
+                                                              long j0, float *restrict c, int rows, int from_c,
+                                                              int elu)
+{
+    v8f s0 = {0}, s1 = {0};
+    if (!from_c && o->bias) {
+        s0 = *(const v8f *)(o->bias + j0);
+        s1 = *(const v8f *)(o->bias + j0 + 8);
+    }
+    for (int i = 0; i < rows; i++) {
+        const v8f *row = (const v8f *)(c + i * o->rs);
+        if (from_c) {
+            s0 = row[0];
+            s1 = row[1];
+        }
+        acc[i][0] = s0 + acc[i][0];
+        acc[i][1] = s1 + acc[i][1];
+    }
+    if (elu && o->y) {
+        for (int i = 0; i < rows; i++) {
+            const v8f *y = (const v8f *)(o->y + (i0 + i) * o->rs + j0);
+            acc[i][0] *= gs_elu_grad8(y[0]);
+            acc[i][1] *= gs_elu_grad8(y[1]);
+        }
+    } else if (elu) {
+        _Static_assert(MR * NR / 8 <= GS_ELU_MAX_VECTORS, "a register tile is one gs_elu8_n");
+        gs_elu8_n(&acc[0][0], rows * NR / 8);
+    }
+    for (int i = 0; i < rows; i++) {
+        v8f *row = (v8f *)(c + i * o->rs);
+        row[0] = acc[i][0];
+        row[1] = acc[i][1];
+    }
+}
+
+/* The tile at kernel position (i0, j0) becomes start + acc, where start is C, 0 or the bias
+ * (first k block of a set product), and on the last k block the activation (or its
+ * derivative) is applied. Tiles of whole rows stay in registers, short ones too when they
+ * have a start to add (full tiles add even a zero start, which makes a -0 sum +0; short
+ * ones never did); the others go through memory. */
+static inline __attribute__((always_inline)) void finish_tile(v8f acc[MR][NR / 8], const gemm_out *o, long i0,
+                                                              long j0, int mr, int nr, int first, int last)
+{
+    const int elu = last && o->act == GS_ACT_ELU, from_c = !(first && o->set);
+    const int activation_in_registers = elu || !(last && o->act != GS_ACT_IDENTITY); /* none, or the ELU */
+    const int in_registers = nr == NR && o->cs == 1 && (mr == MR || from_c || o->bias);
+    if (!in_registers || !activation_in_registers) {
+        finish_tile_in_memory(acc, o, i0, j0, mr, nr, first, last);
+        return;
+    }
+    float *restrict c = o->c + i0 * o->rs + j0;
+    if (mr == MR) finish_rows(acc, o, i0, j0, c, MR, from_c, elu);
+    else finish_rows(acc, o, i0, j0, c, mr, from_c, elu);
+}
+
+/* acc = sum over k of a[k] (MR) outer b[k] (NR), over the tile's mr rows only (a short
+ * tile: the last rows of A); then finish_tile. */
+static void micro_kernel(int kc, const float *restrict a, const float *restrict b, const gemm_out *o,
+                         long i0, long j0, int mr, int nr, int first, int last)
+{
+    v8f acc[MR][NR / 8] = {{(v8f){0}}};
+    prefetch_tile(o, i0, j0, mr, last);
     _Static_assert(MR == 6, "one product per tile height");
     switch (mr) {
-    case 1: tile_product(kc, a, b, acc, 1); break;
-    case 2: tile_product(kc, a, b, acc, 2); break;
-    case 3: tile_product(kc, a, b, acc, 3); break;
-    case 4: tile_product(kc, a, b, acc, 4); break;
-    case 5: tile_product(kc, a, b, acc, 5); break;
-    default: tile_product(kc, a, b, acc, MR); break;
+    case 1: tile_product(kc, a, b, acc, 1, 1); break;
+    case 2: tile_product(kc, a, b, acc, 2, 1); break;
+    case 3: tile_product(kc, a, b, acc, 3, 1); break;
+    case 4: tile_product(kc, a, b, acc, 4, 1); break;
+    case 5: tile_product(kc, a, b, acc, 5, 1); break;
+    default: tile_product(kc, a, b, acc, MR, 1); break;
     }
+    finish_tile(acc, o, i0, j0, mr, nr, first, last);
+}
+
+/* A tile of one or two rows is bound by the latency of its 2 or 4 chains of FMAs (a full
+ * tile has 12): it takes SHORT_PANELS panels of B at once (b, b + kc NR, ...), columns
+ * j0.., the last one nr_last wide. */
+enum { SHORT_ROWS = 2, SHORT_PANELS = 3 };
+
+static void short_kernel(int kc, const float *restrict a, const float *restrict b, const gemm_out *o, long i0,
+                         long j0, int mr, int nr_last, int first, int last)
+{
+    v8f acc[MR][NR / 8] = {{(v8f){0}}};
+    for (int p = 0; p < SHORT_PANELS; p++) prefetch_tile(o, i0, j0 + p * NR, mr, last);
+    _Static_assert(SHORT_ROWS * SHORT_PANELS <= MR, "the sums fit one tile's registers");
+    if (mr == 1) tile_product(kc, a, b, acc, 1, SHORT_PANELS);
+    else tile_product(kc, a, b, acc, SHORT_ROWS, SHORT_PANELS);
+    for (int p = 0; p < SHORT_PANELS; p++) {
+        v8f panel[MR][NR / 8] = {{(v8f){0}}};
+        for (int i = 0; i < mr; i++) memcpy(panel[i], acc[i * SHORT_PANELS + p], sizeof panel[i]);
+        finish_tile(panel, o, i0, j0 + p * NR, mr, p == SHORT_PANELS - 1 ? nr_last : NR, first, last);
+    }
+}
+
+static void finish_tile_in_memory(v8f acc[MR][NR / 8], const gemm_out *o, long i0, long j0, int mr, int nr,
+                                  int first, int last)
+{
     const long rs = o->rs, cs = o->cs;
     float *restrict c = o->c + i0 * rs + j0 * cs;
     const int full = mr == MR && nr == NR && cs == 1;
-    const int elu = last && o->act == GS_ACT_ELU;
-    if (full && (elu || !(last && o->act != GS_ACT_IDENTITY))) { /* most tiles: all in registers */
-        int from_c = !(first && o->set);
-        v8f s0 = {0}, s1 = {0};
-        if (!from_c && o->bias) {
-            s0 = *(const v8f *)(o->bias + j0);
-            s1 = *(const v8f *)(o->bias + j0 + 8);
-        }
-        for (int i = 0; i < MR; i++) {
-            const v8f *row = (const v8f *)(c + i * rs);
-            if (from_c) {
-                s0 = row[0];
-                s1 = row[1];
-            }
-            acc[i][0] = s0 + acc[i][0];
-            acc[i][1] = s1 + acc[i][1];
-        }
-        if (elu && o->y) {
-            for (int i = 0; i < MR; i++) {
-                const v8f *y = (const v8f *)(o->y + (i0 + i) * rs + j0);
-                acc[i][0] *= gs_elu_grad8(y[0]);
-                acc[i][1] *= gs_elu_grad8(y[1]);
-            }
-        } else if (elu) {
-            _Static_assert(MR * NR / 8 <= GS_ELU_MAX_VECTORS, "a register tile is one gs_elu8_n");
-            gs_elu8_n(&acc[0][0], MR * NR / 8);
-        }
-        for (int i = 0; i < MR; i++) {
-            v8f *row = (v8f *)(c + i * rs);
-            row[0] = acc[i][0];
-            row[1] = acc[i][1];
-        }
-        return;
-    }
     float tile[MR][NR];
     memcpy(tile, acc, sizeof tile);
     if (first && o->set) {
@@ -344,8 +406,17 @@ static int gemm_serial(int m, int n, int k, const float *a, long a_rs, long a_cs
                 for (int jr = 0; jr < nc; jr += NR) {
                     int nr = nc - jr < NR ? nc - jr : NR;
                     const float *bp = b_block + (long)jr * kc;
+                    /* short tiles go by groups of SHORT_PANELS panels, from the group's first */
+                    int group = jr - jr % (SHORT_PANELS * NR), grouped = group + (SHORT_PANELS - 1) * NR < nc;
                     for (int ir = 0; ir < mc; ir += MR) {
                         int mr = mc - ir < MR ? mc - ir : MR;
+                        if (mr <= SHORT_ROWS && grouped) {
+                            int last_col = group + (SHORT_PANELS - 1) * NR;
+                            if (jr == group)
+                                short_kernel(kc, sc->a + (long)ir * kc, bp, &o, ic + ir, jc + jr, mr,
+                                             nc - last_col < NR ? nc - last_col : NR, first, last);
+                            continue;
+                        }
                         micro_kernel(kc, sc->a + (long)ir * kc, bp, &o, ic + ir, jc + jr, mr, nr, first, last);
                     }
                 }
