@@ -63,8 +63,9 @@ void gs_ppo_collect(gs_ppo *p)
     int N = p->cfg.n_envs, T = p->cfg.n_steps, D = p->obs_size, A = p->action_size;
     int first = p->env_first, n = p->env_count;
     gs_agent *ag = &p->agent;
-    float std[A];
+    float std[A], inv_std[A], inv_var[A];
     for (int k = 0; k < A; k++) std[k] = expf(ag->log_std[k]);
+    gs_gaussian_scales(ag->log_std, A, inv_std, inv_var);
     gs_mlp_pack(&ag->pi, &p->pi_packed);
     gs_mlp_pack(&ag->v, &p->v_packed);
     gs_pool_run(p->pool, n, start_env, p);
@@ -79,7 +80,7 @@ void gs_ppo_collect(gs_ppo *p)
             float *a = p->act + (row + k) * A;
             const float *mu = mean + (size_t)k * A;
             for (int j = 0; j < A; j++) a[j] = mu[j] + std[j] * (float)gs_rng_normal(&p->env_rng[first + k]);
-            p->logp[row + k] = gs_gaussian_logp(mu, ag->log_std, a, A);
+            p->logp[row + k] = gs_gaussian_logp_scaled(mu, ag->log_std, inv_std, a, A);
         }
         step_job job = {p, t};
         gs_pool_run(p->pool, n, step_env, &job);

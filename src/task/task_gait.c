@@ -26,6 +26,7 @@ typedef struct {
     int *joints;            /* the free coordinates outside the root joint */
     int njoint;
     int planar;             /* root joint has 3 coordinates: sagittal observation */
+    int root_alone;         /* only the root joint moves with its coordinates (root_partials) */
     int stiff_coord[6];     /* model indices of STIFFNESS_COORDS, -1 when absent */
     double weight;          /* body weight (N) */
     /* episode */
@@ -207,6 +208,38 @@ static void reference_at(gait *g, double t)
 }
 
 /* ---- observation ---- */
+
+/* Whether the root joint (joint 0, on the ground) is the only one whose axes follow its
+ * coordinates, and follows no others. */
+static int root_moves_alone(const gs_model *m)
+{
+    int c0 = m->joints[0].coord_begin, c1 = c0 + m->joints[0].ncoord;
+    if (m->joints[0].parent >= 0) return 0;
+    for (int j = 0; j < m->njoint; j++)
+        for (int a = 0; a < 6; a++) {
+            int c = m->joints[j].axes[a].coord;
+            if (c >= 0 && (j == 0) != (c >= c0 && c < c1)) return 0;
+        }
+    return 1;
+}
+
+/* The partial velocities of the root's coordinates, the ones write_obs reads (after
+ * gs_kin_forward): when the root moves alone, its joint's terms are all their sums hold,
+ * so they are computed alone (the other coordinates' are left as they were). */
+static void root_partials(const gait *g)
+{
+    const gs_model *m = g->m;
+    gs_kin *k = g->kin;
+    if (!g->root_alone) {
+        gs_kin_partials(m, k);
+        return;
+    }
+    size_t c0 = (size_t)m->joints[0].coord_begin, n = (size_t)m->joints[0].ncoord;
+    memset(&k->coord_w[3 * c0], 0, 3 * n * sizeof *k->coord_w);
+    memset(&k->coord_v0[3 * c0], 0, 3 * n * sizeof *k->coord_v0);
+    gs_kin_joint_partials(m, 0, NULL, &k->body[0], k->q, k->coord_w, k->coord_v0);
+}
+
 static void write_obs(gait *g, float *obs)
 {
     const gs_model *m = g->m;
@@ -214,7 +247,7 @@ static void write_obs(gait *g, float *obs)
     gs_sim *sim = gs_msk_sim(g->sim);
     gs_sim_state(sim, g->q, g->qdot);
     gs_kin_forward(m, k, g->q);
-    gs_kin_partials(m, k);
+    root_partials(g);
     /* the reference at the same time, for the reference inputs and for compute_reward */
     reference_at(g, g->t);
     gs_kin_forward(m, g->kin_ref, g->q_ref);
@@ -534,6 +567,7 @@ gs_env *gs_env_gait_create(const gs_model *m, const gs_reference *r, const gs_ga
     g->joints = calloc(nc, sizeof *g->joints);
     find_layout(m, &L, g->joints);
     g->nroot = L.nroot; g->nroot_rot = L.nroot_rot; g->planar = L.planar; g->njoint = L.njoint;
+    g->root_alone = root_moves_alone(m);
     memcpy(g->root_rot, L.root_rot, sizeof g->root_rot);
     env->obs_size = gs_gait_obs_size(m) + (c->reference_obs ? gs_gait_reference_obs_size(m) : 0);
     env->action_size = gs_gait_action_size(m);
