@@ -78,18 +78,22 @@ echo "== scaling rule: activation_scale $ACT_SCALE (the standard's sum a^2), sti
 SCALES="--activation-scale $ACT_SCALE --stiffness-scale $STIFF_SCALE --stiffness-window 0.5"
 
 # Fine-tuning is a push toward the objective (weights 0.7 on r_track, 0.3 on the objective's
-# reward), then for ACT, ACT-random and STIF1 a polish with the tracking weight raised again
-# (0.85-0.9), which won back the tracking the push had cost while the objective held (ACT
-# went on lowering its activations). STIF0 is pushed from the polished STIF1, already the
-# least stiff: from the standard, r_S toward 0 lowered the hip stiffness too slowly to pass
-# STIF1's. STIF2 and STIF3 are pushes alone: polishing STIF3's stiffer checkpoints (updates
-# 50 and 80 of its push, weights 0.9, 0, 0.1) did not bring its tracking above 0.93. Every
+# reward), then for ACT and ACT-random a polish with the tracking weight raised again (0.9),
+# which won back the tracking the push had cost while the objective held (ACT went on
+# lowering its activations). STIF0 is pushed from a polish (0.85, 0, 0.15) of a first STIF1
+# push (seed 32), already the least stiff: from the standard, r_S toward 0 lowered the hip
+# stiffness too slowly to pass STIF1's. The shipped STIF1 is a longer push of its own (seed
+# 38): every checkpoint of the seed-32 lineage had a thigh coactivation above STIF2's and
+# STIF3's (64.6-66.6). STIF2 and STIF3 are pushes alone: polishing STIF3's stiffer
+# checkpoints (updates 50 and 80 of its push, weights 0.9, 0, 0.1), or pushing it gently
+# (0.85, 0, 0.15; 0.9, 0, 0.1 at lr 1e-4), did not keep its tracking above 0.93. Every
 # stage's checkpoints (every 10 updates) were screened on 4 flat trials x 20 s at
 # gaitsim-eval --seed 777 (unlike the tables' seeds), and those that survived all 4 and
 # tracked within 0.02 of the standard again on 20 trials at the same seed. Eligible are the
 # ones that survived all 20 and tracked within 0.02 of the standard's 20, and the shipped one
 # is, for STIF0-3, the nearest its target (the mean distance of the scaled hip, knee and ankle
-# stiffness), for ACT and ACT-random, the best-tracking one that has sum a^2 at least 25 %
+# stiffness; for STIF1, among those whose stiffness and coactivation lie between STIF0's and
+# STIF2's, the order the objectives ask for), for ACT and ACT-random, the best-tracking one that has sum a^2 at least 25 %
 # and the thigh and shank coactivation below the standard's (data/controllers/README.md has
 # the screen). FINE_TUNE_UPDATES, when set, is one update count for every stage.
 # fine_tune NAME FROM UPDATES SEED OBJECTIVE KEYS...
@@ -104,13 +108,11 @@ fine_tune ACT_push "$STD" 130 21 ACT --weights 0.7,0.3,0
 fine_tune ACT "$RUN/ACT_push/checkpoint.bin" 190 51 ACT --weights 0.9,0.1,0
 fine_tune ACT-random_push "$STD" 140 26 ACT-random --weights 0.7,0.3,0
 fine_tune ACT-random "$RUN/ACT-random_push/checkpoint.bin" 100 52 ACT-random --weights 0.9,0.1,0
+# STIF0's start: update 100 of a polish of the seed-32 STIF1 push
 fine_tune STIF1_push "$STD" 120 32 STIF1 $PUSH_STIF
-# STIF0 starts from the polished STIF1 at update 100; the shipped STIF1 is its update 110
-POLISH_STIF1="--weights 0.85,0,0.15 --stiffness-tolerance 12"
-fine_tune STIF1 "$RUN/STIF1_push/checkpoint.bin" 100 53 STIF1 $POLISH_STIF1
-[ -f "$RUN/STIF1_u100.bin" ] || cp "$RUN/STIF1/checkpoint.bin" "$RUN/STIF1_u100.bin"
-fine_tune STIF0 "$RUN/STIF1_u100.bin" 260 57 STIF0 $PUSH_STIF
-fine_tune STIF1 "$RUN/STIF1_push/checkpoint.bin" 110 53 STIF1 $POLISH_STIF1
+fine_tune STIF1_polish "$RUN/STIF1_push/checkpoint.bin" 100 53 STIF1 --weights 0.85,0,0.15 --stiffness-tolerance 12
+fine_tune STIF0 "$RUN/STIF1_polish/checkpoint.bin" 260 57 STIF0 $PUSH_STIF
+fine_tune STIF1 "$STD" 408 38 STIF1 $PUSH_STIF
 fine_tune STIF2 "$STD" 110 33 STIF2 $PUSH_STIF
 fine_tune STIF3 "$STD" 10 34 STIF3 $PUSH_STIF
 for o in ACT STIF0 STIF1 STIF2 STIF3 ACT-random; do
