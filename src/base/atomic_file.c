@@ -6,20 +6,11 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <libgen.h>
-#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
-
-static void set_err(char *err, size_t errsz, const char *fmt, ...)
-{
-    if (!err || !errsz) return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errsz, fmt, ap);
-    va_end(ap);
-}
+#include "base/error.h"
 
 static void release(gs_atomic_file *a)
 {
@@ -33,14 +24,14 @@ FILE *gs_atomic_open(gs_atomic_file *a, const char *path, char *err, size_t errs
 {
     memset(a, 0, sizeof *a);
     if (!*path) {
-        set_err(err, errsz, "an empty file name (expected a path)");
+        gsi_set_err(err, errsz, "an empty file name (expected a path)");
         return NULL;
     }
     size_t n = strlen(path);
     a->path = strdup(path);
     a->tmp = malloc(n + 12);
     if (!a->path || !a->tmp) {
-        set_err(err, errsz, "%s: out of memory", path);
+        gsi_set_err(err, errsz, "%s: out of memory", path);
         release(a);
         return NULL;
     }
@@ -48,14 +39,14 @@ FILE *gs_atomic_open(gs_atomic_file *a, const char *path, char *err, size_t errs
     memcpy(a->tmp + n, ".tmp.XXXXXX", 12);
     int fd = mkstemp(a->tmp);
     if (fd < 0) {
-        set_err(err, errsz, "%s: cannot create a temporary file beside it: %s", path, strerror(errno));
+        gsi_set_err(err, errsz, "%s: cannot create a temporary file beside it: %s", path, strerror(errno));
         release(a);
         return NULL;
     }
     fchmod(fd, 0644);
     a->f = fdopen(fd, "w");
     if (!a->f) {
-        set_err(err, errsz, "%s: %s", a->tmp, strerror(errno));
+        gsi_set_err(err, errsz, "%s: %s", a->tmp, strerror(errno));
         close(fd);
         unlink(a->tmp);
         release(a);
@@ -90,19 +81,19 @@ int gs_atomic_commit(gs_atomic_file *a, char *err, size_t errsz)
     else if (fflush(a->f) != 0) step = "write";
     else if (fsync(fileno(a->f)) != 0) step = "fsync";
     if (step) {
-        set_err(err, errsz, "%s: %s failed: %s", a->tmp, step, strerror(errno));
+        gsi_set_err(err, errsz, "%s: %s failed: %s", a->tmp, step, strerror(errno));
         gs_atomic_abort(a);
         return -1;
     }
     if (fclose(a->f) != 0) {
         a->f = NULL;
-        set_err(err, errsz, "%s: close failed: %s", a->tmp, strerror(errno));
+        gsi_set_err(err, errsz, "%s: close failed: %s", a->tmp, strerror(errno));
         gs_atomic_abort(a);
         return -1;
     }
     a->f = NULL;
     if (rename(a->tmp, a->path) != 0) {
-        set_err(err, errsz, "%s: cannot rename %s over it: %s", a->path, a->tmp, strerror(errno));
+        gsi_set_err(err, errsz, "%s: cannot rename %s over it: %s", a->path, a->tmp, strerror(errno));
         gs_atomic_abort(a);
         return -1;
     }
@@ -117,7 +108,7 @@ int gs_atomic_write(const char *path, const void *data, size_t n, char *err, siz
     FILE *f = gs_atomic_open(&a, path, err, errsz);
     if (!f) return -1;
     if (n && fwrite(data, 1, n, f) != n) {
-        set_err(err, errsz, "%s: write failed: %s", a.tmp, strerror(errno));
+        gsi_set_err(err, errsz, "%s: write failed: %s", a.tmp, strerror(errno));
         gs_atomic_abort(&a);
         return -1;
     }
@@ -127,13 +118,13 @@ int gs_atomic_write(const char *path, const void *data, size_t n, char *err, siz
 int gs_make_dirs(const char *path, char *err, size_t errsz)
 {
     if (!*path) { /* not "": the files under it would be written to "/NAME" */
-        set_err(err, errsz, "an empty folder name (expected a path)");
+        gsi_set_err(err, errsz, "an empty folder name (expected a path)");
         return -1;
     }
     size_t n = strlen(path);
     char *p = malloc(n + 1);
     if (!p) {
-        set_err(err, errsz, "%s: out of memory", path);
+        gsi_set_err(err, errsz, "%s: out of memory", path);
         return -1;
     }
     memcpy(p, path, n + 1);
@@ -145,7 +136,7 @@ int gs_make_dirs(const char *path, char *err, size_t errsz)
         p[i] = '\0';
         struct stat st;
         if (mkdir(p, 0755) != 0 && (errno != EEXIST || stat(p, &st) != 0 || !S_ISDIR(st.st_mode))) {
-            set_err(err, errsz, "%s: cannot create the folder %s: %s", path, p,
+            gsi_set_err(err, errsz, "%s: cannot create the folder %s: %s", path, p,
                     errno == EEXIST ? "a file of that name is in the way" : strerror(errno));
             rc = -1;
         }

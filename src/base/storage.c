@@ -6,22 +6,13 @@
 #include <ctype.h>
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 #include <sys/stat.h>
 #include <unistd.h>
-
-static void set_err(char *err, size_t errsz, const char *fmt, ...)
-{
-    if (!err || errsz == 0) return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errsz, fmt, ap);
-    va_end(ap);
-}
+#include "base/error.h"
 
 static char *copy_string(const char *s)
 {
@@ -128,7 +119,7 @@ int gs_table_column(const gs_table *t, const char *name)
 int gs_table_check_time(const gs_table *t, const char *path, double time, char *err, size_t errsz)
 {
     if (t->nrow > 0 && time >= t->time[0] && time <= t->time[t->nrow - 1]) return 0;
-    set_err(err, errsz, "%s: time %g s is outside the file's span [%.10g, %.10g] s", path, time,
+    gsi_set_err(err, errsz, "%s: time %g s is outside the file's span [%.10g, %.10g] s", path, time,
             t->nrow > 0 ? t->time[0] : NAN, t->nrow > 0 ? t->time[t->nrow - 1] : NAN);
     return -1;
 }
@@ -189,7 +180,7 @@ static int header_count(line_reader *r, const char *key, const char *value, long
     errno = 0;
     long v = strtol(value, &end, 10);
     if (end == value || *end || errno || v < 0) {
-        set_err(err, errsz, "%s:%d: expected %s=<a whole number >= 0>, found %s=%s", r->path, r->lineno, key, key, value);
+        gsi_set_err(err, errsz, "%s:%d: expected %s=<a whole number >= 0>, found %s=%s", r->path, r->lineno, key, key, value);
         return -1;
     }
     *out = v;
@@ -216,7 +207,7 @@ static int header_line(line_reader *r, char *s, gs_table *t, char *err, size_t e
         if (strcasecmp(value, "yes") == 0) t->in_degrees = 1;
         else if (strcasecmp(value, "no") == 0) t->in_degrees = 0;
         else {
-            set_err(err, errsz, "%s:%d: expected inDegrees=yes or inDegrees=no, found inDegrees=%s",
+            gsi_set_err(err, errsz, "%s:%d: expected inDegrees=yes or inDegrees=no, found inDegrees=%s",
                     r->path, r->lineno, value);
             return -1;
         }
@@ -243,7 +234,7 @@ static int check_duplicates(line_reader *r, const gs_table *t, char *err, size_t
             const char *ca = coordinate_of(t->labels[a], &la), *cb = coordinate_of(t->labels[b], &lb);
             int same = !strcmp(t->labels[a], t->labels[b]) || (ca && cb && la == lb && !strncmp(ca, cb, la));
             if (!same) continue;
-            set_err(err, errsz, "%s:%d: columns %d (%s) and %d (%s) name the same %s", r->path, r->lineno, a + 2,
+            gsi_set_err(err, errsz, "%s:%d: columns %d (%s) and %d (%s) name the same %s", r->path, r->lineno, a + 2,
                     t->labels[a], b + 2, t->labels[b], strcmp(t->labels[a], t->labels[b]) ? "coordinate" : "label");
             return -1;
         }
@@ -269,7 +260,7 @@ static int read_labels(line_reader *r, gs_table *t, char *err, size_t errsz)
         n++;
     }
     if (n == 0) {
-        set_err(err, errsz, "%s:%d: expected column labels (time first), found an empty line",
+        gsi_set_err(err, errsz, "%s:%d: expected column labels (time first), found an empty line",
                 r->path, r->lineno);
         free(labels);
         return -1;
@@ -283,7 +274,7 @@ static int read_labels(line_reader *r, gs_table *t, char *err, size_t errsz)
 oom:
     for (int i = 0; i < n; i++) free(labels[i]);
     free(labels);
-    set_err(err, errsz, "%s:%d: out of memory reading column labels", r->path, r->lineno);
+    gsi_set_err(err, errsz, "%s:%d: out of memory reading column labels", r->path, r->lineno);
     return -1;
 }
 
@@ -302,12 +293,12 @@ static int read_row(line_reader *r, gs_table *t, int row, char *err, size_t errs
             char *end;
             double v = strtod(tok, &end);
             if (end == tok || *end != '\0') {
-                set_err(err, errsz, "%s:%d: expected a number in column %d (%s), found '%s'",
+                gsi_set_err(err, errsz, "%s:%d: expected a number in column %d (%s), found '%s'",
                         r->path, r->lineno, k + 1, k == 0 ? "time" : t->labels[k - 1], tok);
                 return -1;
             }
             if (!isfinite(v)) {
-                set_err(err, errsz, "%s:%d: row %d, column %d (%s): expected a finite number, found '%s'",
+                gsi_set_err(err, errsz, "%s:%d: row %d, column %d (%s): expected a finite number, found '%s'",
                         r->path, r->lineno, row + 1, k + 1, k == 0 ? "time" : t->labels[k - 1], tok);
                 return -1;
             }
@@ -317,13 +308,13 @@ static int read_row(line_reader *r, gs_table *t, int row, char *err, size_t errs
         k++;
     }
     if (k != expected) {
-        set_err(err, errsz, "%s:%d: expected %d values (time and one per label), found %d",
+        gsi_set_err(err, errsz, "%s:%d: expected %d values (time and one per label), found %d",
                 r->path, r->lineno, expected, k);
         return -1;
     }
     double time = t->time[row];
     if (row > 0 && time < t->time[row - 1]) {
-        set_err(err, errsz, "%s:%d: expected time >= %.17g (the previous row's), found %.17g",
+        gsi_set_err(err, errsz, "%s:%d: expected time >= %.17g (the previous row's), found %.17g",
                 r->path, r->lineno, t->time[row - 1], time);
         return -1;
     }
@@ -350,12 +341,12 @@ static int grow_rows(gs_table *t, int *cap)
 static int check_counts(line_reader *r, const gs_table *t, char *err, size_t errsz)
 {
     if (r->nrows >= 0 && r->nrows != t->nrow) {
-        set_err(err, errsz, "%s:%d: the header says nRows=%ld, the file has %d row%s of numbers", r->path,
+        gsi_set_err(err, errsz, "%s:%d: the header says nRows=%ld, the file has %d row%s of numbers", r->path,
                 r->nrows_line, r->nrows, t->nrow, t->nrow == 1 ? "" : "s");
         return -1;
     }
     if (r->ncolumns >= 0 && r->ncolumns != t->ncol + 1 && r->version < 3) {
-        set_err(err, errsz, "%s:%d: the header says nColumns=%ld, the labels name %d columns (time included)",
+        gsi_set_err(err, errsz, "%s:%d: the header says nColumns=%ld, the labels name %d columns (time included)",
                 r->path, r->ncolumns_line, r->ncolumns, t->ncol + 1);
         return -1;
     }
@@ -366,7 +357,7 @@ static int read_body(line_reader *r, gs_table *t, char *err, size_t errsz)
 {
     /* header: a name line, then key=value or free text lines up to endheader */
     if (!next_line(r)) {
-        set_err(err, errsz, "%s:1: expected a Storage header (name line ... endheader), found an empty file",
+        gsi_set_err(err, errsz, "%s:1: expected a Storage header (name line ... endheader), found an empty file",
                 r->path);
         return -1;
     }
@@ -385,13 +376,13 @@ static int read_body(line_reader *r, gs_table *t, char *err, size_t errsz)
         if (keyed) {
             if (header_line(r, first, t, err, errsz)) return -1;
         } else if (gs_table_set_name(t, first)) {
-            set_err(err, errsz, "%s:1: out of memory", r->path);
+            gsi_set_err(err, errsz, "%s:1: out of memory", r->path);
             return -1;
         }
     }
     while (!done) {
         if (!next_line(r)) {
-            set_err(err, errsz, "%s:%d: expected 'endheader' to end the header, reached the end of the file",
+            gsi_set_err(err, errsz, "%s:%d: expected 'endheader' to end the header, reached the end of the file",
                     r->path, r->lineno + 1);
             return -1;
         }
@@ -403,7 +394,7 @@ static int read_body(line_reader *r, gs_table *t, char *err, size_t errsz)
     /* column labels: the first non-blank line after endheader */
     do {
         if (!next_line(r)) {
-            set_err(err, errsz, "%s:%d: expected a line of column labels after endheader, reached the end of the file",
+            gsi_set_err(err, errsz, "%s:%d: expected a line of column labels after endheader, reached the end of the file",
                     r->path, r->lineno + 1);
             return -1;
         }
@@ -415,18 +406,18 @@ static int read_body(line_reader *r, gs_table *t, char *err, size_t errsz)
     while (next_line(r)) {
         if (!*gs_text_trim(r->line)) continue;
         if (t->nrow == cap && grow_rows(t, &cap)) {
-            set_err(err, errsz, "%s:%d: out of memory", r->path, r->lineno);
+            gsi_set_err(err, errsz, "%s:%d: out of memory", r->path, r->lineno);
             return -1;
         }
         if (read_row(r, t, t->nrow, err, errsz)) return -1;
         t->nrow++;
     }
     if (ferror(r->f)) {
-        set_err(err, errsz, "%s:%d: read error: %s", r->path, r->lineno + 1, strerror(errno));
+        gsi_set_err(err, errsz, "%s:%d: read error: %s", r->path, r->lineno + 1, strerror(errno));
         return -1;
     }
     if (t->nrow == 0) {
-        set_err(err, errsz, "%s:%d: expected at least one row of numbers after the column labels, reached the end of the file",
+        gsi_set_err(err, errsz, "%s:%d: expected at least one row of numbers after the column labels, reached the end of the file",
                 r->path, r->lineno + 1);
         return -1;
     }
@@ -438,12 +429,12 @@ gs_table *gs_storage_read(const char *path, char *err, size_t errsz)
     line_reader r = {.path = path, .version = -1, .nrows = -1, .ncolumns = -1};
     r.f = fopen(path, "r");
     if (!r.f) {
-        set_err(err, errsz, "%s: cannot open: %s", path, strerror(errno));
+        gsi_set_err(err, errsz, "%s: cannot open: %s", path, strerror(errno));
         return NULL;
     }
     gs_table *t = calloc(1, sizeof *t);
     if (!t || !(t->name = copy_string(""))) {
-        set_err(err, errsz, "%s: out of memory", path);
+        gsi_set_err(err, errsz, "%s: out of memory", path);
         free(t);
         fclose(r.f);
         return NULL;
@@ -478,16 +469,16 @@ static int write_table(FILE *f, const gs_table *t, int digits)
 int gs_storage_write(const char *path, const gs_table *t, int digits, char *err, size_t errsz)
 {
     if (digits < 1 || digits > 17) {
-        set_err(err, errsz, "%s: expected 1..17 significant digits, got %d", path, digits);
+        gsi_set_err(err, errsz, "%s: expected 1..17 significant digits, got %d", path, digits);
         return -1;
     }
     if (t->nrow < 1) {
-        set_err(err, errsz, "%s: expected at least one row to write (a Storage file without rows does not read back)", path);
+        gsi_set_err(err, errsz, "%s: expected at least one row to write (a Storage file without rows does not read back)", path);
         return -1;
     }
     for (int c = 0; c < t->ncol; c++)
         if (!t->labels[c] || !*t->labels[c] || strpbrk(t->labels[c], " \t\n")) {
-            set_err(err, errsz, "%s: column %d needs a label without blanks, found '%s'", path, c + 1,
+            gsi_set_err(err, errsz, "%s: column %d needs a label without blanks, found '%s'", path, c + 1,
                     t->labels[c] ? t->labels[c] : "");
             return -1;
         }
@@ -495,7 +486,7 @@ int gs_storage_write(const char *path, const gs_table *t, int digits, char *err,
     FILE *f = gs_atomic_open(&a, path, err, errsz);
     if (!f) return -1;
     if (write_table(f, t, digits) != 0) {
-        set_err(err, errsz, "%s: cannot write: %s", path, strerror(errno));
+        gsi_set_err(err, errsz, "%s: cannot write: %s", path, strerror(errno));
         gs_atomic_abort(&a);
         return -1;
     }

@@ -14,21 +14,12 @@
 #include "gaitsim/reference.h"
 
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include "base/error.h"
 
 const char *const gs_reference_default_progressing[] = {"pelvis_tx", NULL};
-
-static void set_err(char *err, size_t errsz, const char *fmt, ...)
-{
-    if (!err || errsz == 0) return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errsz, fmt, ap);
-    va_end(ap);
-}
 
 /* Solves the tridiagonal system sub[i] x[i-1] + diag[i] x[i] + sup[i] x[i+1] = rhs[i]
  * (n unknowns; sub[0] and sup[n-1] unused) in place of rhs; work holds n doubles. */
@@ -151,16 +142,16 @@ gs_reference *gs_reference_from_table(const gs_table *t, const unsigned char *ro
                                       const char *const *progressing, char *err, size_t errsz)
 {
     if (t->nrow < 4) {
-        set_err(err, errsz, "reference: expected at least 4 rows (one gait cycle, both ends), found %d", t->nrow);
+        gsi_set_err(err, errsz, "reference: expected at least 4 rows (one gait cycle, both ends), found %d", t->nrow);
         return NULL;
     }
     if (t->in_degrees && !rotational) {
-        set_err(err, errsz, "reference: the table is in degrees; expected to be told which columns are rotational");
+        gsi_set_err(err, errsz, "reference: the table is in degrees; expected to be told which columns are rotational");
         return NULL;
     }
     for (int i = 1; i < t->nrow; i++)
         if (!(t->time[i] > t->time[i - 1])) {
-            set_err(err, errsz, "reference: expected strictly increasing times, row %d has %.17g after %.17g",
+            gsi_set_err(err, errsz, "reference: expected strictly increasing times, row %d has %.17g after %.17g",
                     i + 1, t->time[i], t->time[i - 1]);
             return NULL;
         }
@@ -177,7 +168,7 @@ gs_reference *gs_reference_from_table(const gs_table *t, const unsigned char *ro
     return r;
 oom:
     gs_reference_free(r);
-    set_err(err, errsz, "reference: out of memory");
+    gsi_set_err(err, errsz, "reference: out of memory");
     return NULL;
 }
 
@@ -189,7 +180,7 @@ gs_reference *gs_reference_load(const char *path, const gs_model *m, char *err, 
     unsigned char *rotational = calloc((size_t)m->ncoord + 1, 1);
     gs_reference *r = NULL;
     if (!mapped || !rotational) {
-        set_err(err, errsz, "%s: out of memory", path);
+        gsi_set_err(err, errsz, "%s: out of memory", path);
         goto done;
     }
     mapped->in_degrees = t->in_degrees;
@@ -198,11 +189,11 @@ gs_reference *gs_reference_load(const char *path, const gs_model *m, char *err, 
         const gs_coordinate *co = &m->coords[c];
         int col = gs_table_column(t, co->name);
         if (col < 0 && !co->locked) {
-            set_err(err, errsz, "%s: expected a column for coordinate %s of model %s", path, co->name, m->name);
+            gsi_set_err(err, errsz, "%s: expected a column for coordinate %s of model %s", path, co->name, m->name);
             goto done;
         }
         if (gs_table_set_label(mapped, c, co->name)) {
-            set_err(err, errsz, "%s: out of memory", path);
+            gsi_set_err(err, errsz, "%s: out of memory", path);
             goto done;
         }
         rotational[c] = co->motion == GS_COORD_ROTATIONAL;
@@ -216,7 +207,7 @@ gs_reference *gs_reference_load(const char *path, const gs_model *m, char *err, 
     if (!r) {
         char inner[512];
         snprintf(inner, sizeof inner, "%s", err ? err : "");
-        set_err(err, errsz, "%s: %s", path, inner);
+        gsi_set_err(err, errsz, "%s: %s", path, inner);
     }
 done:
     free(rotational);

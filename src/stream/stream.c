@@ -7,11 +7,11 @@
 #include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include "base/error.h"
 
 /* Messages waiting for the sender thread. A full queue drops the new message (counted):
  * the run never waits for the network. */
@@ -73,15 +73,6 @@ const char gs_stream_flags_usage[] =
     "  --lcm-prefix P     channel prefix (default " GS_STREAM_DEFAULT_PREFIX ")\n"
     "  --lcm-env N        environment whose state is streamed (default 0)\n"
     "  --lcm-required     stop when LCM cannot start (default: warn, run without it)\n";
-
-static void set_err(char *err, size_t errsz, const char *fmt, ...)
-{
-    if (!err || !errsz) return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errsz, fmt, ap);
-    va_end(ap);
-}
 
 static double monotonic_s(void)
 {
@@ -148,19 +139,19 @@ int gs_stream_parse_flag(gs_stream_flags *f, int argc, char **argv, int *i, char
     int is_env = !strcmp(a, "--lcm-env");
     if (!strcmp(a, "--lcm-required")) { f->enabled = f->required = 1; return 1; }
     if (!is_hz && !is_prefix && !is_env) return 0;
-    if (!next) { set_err(err, errsz, "%s: expected a value after it", a); return -1; }
+    if (!next) { gsi_set_err(err, errsz, "%s: expected a value after it", a); return -1; }
     f->enabled = 1;
     (*i)++;
     if (is_hz) {
         double hz;
         if (parse_double(next, &hz) || hz < 0) {
-            set_err(err, errsz, "--lcm-hz %s: expected a rate >= 0 (messages per simulated second)", next);
+            gsi_set_err(err, errsz, "--lcm-hz %s: expected a rate >= 0 (messages per simulated second)", next);
             return -1;
         }
         f->hz = hz;
     } else if (is_prefix) {
         if (!gs_stream_prefix_valid(next)) {
-            set_err(err, errsz, "--lcm-prefix %s: expected 1 to %d characters of A-Z a-z 0-9 _ . -",
+            gsi_set_err(err, errsz, "--lcm-prefix %s: expected 1 to %d characters of A-Z a-z 0-9 _ . -",
                     next, GS_STREAM_PREFIX_MAX - 1);
             return -1;
         }
@@ -168,7 +159,7 @@ int gs_stream_parse_flag(gs_stream_flags *f, int argc, char **argv, int *i, char
     } else {
         double env;
         if (parse_double(next, &env) || env < 0 || env != floor(env) || env > 1e9) {
-            set_err(err, errsz, "--lcm-env %s: expected an environment index >= 0", next);
+            gsi_set_err(err, errsz, "--lcm-env %s: expected an environment index >= 0", next);
             return -1;
         }
         f->env = (int)env;
@@ -331,19 +322,19 @@ gs_stream *gs_stream_open(const char *url, const char *prefix, double state_hz, 
     const char *shown = strcmp(effective, "udpm://") ? effective : "LCM's default udpm://239.255.76.67:7667";
     gs_stream *s = NULL;
     if (!gs_stream_prefix_valid(prefix)) {
-        set_err(err, errsz, "LCM prefix \"%s\": expected 1 to %d characters of A-Z a-z 0-9 _ . -",
+        gsi_set_err(err, errsz, "LCM prefix \"%s\": expected 1 to %d characters of A-Z a-z 0-9 _ . -",
                 prefix, GS_STREAM_PREFIX_MAX - 1);
         goto fail;
     }
     if (!(state_hz >= 0) || !isfinite(state_hz)) {
-        set_err(err, errsz, "LCM state rate %g: expected a rate >= 0 Hz", state_hz);
+        gsi_set_err(err, errsz, "LCM state rate %g: expected a rate >= 0 Hz", state_hz);
         goto fail;
     }
     s = calloc(1, sizeof *s);
-    if (!s) { set_err(err, errsz, "LCM: out of memory"); goto fail; }
+    if (!s) { gsi_set_err(err, errsz, "LCM: out of memory"); goto fail; }
     s->lcm = lcm_create((url && *url) ? url : NULL);
     if (!s->lcm) {
-        set_err(err, errsz,
+        gsi_set_err(err, errsz,
                 "LCM: cannot start a provider for %s (a bad URL, or no network or multicast "
                 "route: try --lcm udpm://239.255.76.67:7667?ttl=0 with a multicast route on lo, "
                 "see docs/lcm.md)", shown);
@@ -358,24 +349,24 @@ gs_stream *gs_stream_open(const char *url, const char *prefix, double state_hz, 
     char ctl_url[256];
     int twin = gs_stream_request_url(url, ctl_url, sizeof ctl_url);
     if (twin < 0) {
-        set_err(err, errsz, "LCM URL %s: expected udpm://ADDRESS:PORT[?options]", shown);
+        gsi_set_err(err, errsz, "LCM URL %s: expected udpm://ADDRESS:PORT[?options]", shown);
         goto fail;
     }
     s->ctl = twin ? lcm_create(ctl_url) : s->lcm;
     if (!s->ctl) {
-        set_err(err, errsz, "LCM: cannot listen for model requests on %s", ctl_url);
+        gsi_set_err(err, errsz, "LCM: cannot listen for model requests on %s", ctl_url);
         goto fail;
     }
     s->request_sub = lcm_subscribe(s->ctl, s->channel[GS_MSG_MODEL_REQUEST], on_model_request, s);
     if (!s->request_sub) {
-        set_err(err, errsz, "LCM: cannot subscribe to %s on %s", s->channel[GS_MSG_MODEL_REQUEST],
+        gsi_set_err(err, errsz, "LCM: cannot subscribe to %s on %s", s->channel[GS_MSG_MODEL_REQUEST],
                 twin ? ctl_url : shown);
         goto fail;
     }
     s->async = strncmp(effective, "memq://", 7) != 0;
     if (s->async) {
         if (pthread_create(&s->sender, NULL, sender_main, s) != 0) {
-            set_err(err, errsz, "LCM: cannot start the sender thread");
+            gsi_set_err(err, errsz, "LCM: cannot start the sender thread");
             goto fail;
         }
         s->sender_running = 1;

@@ -7,11 +7,11 @@
 #include <errno.h>
 #include <lcm/eventlog.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+#include "base/error.h"
 
 struct gs_log {
     lcm_eventlog_t *log;
@@ -20,15 +20,6 @@ struct gs_log {
     long events;    /* events written */
     int failed;     /* a write failed */
 };
-
-static void set_err(char *err, size_t errsz, const char *fmt, ...)
-{
-    if (!err || !errsz) return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errsz, fmt, ap);
-    va_end(ap);
-}
 
 static char *join(const char *a, const char *b)
 {
@@ -42,13 +33,13 @@ gs_log *gs_log_open(const char *path, char *err, size_t errsz)
 {
     gs_log *l = calloc(1, sizeof *l);
     if (!l || !(l->path = join(path, "")) || !(l->partial = join(path, ".partial"))) {
-        set_err(err, errsz, "%s: out of memory", path);
+        gsi_set_err(err, errsz, "%s: out of memory", path);
         goto fail;
     }
     errno = 0;
     l->log = lcm_eventlog_create(l->partial, "w");
     if (!l->log) {
-        set_err(err, errsz, "%s: cannot create the log (%s)", l->partial, errno ? strerror(errno) : "error");
+        gsi_set_err(err, errsz, "%s: cannot create the log (%s)", l->partial, errno ? strerror(errno) : "error");
         goto fail;
     }
     return l;
@@ -74,14 +65,14 @@ int gs_log_close(gs_log *l, char *err, size_t errsz)
 {
     if (!l) return 0;
     int rc = 0;
-    if (l->failed) { set_err(err, errsz, "%s: writing the log failed", l->partial); rc = -1; }
+    if (l->failed) { gsi_set_err(err, errsz, "%s: writing the log failed", l->partial); rc = -1; }
     if (rc == 0 && (fflush(l->log->f) != 0 || fsync(fileno(l->log->f)) != 0)) {
-        set_err(err, errsz, "%s: cannot flush the log (%s)", l->partial, strerror(errno));
+        gsi_set_err(err, errsz, "%s: cannot flush the log (%s)", l->partial, strerror(errno));
         rc = -1;
     }
     lcm_eventlog_destroy(l->log);
     if (rc == 0 && rename(l->partial, l->path) != 0) {
-        set_err(err, errsz, "%s: cannot rename to %s (%s)", l->partial, l->path, strerror(errno));
+        gsi_set_err(err, errsz, "%s: cannot rename to %s (%s)", l->partial, l->path, strerror(errno));
         rc = -1;
     }
     free(l->path);
@@ -198,7 +189,7 @@ int gs_log_check(const char *path, gs_log_check_result *res, char *err, size_t e
     log_reader r;
     errno = 0;
     if (reader_open(&r, path)) {
-        set_err(err, errsz, "%s: cannot open the LCM log (%s)", path, errno ? strerror(errno) : "error");
+        gsi_set_err(err, errsz, "%s: cannot open the LCM log (%s)", path, errno ? strerror(errno) : "error");
         return -1;
     }
     int k;
@@ -206,7 +197,7 @@ int gs_log_check(const char *path, gs_log_check_result *res, char *err, size_t e
     res->corrupt = r.corrupt;
     res->truncated = r.truncated;
     reader_close(&r);
-    if (k < 0) { set_err(err, errsz, "%s: read error after %ld events", path, res->events); return -1; }
+    if (k < 0) { gsi_set_err(err, errsz, "%s: read error after %ld events", path, res->events); return -1; }
     return 0;
 }
 
@@ -258,7 +249,7 @@ static int write_mot(const char *path, const gaitsim_model_description *d, const
         for (int c = 0; c < r->ncoord && rc == 0; c++) rc = gs_table_set_label(t, c, d->coord_name[c]);
     }
     if (rc) {
-        set_err(err, errsz, "%s: out of memory", path);
+        gsi_set_err(err, errsz, "%s: out of memory", path);
     } else {
         for (int i = 0; i < r->nrow; i++) {
             t->time[i] = r->time[i];
@@ -283,7 +274,7 @@ int gs_replay_to_mot(const char *log_path, const char *mot_path, const gs_replay
     res->episode = opt && opt->episode >= 0 ? opt->episode : -1;
     if (opt && opt->prefix) {
         if (!gs_stream_prefix_valid(opt->prefix)) {
-            set_err(err, errsz, "prefix \"%s\": expected 1 to %d characters of A-Z a-z 0-9 _ . -",
+            gsi_set_err(err, errsz, "prefix \"%s\": expected 1 to %d characters of A-Z a-z 0-9 _ . -",
                     opt->prefix, GS_STREAM_PREFIX_MAX - 1);
             return -1;
         }
@@ -292,7 +283,7 @@ int gs_replay_to_mot(const char *log_path, const char *mot_path, const gs_replay
     errno = 0;
     log_reader log;
     if (reader_open(&log, log_path)) {
-        set_err(err, errsz, "%s: cannot open the LCM log (%s)", log_path, errno ? strerror(errno) : "error");
+        gsi_set_err(err, errsz, "%s: cannot open the LCM log (%s)", log_path, errno ? strerror(errno) : "error");
         return -1;
     }
     gs_msg model = { .kind = GS_MSG_FOREIGN };
@@ -322,7 +313,7 @@ int gs_replay_to_mot(const char *log_path, const char *mot_path, const gs_replay
             if (!mine) res->other++;
             else if (!finite) res->nonfinite++;
             else if (rows_push(&rows, st->time, st->q)) {
-                set_err(err, errsz, "%s: out of memory after %d states", log_path, rows.nrow);
+                gsi_set_err(err, errsz, "%s: out of memory after %d states", log_path, rows.nrow);
                 gs_msg_free(&msg);
                 goto done;
             }
@@ -332,25 +323,25 @@ int gs_replay_to_mot(const char *log_path, const char *mot_path, const gs_replay
     res->corrupt = log.corrupt;
     res->truncated = log.truncated;
     if (got < 0) {
-        set_err(err, errsz, "%s: read error after %ld events", log_path, res->events);
+        gsi_set_err(err, errsz, "%s: read error after %ld events", log_path, res->events);
         goto done;
     }
     res->rows = rows.nrow;
     res->ncoord = rows.ncoord > 0 ? rows.ncoord : 0;
     if (rows.nrow == 0) {
-        set_err(err, errsz, "%s: no %s/SIM_STATE message%s to replay (%ld events read, %ld malformed, "
+        gsi_set_err(err, errsz, "%s: no %s/SIM_STATE message%s to replay (%ld events read, %ld malformed, "
                 "%ld corrupt stretches skipped%s)", log_path, res->prefix[0] ? res->prefix : "PREFIX",
                 res->env >= 0 ? " of the chosen environment" : "", res->events, res->malformed, res->corrupt,
                 res->truncated ? ", the last event cut short" : "");
         goto done;
     }
     if (model.kind != GS_MSG_MODEL) {
-        set_err(err, errsz, "%s: no %s/MODEL message: the .mot needs the coordinate names (record "
+        gsi_set_err(err, errsz, "%s: no %s/MODEL message: the .mot needs the coordinate names (record "
                 "with gaitsim-monitor --log, which asks the run for its model)", log_path, res->prefix);
         goto done;
     }
     if (model.u.model.ncoord != rows.ncoord) {
-        set_err(err, errsz, "%s: the model description names %d coordinates, the states carry %d",
+        gsi_set_err(err, errsz, "%s: the model description names %d coordinates, the states carry %d",
                 log_path, model.u.model.ncoord, rows.ncoord);
         goto done;
     }
