@@ -394,7 +394,10 @@ int gs_train_write_config(const gs_train_settings *s, const char *path, char *er
     fprintf(f, "task = %s\n", s->task);
     if (!strcmp(s->task, "gait")) {
         fprintf(f, "model = %s\nreference = %s\n", s->model, s->reference);
-        fprintf(f, "objective = %s\n", strcmp(o->name, "custom") ? o->name : "standard");
+        if (strcmp(o->name, "custom"))
+            fprintf(f, "objective = %s\n", o->name);
+        else /* no preset is named "custom": the keys below carry the whole objective */
+            fprintf(f, "# a custom objective: the keys below on the standard preset\nobjective = standard\n");
         double w[3] = {o->w_track, o->w_act, o->w_stiff}, mu[2] = {o->mu_lo, o->mu_hi};
         put_list(f, "weights", w, 3);
         put_list(f, "stiffness_target", o->stiff_target, 3);
