@@ -407,6 +407,47 @@ TEST(resume_from_a_mid_run_checkpoint_is_bitwise_identical)
     CHECK(*ra && !strcmp(ra, rb), "row 4 differs:\n    %s\n    %s", ra, rb);
 }
 
+TEST(kept_checkpoints_are_the_run_at_each_checkpoint)
+{
+    gs_train_settings s;
+    if (small_settings(&s, 4, 30, "32,32", "updates", "4")) { CHECK(0, "settings"); return; }
+    s.checkpoint_every = 2;
+    s.keep_checkpoints = 1;
+    char kept[256], part[256], path[400], err[2048];
+    path_in(kept, sizeof kept, "kept");
+    path_in(part, sizeof part, "kept_part");
+    CHECK(run(&s, kept, 0, -1, NULL) == 0, "run keeping its checkpoints");
+    gs_train_settings p = s;
+    p.keep_checkpoints = 0;
+    CHECK(run(&p, part, 0, 2, NULL) == 0, "a run of the same settings stopped after 2 updates");
+    /* update 2 kept by the whole run is the stopped run's checkpoint, byte for byte; the last
+     * one is the whole run's checkpoint.bin; nothing between checkpoints is kept */
+    const char *pairs[2][2] = {{"checkpoints/update_000002.bin", "kept_part/checkpoint.bin"},
+                               {"checkpoints/update_000004.bin", "kept/checkpoint.bin"}};
+    for (int k = 0; k < 2; k++) {
+        char a[400], b[400];
+        snprintf(a, sizeof a, "%s/%s", kept, pairs[k][0]);
+        snprintf(b, sizeof b, "%s/%s", tmpdir, pairs[k][1]);
+        size_t na = 0, nb = 0;
+        unsigned char *da = slurp(a, &na), *db = slurp(b, &nb);
+        CHECK(da && db && na == nb && !memcmp(da, db, na), "%s (%zu bytes) differs from %s (%zu bytes)", a, na, b,
+              nb);
+        free(da);
+        free(db);
+    }
+    for (int u = 1; u <= 3; u += 2) {
+        snprintf(path, sizeof path, "%s/checkpoints/update_%06d.bin", kept, u);
+        CHECK(access(path, F_OK) != 0, "%s was kept though no checkpoint was made at update %d", path, u);
+    }
+    /* the setting is in config.txt, so a resumed run goes on keeping them */
+    gs_train_conf c = {0};
+    gs_train_settings r;
+    snprintf(path, sizeof path, "%s/config.txt", kept);
+    CHECK(gs_train_conf_read(&c, path, err, sizeof err) == 0 && gs_train_resolve(&c, &r, err, sizeof err) == 0 &&
+              r.keep_checkpoints == 1,
+          "config.txt does not give keep_checkpoints = 1: %s", err);
+}
+
 /* Mean over the states (n x obs, raw) of sum_i E[clip(mu_i + std_i z, 0, 1)^2], the squared
  * excitations t's controller commands there, with the same z for every call (stream k of a
  * fixed seed for state k): a measure of its muscle use that involves no simulation, so the
@@ -593,6 +634,7 @@ int main(void)
     RUN(planar18_state_and_action_are_the_sagittal_subset);
     RUN(config_files_name_file_and_line_and_round_trip);
     RUN(resume_from_a_mid_run_checkpoint_is_bitwise_identical);
+    RUN(kept_checkpoints_are_the_run_at_each_checkpoint);
     RUN(short_planar18_run_raises_r_track);
     RUN(act_fine_tuning_lowers_squared_activations);
     RUN(init_widens_a_controller_to_the_reference_inputs);

@@ -6,7 +6,7 @@
  *                 [--config FILE] [--checkpoint-every K] [--stiffness-unit deg|rad]
  *                 [--weights wt,wa,ws] [--stiffness-target S] [--KEY VALUE for any config key]
  *   gaitsim-train --env pendulum --out RUN_DIR [...]
- *   gaitsim-train --resume RUN_DIR [--updates N] [--threads T] [--checkpoint-every K]
+ *   gaitsim-train --resume RUN_DIR [--updates N] [--threads T] [--checkpoint-every K] [--keep-checkpoints 1]
  *
  * Settings: defaults, then the config file, then the flags. The run itself (RUN_DIR files,
  * resume, fine-tuning) is gaitsim/train.h; this file parses flags and shows progress.
@@ -36,6 +36,7 @@ static void usage(FILE *f)
             "usage: gaitsim-train --model FILE.osim --out RUN_DIR [options]\n"
             "       gaitsim-train --env pendulum --out RUN_DIR [options]\n"
             "       gaitsim-train --resume RUN_DIR [--updates N] [--threads T] [--checkpoint-every K]\n"
+            "                     [--keep-checkpoints 1]\n"
             "  --reference FILE.mot     reference walk (default data/walk_<model name>.mot)\n"
             "  --objective NAME         standard, ACT, STIF0, STIF1, STIF2, STIF3, ACT-random (Table 3)\n"
             "  --weights wt,wa,ws       reward weights of r_track, r_A, r_S (refine the objective)\n"
@@ -48,6 +49,7 @@ static void usage(FILE *f)
             "  --threads T              threads stepping environments (default 1; results do not depend on it)\n"
             "  --seed S                 random seed (default 1)\n"
             "  --checkpoint-every K     checkpoint every K updates (default 10) and at the end\n"
+            "  --keep-checkpoints 1     keep each of them as RUN_DIR/checkpoints/update_N.bin too\n"
             "  --config FILE            `key = value` lines; flags override them\n"
             "  --rank-timeout S         under mpirun: seconds to wait for a rank before ending the job (default 600)\n"
             "  --KEY VALUE              any other config key (docs/training.md), dashes for underscores\n"
@@ -121,9 +123,11 @@ static int parse_args(int argc, char **argv, options *o, char *err, size_t errsz
     if (o->resume) {
         for (int i = 0; i < o->flags.n; i++) {
             const char *k = o->flags.e[i].key;
-            if (strcmp(k, "updates") && strcmp(k, "threads") && strcmp(k, "checkpoint_every")) {
+            if (strcmp(k, "updates") && strcmp(k, "threads") && strcmp(k, "checkpoint_every") &&
+                strcmp(k, "keep_checkpoints")) {
                 snprintf(err, errsz, "--resume continues a run as configured in its config.txt; %s cannot be "
-                                     "given with it (only --updates, --threads, --checkpoint-every)",
+                                     "given with it (only --updates, --threads, --checkpoint-every, "
+                                     "--keep-checkpoints)",
                          o->flags.e[i].origin);
                 return -1;
             }

@@ -59,6 +59,7 @@ typedef struct {
     gs_ppo_config ppo;                 /* networks and PPO (a resumed run takes the checkpoint's) */
     int threads;                       /* threads stepping environments, per rank (results do not depend on it) */
     int checkpoint_every;              /* updates between checkpoints */
+    int keep_checkpoints;              /* 1: each checkpoint also kept as checkpoints/update_N.bin */
 } gs_train_settings;
 
 /* Settings from entries: defaults of the task, then the entries. Errors name the entry's

@@ -16,7 +16,7 @@ const char *const gs_train_keys[] = {
     "task", "model", "reference", "objective", "weights", "stiffness_target", "stiffness_unit",
     "activation_scale", "stiffness_scale", "stiffness_tolerance", "stiffness_window", "friction",
     "episode_s", "substeps", "fall_height", "reference_obs", "terrain", "init", "envs", "steps_per_env",
-    "updates", "seed", "threads", "checkpoint_every", "hidden", "activation", "init_log_std", "lr", "lr_schedule", "epochs",
+    "updates", "seed", "threads", "checkpoint_every", "keep_checkpoints", "hidden", "activation", "init_log_std", "lr", "lr_schedule", "epochs",
     "minibatch", "gamma", "lambda", "clip", "value_clip", "vf_coef", "ent_coef", "target_kl",
     "max_grad_norm", "normalise_obs", NULL,
 };
@@ -330,6 +330,7 @@ int gs_train_resolve(const gs_train_conf *c, gs_train_settings *s, char *err, si
     gs_gait_config_default(&s->gait);
     s->threads = 1;
     s->checkpoint_every = 10;
+    s->keep_checkpoints = 0;
 
     gs_objective *o = &s->gait.objective;
     if ((e = find_entry(c, "objective")) && gs_objective_preset(o, e->value))
@@ -358,6 +359,7 @@ int gs_train_resolve(const gs_train_conf *c, gs_train_settings *s, char *err, si
     if ((e = find_entry(c, "threads")) && to_int(e, 1, 256, &s->threads, err, errsz)) return -1;
     if ((e = find_entry(c, "checkpoint_every")) && to_int(e, 1, INT_MAX, &s->checkpoint_every, err, errsz))
         return -1;
+    if ((e = find_entry(c, "keep_checkpoints")) && to_int(e, 0, 1, &s->keep_checkpoints, err, errsz)) return -1;
     int minibatch_given;
     if (apply_ppo_keys(c, &s->ppo, &minibatch_given, err, errsz)) return -1;
     /* the paper's 4,000 of 40,000 samples: ten minibatches per epoch unless given */
@@ -411,8 +413,10 @@ int gs_train_write_config(const gs_train_settings *s, const char *path, char *er
                 s->gait.episode_s, s->gait.substeps, s->gait.fall_height, s->gait.reference_obs, s->gait.terrain);
     }
     if (*s->init) fprintf(f, "init = %s\n", s->init);
-    fprintf(f, "envs = %d\nsteps_per_env = %d\nupdates = %d\nseed = %llu\nthreads = %d\ncheckpoint_every = %d\n",
-            p->n_envs, p->n_steps, p->total_updates, (unsigned long long)p->seed, s->threads, s->checkpoint_every);
+    fprintf(f, "envs = %d\nsteps_per_env = %d\nupdates = %d\nseed = %llu\nthreads = %d\ncheckpoint_every = %d\n"
+               "keep_checkpoints = %d\n",
+            p->n_envs, p->n_steps, p->total_updates, (unsigned long long)p->seed, s->threads, s->checkpoint_every,
+            s->keep_checkpoints);
     fprintf(f, "hidden = ");
     for (int i = 0; i < p->n_hidden; i++) fprintf(f, "%s%d", i ? "," : "", p->hidden[i]);
     fprintf(f, "\nactivation = %s\ninit_log_std = %.9g\nlr = %.17g\nlr_schedule = %s\nepochs = %d\n",

@@ -11,6 +11,7 @@
 struct gs_train {
     gs_train_settings s;
     char ckpt[PATH_MAX], csv[PATH_MAX], config[PATH_MAX];
+    char kept[PATH_MAX];    /* the folder of the kept checkpoints (keep_checkpoints) */
     gs_model *model;        /* gait only */
     gs_reference *ref;      /* gait only */
     gs_ppo *ppo;

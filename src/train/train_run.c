@@ -174,6 +174,7 @@ static int set_paths(gs_train *t, const char *dir, char *err, size_t errsz)
         return -1;
     }
     snprintf(t->ckpt, sizeof t->ckpt, "%s/checkpoint.bin", dir);
+    snprintf(t->kept, sizeof t->kept, "%s/checkpoints", dir);
     snprintf(t->csv, sizeof t->csv, "%s/progress.csv", dir);
     snprintf(t->config, sizeof t->config, "%s/config.txt", dir);
     return 0;
@@ -328,7 +329,14 @@ int gs_train_checkpoint(gs_train *t, char *err, size_t errsz)
     if (t->rank || t->ckpt_update == t->ppo->update) return 0;
     if (gs_checkpoint_save(t->ppo, t->ckpt, err, errsz)) return -1;
     t->ckpt_update = t->ppo->update;
-    return 0;
+    if (!t->s.keep_checkpoints) return 0;
+    if (mkdir(t->kept, 0777) && errno != EEXIST) {
+        snprintf(err, errsz, "%s: cannot make the folder: %s", t->kept, strerror(errno));
+        return -1;
+    }
+    char path[PATH_MAX + 32];
+    snprintf(path, sizeof path, "%s/update_%06ld.bin", t->kept, t->ppo->update);
+    return gs_checkpoint_save(t->ppo, path, err, errsz);
 }
 
 /* Rank 0: the figures of the update just made. */
