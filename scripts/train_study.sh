@@ -102,28 +102,32 @@ SCALES="--activation-scale $ACT_SCALE --stiffness-scale $STIFF_SCALE --stiffness
 # ankle stiffness and in thigh and shank coactivation in both screens, and whose four also
 # survive Table 1's 20 flat trials (--seed 1), the set nearest its targets (the summed mean
 # distance of the scaled stiffness from each target).
-# data/controllers/README.md has the screens. FINE_TUNE_UPDATES, when set, is one update
-# count for every stage.
+# data/controllers/README.md has the screens. scripts/select_controllers.sh applies these
+# rules to the checkpoints every stage keeps (every 10 updates, up to the count of the
+# screened range below; the shipped checkpoints' updates are in the README), so a run from
+# scratch, whose bits differ from the shipped runs' once the code's rounding has changed,
+# is chosen from as they were. FINE_TUNE_UPDATES, when set, is one update count for every
+# stage.
 # fine_tune NAME FROM UPDATES SEED OBJECTIVE KEYS...
 fine_tune() {
     name=$1 from=$2 updates=${FINE_TUNE_UPDATES:-$3} seed=$4 objective=$5; shift 5
     train "$name" "$updates" --objective "$objective" "$@" $SCALES --init "$from" --reference-obs 1 --episode-s 10 \
-        --envs 8 --steps-per-env 1000 --lr 2e-4 --checkpoint-every 10 --seed "$seed"
+        --envs 8 --steps-per-env 1000 --lr 2e-4 --checkpoint-every 10 --keep-checkpoints 1 --seed "$seed"
 }
 STD=$RUN/standard2/checkpoint.bin
 PUSH_STIF="--weights 0.7,0,0.3 --stiffness-tolerance 12"
 fine_tune ACT_push "$STD" 130 21 ACT --weights 0.7,0.3,0
-fine_tune ACT "$RUN/ACT_push/checkpoint.bin" 70 51 ACT --weights 0.9,0.1,0
+fine_tune ACT "$RUN/ACT_push/checkpoint.bin" 190 51 ACT --weights 0.9,0.1,0
 fine_tune ACT-random_push "$STD" 140 26 ACT-random --weights 0.7,0.3,0
-fine_tune ACT-random "$RUN/ACT-random_push/checkpoint.bin" 390 52 ACT-random --weights 0.9,0.1,0
+fine_tune ACT-random "$RUN/ACT-random_push/checkpoint.bin" 400 52 ACT-random --weights 0.9,0.1,0
 # STIF0's start: update 100 of a polish of the seed-32 STIF1 push
 fine_tune STIF1_push "$STD" 120 32 STIF1 $PUSH_STIF
 fine_tune STIF1_polish "$RUN/STIF1_push/checkpoint.bin" 100 53 STIF1 --weights 0.85,0,0.15 --stiffness-tolerance 12
-fine_tune STIF0 "$RUN/STIF1_polish/checkpoint.bin" 230 57 STIF0 $PUSH_STIF
-fine_tune STIF1 "$STD" 220 38 STIF1 $PUSH_STIF
-fine_tune STIF2 "$STD" 80 33 STIF2 $PUSH_STIF
-fine_tune STIF3 "$STD" 20 37 STIF3 --weights 0.8,0,0.2 --stiffness-tolerance 12
-for o in ACT STIF0 STIF1 STIF2 STIF3 ACT-random; do
-    cp "$RUN/$o/checkpoint.bin" "$RUN/controllers/${MODEL}_$o.ckpt"
-done
+fine_tune STIF0 "$RUN/STIF1_polish/checkpoint.bin" 260 57 STIF0 $PUSH_STIF
+fine_tune STIF1 "$STD" 400 38 STIF1 $PUSH_STIF
+fine_tune STIF2 "$STD" 110 33 STIF2 $PUSH_STIF
+fine_tune STIF3 "$STD" 60 37 STIF3 --weights 0.8,0,0.2 --stiffness-tolerance 12
+t0=$(now)
+BIN="$BIN" THREADS="$THREADS" sh scripts/select_controllers.sh "$MODEL" "$RUN"
+echo "== selection: $(( $(now) - t0 )) s wall"
 echo "train_study.sh: the seven controllers are in $RUN/controllers/"
