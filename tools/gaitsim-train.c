@@ -6,7 +6,8 @@
  *                 [--config FILE] [--checkpoint-every K] [--stiffness-unit deg|rad]
  *                 [--weights wt,wa,ws] [--stiffness-target S] [--KEY VALUE for any config key]
  *   gaitsim-train --env pendulum --out RUN_DIR [...]
- *   gaitsim-train --resume RUN_DIR [--updates N] [--threads T] [--checkpoint-every K] [--keep-checkpoints 1]
+ *   gaitsim-train --resume RUN_DIR [--updates N] [--threads T] [--checkpoint-every K]
+ *                 [--keep-checkpoints 1]
  *
  * Settings: defaults, then the config file, then the flags. The run itself (RUN_DIR files,
  * resume, fine-tuning) is gaitsim/train.h; this file parses flags and shows progress.

@@ -16,9 +16,9 @@ const char *const gs_train_keys[] = {
     "task", "model", "reference", "objective", "weights", "stiffness_target", "stiffness_unit",
     "activation_scale", "stiffness_scale", "stiffness_tolerance", "stiffness_window", "friction",
     "episode_s", "substeps", "fall_height", "reference_obs", "terrain", "init", "envs", "steps_per_env",
-    "updates", "seed", "threads", "checkpoint_every", "keep_checkpoints", "hidden", "activation", "init_log_std", "lr", "lr_schedule", "epochs",
-    "minibatch", "gamma", "lambda", "clip", "value_clip", "vf_coef", "ent_coef", "target_kl",
-    "max_grad_norm", "normalise_obs", NULL,
+    "updates", "seed", "threads", "checkpoint_every", "keep_checkpoints", "hidden", "activation", "init_log_std",
+    "lr", "lr_schedule", "epochs", "minibatch", "gamma", "lambda", "clip", "value_clip", "vf_coef", "ent_coef",
+    "target_kl", "max_grad_norm", "normalise_obs", NULL,
 };
 
 static int known_key(const char *key)
